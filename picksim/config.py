@@ -1,0 +1,141 @@
+"""Scene configuration: every knob of the tote generator, with the calibrated defaults.
+
+The defaults follow ../shared/DESIGN.md ("Defaults everything is calibrated to"). A
+change to one of them needs a measured reason, written next to the field.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from picksim.errors import UsageError
+
+
+@dataclass(frozen=True)
+class SceneConfig:
+    """Everything a tote scene follows from, besides the seed."""
+
+    # Tote (inner dimensions, metres). The tote frame has its origin at the centre of
+    # the inner floor, x along the long side, y along the short side, z up.
+    tote_length: float = 0.60
+    tote_width: float = 0.40
+    tote_depth: float = 0.30
+    tote_wall: float = 0.01
+
+    # Polybags.
+    bags_min: int = 6
+    bags_max: int = 20
+    bag_length_range: tuple[float, float] = (0.18, 0.36)
+    bag_width_range: tuple[float, float] = (0.12, 0.26)
+    bag_thickness_range: tuple[float, float] = (0.015, 0.050)
+    bag_mass_range: tuple[float, float] = (0.1, 0.8)
+    rim_width: float = 0.012  # flat sealed rim around every bag
+    rim_thickness: float = 0.002  # total thickness of the welded rim
+    wrinkle_amplitude: float = 0.002  # metres, on the puffy part of the top surface
+    segmented_share: float = 0.35  # share of bags built of 2-3 hinged rigid segments
+    hinge_friction: float = 0.05  # N m, the damper on each hinge
+    hinge_limit_deg: float = 80.0
+    friction: float = 0.6  # plastic on plastic
+
+    # Ambiguity knobs (see DESIGN, "Why the scenes must be ambiguous").
+    same_sku_share: float = 0.6  # share of a tote's bags that belong to its main product
+    rim_contrast: float = 0.35  # 0: the rim looks like the bag; 1: a bright, clear rim
+    fold_contrast: float = 0.5  # 0: folds invisible; 1: folds as bright as a rim
+    fold_crease: float = 0.5  # depth of a fold's crease as a share of the bag's thickness
+    packing_tightness: float = 0.6  # 0: random drop; 1: aligned rows laid flush
+    label_probability: float = 0.3  # share of products with a printed label
+    color_noise: float = 3.0  # std of colour noise, 0-255 units, per camera pixel
+    depth_noise: float = 0.001  # std of depth noise in metres, per camera pixel
+
+    # Cameras: two, looking straight down from above the tote centre line.
+    camera_height: float = 1.2  # above the tote floor
+    camera_offset: float = 0.12  # each camera sits this far from the centre along x
+    camera_width: int = 320
+    camera_height_px: int = 240
+    camera_fov_deg: float = 30.0  # vertical field of view
+    camera_near: float = 0.5
+    camera_far: float = 2.0
+
+    # Observation: top-down grid over the tote interior.
+    pixel_size: float = 0.0025  # metres per pixel -> 240 x 160 px
+
+    # Physics.
+    # 1/120 s: settles a tote in ~110 steps of ~1.8 ms (1/240 s took ~300 steps, same escapes).
+    time_step: float = 1.0 / 120.0
+    settle_max_steps: int = 1500
+    settle_check_every: int = 20
+    settle_linear_speed: float = 0.01  # m/s: a body slower than this has settled
+    settle_angular_speed: float = 0.2  # rad/s
+    max_resamples: int = 10  # a scene that fails this many times in a row is an error
+
+    def __post_init__(self) -> None:
+        checks = [
+            (0 < self.bags_min <= self.bags_max, "need 0 < bags_min <= bags_max"),
+            (self.pixel_size > 0, "pixel_size must be positive"),
+        ]
+        for name in ("same_sku_share", "rim_contrast", "fold_contrast", "fold_crease",
+                     "packing_tightness", "label_probability", "segmented_share"):
+            value = getattr(self, name)
+            checks.append((0.0 <= value <= 1.0, f"{name} must lie in [0, 1], got {value}"))
+        for name in ("bag_length_range", "bag_width_range", "bag_thickness_range",
+                     "bag_mass_range"):
+            lo, hi = getattr(self, name)
+            checks.append((0 < lo <= hi, f"{name} must be 0 < low <= high, got {(lo, hi)}"))
+        checks.append((self.bag_width_range[1] < self.tote_width
+                       and self.bag_length_range[1] < self.tote_length,
+                       "bags must fit in the tote"))
+        for ok, message in checks:
+            if not ok:
+                raise UsageError(f"invalid scene config: {message}")
+
+    @property
+    def grid_shape(self) -> tuple[int, int]:
+        """Observation size (rows, cols): rows run along y, columns along x."""
+        return (round(self.tote_width / self.pixel_size), round(self.tote_length / self.pixel_size))
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SceneConfig:
+        """Build a config from (a subset of) its fields; unknown keys are an error."""
+        known = {f.name: f for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - set(known))
+        if unknown:
+            raise UsageError(f"unknown scene config keys: {', '.join(unknown)}")
+        values = {}
+        for key, value in data.items():
+            default = getattr(cls, key)
+            if isinstance(default, tuple):
+                if not isinstance(value, list | tuple) or len(value) != len(default):
+                    raise UsageError(f"scene config key {key} needs {len(default)} numbers")
+                value = tuple(float(v) for v in value)
+            elif isinstance(default, bool) or not isinstance(value, int | float):
+                raise UsageError(f"scene config key {key} needs a number, got {value!r}")
+            elif isinstance(default, int) and not isinstance(default, bool):
+                if value != int(value):
+                    raise UsageError(f"scene config key {key} needs an integer, got {value}")
+                value = int(value)
+            else:
+                value = float(value)
+            values[key] = value
+        return cls(**values)
+
+    @classmethod
+    def load(cls, path: str | Path) -> SceneConfig:
+        """Read a JSON file of overrides."""
+        try:
+            text = Path(path).read_text()
+        except OSError as exc:
+            raise UsageError(f"cannot read scene config {path}: {exc.strerror}") from None
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise UsageError(f"scene config {path} is not valid JSON: {exc.msg}") from None
+        if not isinstance(data, dict):
+            raise UsageError(f"scene config {path} must hold a JSON object")
+        return cls.from_dict(data)

@@ -1,0 +1,59 @@
+"""Pictures of scenes, for people: camera views, fused channels, ground-truth instances."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from scipy import ndimage  # noqa: E402
+
+from picksim.observation import Observation  # noqa: E402
+
+
+def instance_colors(n: int, seed: int = 0) -> np.ndarray:
+    """Distinct, reproducible RGB colours (uint8) for instance ids 1..n; row 0 is black."""
+    rng = np.random.default_rng(seed)
+    hues = (np.arange(n) * 0.618034 + rng.uniform()) % 1.0
+    hsv = np.stack([hues, np.full(n, 0.75), np.full(n, 0.95)], axis=1)
+    rgb = matplotlib.colors.hsv_to_rgb(hsv)
+    return np.concatenate([np.zeros((1, 3)), rgb]).__mul__(255).astype(np.uint8)
+
+
+def overlay_instances(color: np.ndarray, instances: np.ndarray, alpha: float = 0.5) -> np.ndarray:
+    """Colour image with every instance tinted and its outline drawn in white."""
+    palette = instance_colors(int(instances.max()))
+    tint = palette[instances].astype(np.float64)
+    out = color.astype(np.float64)
+    fg = instances > 0
+    out[fg] = (1 - alpha) * out[fg] + alpha * tint[fg]
+    edges = ndimage.morphological_gradient(instances, size=3) > 0
+    out[edges] = 255.0
+    return out.astype(np.uint8)
+
+
+def scene_figure(observation: Observation, title: str, path: str | Path) -> None:
+    """Both camera views, fused colour, fused height and the ground truth, in one PNG."""
+    fig, axes = plt.subplots(2, 3, figsize=(13.5, 6.6), constrained_layout=True)
+    panels = [
+        (observation.cameras[0].color, "camera 1 (colour)", None),
+        (observation.cameras[1].color, "camera 2 (colour)", None),
+        (observation.color, "fused colour, 2.5 mm/px", None),
+        (observation.height * 1000.0, "fused height above floor (mm)", "viridis"),
+        (overlay_instances(observation.color, observation.instances),
+         f"ground truth: {len(np.unique(observation.instances)) - 1} visible bags", None),
+        (observation.cameras[0].depth, "camera 1 depth (m)", "magma_r"),
+    ]
+    for ax, (image, label, cmap) in zip(axes.flat, panels, strict=True):
+        shown = ax.imshow(image, cmap=cmap)
+        if cmap is not None:
+            fig.colorbar(shown, ax=ax, shrink=0.8)
+        ax.set_title(label, fontsize=10)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.suptitle(title, fontsize=11)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)

@@ -1,0 +1,154 @@
+"""Polybag geometry: a pillow-like slab with a flat sealed rim, wrinkles and fold creases.
+
+A bag lies in its own frame: x along its length, y along its width, z up, centred. Its
+top surface is a height field over the footprint and its bottom the mirror image, so a
+bag (or one rigid segment of it) is a closed slab mesh built from one grid. Bags made of
+several segments are cut across x at their fold lines, where the hinges sit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+
+from picksim.config import SceneConfig
+
+GRID_SPACING = 0.015  # metres between interior grid lines: 1.5 cm keeps a bag near 1.7k triangles
+EDGE_ROUNDING = 0.05  # metres over which the pillow rises from rim to full thickness
+FOLD_HALF_WIDTH = 0.008  # metres: half-width of a fold's crease and of its drawn line
+
+
+@dataclass(frozen=True)
+class BagShape:
+    """The geometry of one bag, all lengths in metres."""
+
+    length: float
+    width: float
+    thickness: float
+    rim_width: float
+    rim_thickness: float
+    folds: tuple[float, ...]  # x positions of fold lines across the bag, in (-length/2, length/2)
+    crease: float  # fold crease depth as a share of the puffy thickness
+    segments: int  # 1: one rigid body; 2-3: hinged at the first folds
+    wrinkles: tuple[tuple[float, float, float, float], ...]  # (amplitude, kx, ky, phase)
+
+    @property
+    def segment_bounds(self) -> list[tuple[float, float]]:
+        """x ranges of the rigid segments: cuts at the first `segments - 1` folds."""
+        cuts = sorted(self.folds[: self.segments - 1])
+        edges = [-self.length / 2, *cuts, self.length / 2]
+        return list(zip(edges[:-1], edges[1:], strict=True))
+
+
+def sample_bag_shape(config: SceneConfig, rng: np.random.Generator, length: float,
+                     width: float, thickness: float) -> BagShape:
+    """Random folds, segmentation and wrinkles for a bag of a given size.
+
+    Garments are folded in halves or thirds before bagging, so each bag gets one or two
+    fold lines across its length; a segmented bag bends at them.
+    """
+    n_folds = int(rng.integers(1, 3))
+    spacing = length / (n_folds + 1)
+    folds = tuple(float(-length / 2 + spacing * (i + 1) + rng.uniform(-0.1, 0.1) * spacing)
+                  for i in range(n_folds))
+    segments = 1 + n_folds if rng.random() < config.segmented_share else 1
+    wrinkles = tuple(
+        (float(config.wrinkle_amplitude * rng.uniform(0.3, 1.0)),
+         float(rng.uniform(30, 90) * rng.choice([-1, 1])), float(rng.uniform(30, 90)),
+         float(rng.uniform(0, 2 * np.pi)))
+        for _ in range(3)
+    )
+    return BagShape(length=length, width=width, thickness=thickness,
+                    rim_width=config.rim_width, rim_thickness=config.rim_thickness,
+                    folds=folds, crease=config.fold_crease, segments=segments,
+                    wrinkles=wrinkles)
+
+
+def half_thickness(shape: BagShape, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Height of the top surface above the bag's mid-plane at bag-frame points (x, y)."""
+    rim_h = shape.rim_thickness / 2
+    full_h = shape.thickness / 2
+    puff = np.ones(np.broadcast(x, y).shape)
+    for coord, extent in ((x, shape.length), (y, shape.width)):
+        inside = extent / 2 - np.abs(coord) - shape.rim_width
+        ramp = min(EDGE_ROUNDING, extent / 2 - shape.rim_width)
+        s = np.clip(inside / ramp, 0.0, 1.0)
+        puff = puff * np.sqrt(1.0 - (1.0 - s) ** 2)  # a quarter circle: rounded pillow edge
+    crease = np.ones_like(puff)
+    for fold in shape.folds:
+        crease = crease * (1.0 - shape.crease * np.exp(-(((x - fold) / FOLD_HALF_WIDTH) ** 2)))
+    wrinkle = sum(a * np.sin(kx * x + ky * y + ph) for a, kx, ky, ph in shape.wrinkles)
+    height = rim_h + ((full_h - rim_h) * crease + wrinkle) * puff
+    return np.maximum(height, rim_h)
+
+
+def _grid_lines(lo: float, hi: float, rim: float, extra: tuple[float, ...] = ()) -> np.ndarray:
+    """Grid coordinates over [lo, hi] with lines at the rim edges and at given positions."""
+    n = max(2, int(np.ceil((hi - lo) / GRID_SPACING)))
+    points = set(np.round(np.linspace(lo, hi, n + 1), 6))
+    for p in extra:
+        points.add(round(p, 6))
+    kept = sorted(p for p in points if lo <= p <= hi)
+    return np.array(kept)
+
+
+def segment_mesh(shape: BagShape, x_lo: float, x_hi: float) -> trimesh.Trimesh:
+    """Closed slab mesh of the bag between x_lo and x_hi, in the bag frame.
+
+    The mesh's `visual.uv` maps the whole bag's footprint onto [0, 1]^2, so that one
+    texture spans all segments of a bag.
+    """
+    hl, hw = shape.length / 2, shape.width / 2
+    fold_lines = tuple(f + d for f in shape.folds for d in (-FOLD_HALF_WIDTH, 0.0, FOLD_HALF_WIDTH))
+    xs = _grid_lines(x_lo, x_hi, shape.rim_width,
+                     (-hl + shape.rim_width, hl - shape.rim_width, *fold_lines))
+    ys = _grid_lines(-hw, hw, shape.rim_width, (-hw + shape.rim_width, hw - shape.rim_width))
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")  # (nx, ny)
+    h = half_thickness(shape, gx, gy)
+    nx, ny = gx.shape
+    top = np.stack([gx, gy, h], axis=-1).reshape(-1, 3)
+    bottom = np.stack([gx, gy, -h], axis=-1).reshape(-1, 3)
+    vertices = np.concatenate([top, bottom])
+    offset = nx * ny
+
+    def index(i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        return i * ny + j
+
+    i, j = np.meshgrid(np.arange(nx - 1), np.arange(ny - 1), indexing="ij")
+    a, b, c, d = index(i, j), index(i + 1, j), index(i + 1, j + 1), index(i, j + 1)
+    top_faces = np.concatenate([np.stack([a, b, c], -1), np.stack([a, c, d], -1)]).reshape(-1, 3)
+    bottom_faces = top_faces[:, ::-1] + offset
+    # Boundary ring, counter-clockwise seen from above.
+    ring = ([index(k, 0) for k in range(nx)] + [index(nx - 1, k) for k in range(1, ny)]
+            + [index(k, ny - 1) for k in range(nx - 2, -1, -1)]
+            + [index(0, k) for k in range(ny - 2, 0, -1)])
+    p = np.array(ring)
+    q = np.roll(p, -1)
+    side = np.concatenate([np.stack([p, p + offset, q + offset], -1),
+                           np.stack([p, q + offset, q], -1)])
+    faces = np.concatenate([top_faces, bottom_faces, side])
+    uv = np.stack([(vertices[:, 0] + hl) / shape.length, (vertices[:, 1] + hw) / shape.width], -1)
+    mesh = trimesh.Trimesh(vertices=vertices, faces=faces, process=False,
+                           visual=trimesh.visual.TextureVisuals(uv=uv))
+    return mesh
+
+
+def collision_points(shape: BagShape, x_lo: float, x_hi: float) -> np.ndarray:
+    """Points whose convex hull is the segment's collision shape.
+
+    A coarse 7 x 5 grid of the surface: PyBullet builds the hull itself, and contacts
+    between small hulls keep a settling tote near 2 ms per step (the full visual grid
+    costs twice that). The hull lies at most a few millimetres inside the visual surface.
+    """
+    gx, gy = np.meshgrid(np.linspace(x_lo, x_hi, 7),
+                         np.linspace(-shape.width / 2, shape.width / 2, 5), indexing="ij")
+    h = half_thickness(shape, gx, gy)
+    top = np.stack([gx, gy, h], axis=-1).reshape(-1, 3)
+    return np.concatenate([top, top * np.array([1.0, 1.0, -1.0])])
+
+
+def vertex_normals(mesh: trimesh.Trimesh) -> np.ndarray:
+    """Smooth per-vertex normals (trimesh's property would first re-check winding)."""
+    return trimesh.geometry.mean_vertex_normals(len(mesh.vertices), mesh.faces, mesh.face_normals)

@@ -1,0 +1,291 @@
+"""A tote of polybags: sample its contents, drop them, let them settle, check the result.
+
+Everything follows from (config, seed). A drop that throws a bag out of the tote or
+does not come to rest is resampled with the next attempt number and counted; a scene
+that fails `max_resamples` times in a row is an error, never silently kept.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from picksim.bullet import BulletSim
+from picksim.config import SceneConfig
+from picksim.polybag import (
+    BagShape,
+    collision_points,
+    sample_bag_shape,
+    segment_mesh,
+    vertex_normals,
+)
+from picksim.textures import Product, bag_texture, product_texture, sample_product
+from picksim.tote import build_tote
+
+SPAWN_CLEARANCE = 0.004  # metres between bags when they are spawned, so none starts in contact
+# Metres past the inner walls that a bag's bounding box may reach: PyBullet pads AABBs by
+# about 0.02 m and the walls are 0.01 m thick, so more than this is a bag over the rim.
+ESCAPE_TOLERANCE = 0.03
+
+
+class SceneError(RuntimeError):
+    """A scene could not be built within the allowed number of resamples."""
+
+
+@dataclass(frozen=True)
+class BagPlan:
+    """One bag before it exists: its product and its shape."""
+
+    product: int
+    shape: BagShape
+    mass: float
+
+
+@dataclass(frozen=True)
+class Pose2D:
+    """A spawn pose: centre position and yaw about z."""
+
+    x: float
+    y: float
+    z: float
+    yaw: float
+
+
+@dataclass
+class Bag:
+    """A bag in the simulation and the instance id it has in every observation."""
+
+    body: int
+    instance: int
+    plan: BagPlan
+
+
+@dataclass
+class Scene:
+    """A settled tote in a live simulation."""
+
+    sim: BulletSim
+    config: SceneConfig
+    seed: int
+    attempt: int
+    tote: int
+    bags: list[Bag]
+    products: list[Product]
+    settle_steps: int
+    resamples: Counter = field(default_factory=Counter)
+
+    @property
+    def instance_of_body(self) -> dict[int, int]:
+        return {bag.body: bag.instance for bag in self.bags}
+
+    def noise_rng(self) -> np.random.Generator:
+        """The generator of this scene's sensor noise (a stream separate from its contents)."""
+        return np.random.default_rng(np.random.SeedSequence([self.seed, self.attempt, 1]))
+
+
+def sample_contents(config: SceneConfig, rng: np.random.Generator
+                    ) -> tuple[list[Product], list[BagPlan]]:
+    """The tote's products and bags: a main SKU holding `same_sku_share` of the bags."""
+    n = int(rng.integers(config.bags_min, config.bags_max + 1))
+    n_main = int(round(config.same_sku_share * n))
+    n_others = int(rng.integers(1, 4)) if n_main < n else 0
+
+    def random_size() -> tuple[float, float, float, float]:
+        return tuple(float(rng.uniform(*r)) for r in (
+            config.bag_length_range, config.bag_width_range, config.bag_thickness_range,
+            config.bag_mass_range))
+
+    products = [sample_product(rng, random_size(), config.label_probability)
+                for _ in range(1 + n_others)]
+    assignment = [0] * n_main + [int(rng.integers(1, 1 + n_others)) for _ in range(n - n_main)]
+    plans = []
+    for index in assignment:
+        p = products[index]
+        plans.append(BagPlan(product=index, mass=p.mass,
+                             shape=sample_bag_shape(config, rng, p.length, p.width, p.thickness)))
+    order = rng.permutation(n)
+    return products, [plans[i] for i in order]
+
+
+def spawn_poses(config: SceneConfig, plans: list[BagPlan], rng: np.random.Generator
+                ) -> list[Pose2D]:
+    """Where each bag starts: packed bags in flush rows, the rest scattered above them.
+
+    With probability `packing_tightness` a bag joins the current layer's rows (laid flat,
+    aligned with the tote, neighbours close); the others fall from random poses above.
+    """
+    t = config.packing_tightness
+    half_l, half_w = config.tote_length / 2, config.tote_width / 2
+    gap = SPAWN_CLEARANCE + (1 - t) * 0.02
+    poses: list[Pose2D | None] = [None] * len(plans)
+    packed = [i for i in range(len(plans)) if rng.random() < t]
+    level, i = 0.0, 0
+    while i < len(packed):  # one layer of rows per pass
+        x_sign, y_sign = rng.choice([-1.0, 1.0], size=2)
+        y_cursor, layer_top, row = -half_w, 0.0, []
+        x_cursor, row_width = -half_l, 0.0
+        while i < len(packed):
+            s = plans[packed[i]].shape
+            if x_cursor + s.length > half_l:  # next row
+                y_cursor += row_width + gap
+                x_cursor, row_width = -half_l, 0.0
+            if y_cursor + s.width > half_w:
+                break
+            x = x_cursor + s.length / 2
+            y = y_cursor + s.width / 2
+            jitter = (1 - t) * np.radians(8)
+            poses[packed[i]] = Pose2D(x=float(x_sign * x), y=float(y_sign * y),
+                                      z=level + s.thickness / 2 + SPAWN_CLEARANCE,
+                                      yaw=float(rng.uniform(-jitter, jitter)))
+            row.append(packed[i])
+            layer_top = max(layer_top, s.thickness)
+            x_cursor += s.length + gap
+            row_width = max(row_width, s.width)
+            i += 1
+        level += layer_top + SPAWN_CLEARANCE
+    for j in range(len(plans)):
+        if poses[j] is not None:
+            continue
+        s = plans[j].shape
+        yaw = float(rng.uniform(-np.pi, np.pi))
+        ex = abs(math.cos(yaw)) * s.length / 2 + abs(math.sin(yaw)) * s.width / 2
+        ey = abs(math.sin(yaw)) * s.length / 2 + abs(math.cos(yaw)) * s.width / 2
+        x = rng.uniform(-max(half_l - ex, 0.0), max(half_l - ex, 0.0))
+        y = rng.uniform(-max(half_w - ey, 0.0), max(half_w - ey, 0.0))
+        poses[j] = Pose2D(x=float(x), y=float(y), z=level + s.thickness / 2 + SPAWN_CLEARANCE,
+                          yaw=yaw)
+        level += s.thickness + SPAWN_CLEARANCE
+    return [p for p in poses if p is not None]
+
+
+def create_bag(sim: BulletSim, config: SceneConfig, plan: BagPlan, texture: int,
+               pose: Pose2D) -> int:
+    """Build a bag as one multibody: the first segment is the base, hinges about y."""
+    c = sim.client
+    shape = plan.shape
+    bounds = shape.segment_bounds
+    centres = [(a + b) / 2 for a, b in bounds]
+    frames = [centres[0]] + [a for a, _ in bounds[1:]]  # each segment's frame origin in x
+    collisions, visuals = [], []
+    for (a, b), origin in zip(bounds, frames, strict=True):
+        mesh = segment_mesh(shape, a, b)
+        shift = np.array([origin, 0.0, 0.0])
+        vertices = np.asarray(mesh.vertices) - shift
+        collisions.append(c.createCollisionShape(
+            c.GEOM_MESH, vertices=(collision_points(shape, a, b) - shift).tolist()))
+        visuals.append(c.createVisualShape(
+            c.GEOM_MESH, vertices=vertices.tolist(), indices=mesh.faces.flatten().tolist(),
+            uvs=np.asarray(mesh.visual.uv).tolist(), normals=vertex_normals(mesh).tolist(),
+            rgbaColor=[1, 1, 1, 1]))
+    masses = [plan.mass * (b - a) / shape.length for a, b in bounds]
+    n_links = len(bounds) - 1
+    yaw = pose.yaw
+    base_pos = (pose.x + math.cos(yaw) * centres[0], pose.y + math.sin(yaw) * centres[0], pose.z)
+    body = c.createMultiBody(
+        baseMass=masses[0], baseCollisionShapeIndex=collisions[0],
+        baseVisualShapeIndex=visuals[0], basePosition=base_pos,
+        baseOrientation=c.getQuaternionFromEuler((0.0, 0.0, yaw)),
+        linkMasses=masses[1:], linkCollisionShapeIndices=collisions[1:],
+        linkVisualShapeIndices=visuals[1:],
+        linkPositions=[(frames[k] - frames[k - 1], 0.0, 0.0) for k in range(1, n_links + 1)],
+        linkOrientations=[(0, 0, 0, 1)] * n_links,
+        linkInertialFramePositions=[(centres[k] - frames[k], 0.0, 0.0)
+                                    for k in range(1, n_links + 1)],
+        linkInertialFrameOrientations=[(0, 0, 0, 1)] * n_links,
+        linkParentIndices=list(range(n_links)), linkJointTypes=[c.JOINT_REVOLUTE] * n_links,
+        linkJointAxis=[(0.0, 1.0, 0.0)] * n_links)
+    limit = math.radians(config.hinge_limit_deg)
+    for link in range(-1, n_links):
+        c.changeDynamics(body, link, lateralFriction=config.friction)
+        c.changeVisualShape(body, link, textureUniqueId=texture)
+    for joint in range(n_links):
+        c.changeDynamics(body, joint, jointLowerLimit=-limit, jointUpperLimit=limit)
+        c.setJointMotorControl2(body, joint, c.VELOCITY_CONTROL, targetVelocity=0.0,
+                                force=config.hinge_friction)
+    return body
+
+
+def _max_speeds(sim: BulletSim, bodies: list[int]) -> tuple[float, float]:
+    """Largest linear and angular speed over every link of the given bodies."""
+    c = sim.client
+    lin, ang = 0.0, 0.0
+    for body in bodies:
+        v, w = c.getBaseVelocity(body)
+        lin, ang = max(lin, float(np.linalg.norm(v))), max(ang, float(np.linalg.norm(w)))
+        n = c.getNumJoints(body)
+        if n:
+            for state in c.getLinkStates(body, list(range(n)), computeLinkVelocity=1):
+                lin = max(lin, float(np.linalg.norm(state[6])))
+                ang = max(ang, float(np.linalg.norm(state[7])))
+    return lin, ang
+
+
+def settle(sim: BulletSim, config: SceneConfig, bodies: list[int]) -> tuple[bool, int]:
+    """Step until every bag is slow; returns (settled, steps taken)."""
+    steps = 0
+    while steps < config.settle_max_steps:
+        sim.step(config.settle_check_every)
+        steps += config.settle_check_every
+        lin, ang = _max_speeds(sim, bodies)
+        if not (math.isfinite(lin) and math.isfinite(ang)):
+            return False, steps
+        if lin < config.settle_linear_speed and ang < config.settle_angular_speed:
+            return True, steps
+    return False, steps
+
+
+def escaped_bodies(sim: BulletSim, config: SceneConfig, bodies: list[int]) -> list[int]:
+    """Bags whose bounding box reaches outside the tote's inner box (or holds NaN)."""
+    c = sim.client
+    lo = np.array([-config.tote_length / 2, -config.tote_width / 2, 0.0]) - ESCAPE_TOLERANCE
+    hi = np.array([config.tote_length / 2, config.tote_width / 2, np.inf]) + ESCAPE_TOLERANCE
+    out = []
+    for body in bodies:
+        for link in range(-1, c.getNumJoints(body)):
+            a, b = (np.array(v) for v in c.getAABB(body, link))
+            if not (np.all(np.isfinite(a)) and np.all(a >= lo) and np.all(b <= hi)):
+                out.append(body)
+                break
+    return out
+
+
+def _try_build(sim: BulletSim, config: SceneConfig, rng: np.random.Generator
+               ) -> tuple[str | None, int, list[Product], list[BagPlan], list[int]]:
+    sim.reset()
+    products, plans = sample_contents(config, rng)
+    poses = spawn_poses(config, plans, rng)
+    build_tote(sim, config)
+    textures = {}
+    bodies = []
+    product_images = [product_texture(p) for p in products]
+    for plan, pose in zip(plans, poses, strict=True):
+        image = bag_texture(product_images[plan.product], plan.shape, config.rim_contrast,
+                            config.fold_contrast)
+        textures[len(bodies)] = sim.load_texture(image)
+        bodies.append(create_bag(sim, config, plan, textures[len(bodies)], pose))
+    settled, steps = settle(sim, config, bodies)
+    if escaped_bodies(sim, config, bodies):
+        return "escaped", steps, products, plans, bodies
+    if not settled:
+        return "unsettled", steps, products, plans, bodies
+    return None, steps, products, plans, bodies
+
+
+def build_scene(sim: BulletSim, config: SceneConfig, seed: int) -> Scene:
+    """Build a settled tote from (config, seed) in `sim`, resampling failed drops."""
+    resamples: Counter = Counter()
+    for attempt in range(config.max_resamples + 1):
+        rng = np.random.default_rng(np.random.SeedSequence([seed, attempt]))
+        failure, steps, products, plans, bodies = _try_build(sim, config, rng)
+        if failure is None:
+            tote = 0  # the tote is the first body created after a reset
+            bags = [Bag(body=b, instance=k + 1, plan=p)
+                    for k, (b, p) in enumerate(zip(bodies, plans, strict=True))]
+            return Scene(sim=sim, config=config, seed=seed, attempt=attempt, tote=tote,
+                         bags=bags, products=products, settle_steps=steps, resamples=resamples)
+        resamples[failure] += 1
+    raise SceneError(f"scene seed {seed} failed {config.max_resamples + 1} drops in a row "
+                     f"({dict(resamples)})")
