@@ -1,0 +1,101 @@
+"""The `picksim` command line. Bad input ends in one line on stderr and exit code 2."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import NoReturn
+
+from picksim.config import SceneConfig
+from picksim.errors import UsageError
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but its errors are one line (no usage dump), exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"picksim: error: {message}\n")
+
+
+def _load_config(path: str | None) -> SceneConfig:
+    return SceneConfig() if path is None else SceneConfig.load(path)
+
+
+def _check_writable_file(path: Path) -> None:
+    parent = path.parent if str(path.parent) else Path(".")
+    if not parent.is_dir():
+        raise UsageError(f"output folder {parent} does not exist")
+    if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise UsageError(f"cannot write {path}")
+
+
+def cmd_scene(args: argparse.Namespace) -> int:
+    from picksim.bullet import BulletSim
+    from picksim.dataset import render_scene, write_atomic
+    from picksim.figures import scene_figure
+
+    if args.seed < 0:
+        raise UsageError(f"--seed must be non-negative, got {args.seed}")
+    config = _load_config(args.config)
+    out = Path(args.out)
+    _check_writable_file(out)
+    with BulletSim(config.time_step) as sim:
+        observation, facts = render_scene(sim, config, args.seed)
+    tmp = out.with_name(f".{out.stem}.tmp.png")
+    scene_figure(observation, f"scene seed {args.seed}: {facts['bags']} bags, "
+                 f"{sum(facts['resamples'].values())} resampled drops", tmp)
+    write_atomic(out, tmp.read_bytes())
+    tmp.unlink()
+    print(f"wrote {out} ({facts['bags']} bags, settled in {facts['settle_steps']} steps)")
+    return 0
+
+
+def cmd_generate(args: argparse.Namespace) -> int:
+    from picksim.dataset import generate
+
+    config = _load_config(args.config)
+    paths = generate(Path(args.out), args.scenes, args.split, args.seed, config,
+                     workers=args.workers)
+    for split, path in paths.items():
+        print(f"{split}: {path}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="picksim", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    scene = sub.add_parser("scene", help="picture of one tote scene")
+    scene.add_argument("--seed", type=int, default=0)
+    scene.add_argument("--config", help="JSON file of SceneConfig overrides")
+    scene.add_argument("--out", default="scene.png")
+    scene.set_defaults(func=cmd_scene)
+
+    gen = sub.add_parser("generate", help="COCO-format data set of tote scenes")
+    gen.add_argument("--scenes", type=int, required=True)
+    gen.add_argument("--out", required=True)
+    gen.add_argument("--split", help="e.g. train=4198,val=463 (default 90 %% / 10 %%)")
+    gen.add_argument("--seed", type=int, default=0)
+    gen.add_argument("--workers", type=int, default=1)
+    gen.add_argument("--config", help="JSON file of SceneConfig overrides")
+    gen.set_defaults(func=cmd_generate)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except UsageError as exc:
+        print(f"picksim: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("picksim: interrupted; rerun the same command to resume", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,119 @@
+import hashlib
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import picksim.scene as scene_module
+from picksim.camera import back_project, body_of_segmentation, camera_rig
+from picksim.config import SceneConfig
+from picksim.dataset import render_scene
+from picksim.fusion import TopDownGrid
+from picksim.scene import SceneError, build_scene, escaped_bodies, sample_contents
+
+
+def digest(observation) -> str:
+    h = hashlib.sha256()
+    for array in (observation.color, observation.height, observation.instances,
+                  *(c.depth for c in observation.cameras)):
+        h.update(np.ascontiguousarray(array).tobytes())
+    return h.hexdigest()
+
+
+DIGEST_SCRIPT = """
+import hashlib, numpy as np
+from picksim.bullet import BulletSim
+from picksim.config import SceneConfig
+from picksim.dataset import render_scene
+with BulletSim(1 / 120) as sim:
+    obs, _ = render_scene(sim, SceneConfig(bags_min=6, bags_max=8), 11)
+h = hashlib.sha256()
+for a in (obs.color, obs.height, obs.instances, *(c.depth for c in obs.cameras)):
+    h.update(np.ascontiguousarray(a).tobytes())
+print(h.hexdigest())
+"""
+
+
+def test_same_seed_same_arrays_also_in_another_process(sim, small_config):
+    first, _ = render_scene(sim, small_config, 11)
+    second, _ = render_scene(sim, small_config, 11)  # same client, after other work
+    assert digest(first) == digest(second)
+    other = subprocess.run([sys.executable, "-c", DIGEST_SCRIPT], capture_output=True,
+                           text=True, check=True)
+    assert other.stdout.strip() == digest(first)
+
+
+def test_different_seed_different_scene(sim, small_config):
+    a, _ = render_scene(sim, small_config, 1)
+    b, _ = render_scene(sim, small_config, 2)
+    assert digest(a) != digest(b)
+
+
+def test_every_bag_settles_inside_the_tote(sim, small_config):
+    scene = build_scene(sim, small_config, 3)
+    assert small_config.bags_min <= len(scene.bags) <= small_config.bags_max
+    assert escaped_bodies(sim, small_config, [b.body for b in scene.bags]) == []
+    for bag in scene.bags:
+        pos, _ = sim.client.getBasePositionAndOrientation(bag.body)
+        assert abs(pos[0]) < 0.3 and abs(pos[1]) < 0.2 and 0 < pos[2] < 0.3
+
+
+def test_escaped_bag_is_detected(sim, small_config):
+    scene = build_scene(sim, small_config, 4)
+    bag = scene.bags[0].body
+    sim.client.resetBasePositionAndOrientation(bag, (0.6, 0.0, 0.1), (0, 0, 0, 1))
+    assert escaped_bodies(sim, small_config, [b.body for b in scene.bags]) == [bag]
+
+
+def test_failed_drops_are_resampled_and_counted(sim, small_config, monkeypatch):
+    real = scene_module.escaped_bodies
+    calls = []
+
+    def first_drop_escapes(*args):
+        calls.append(1)
+        return [99] if len(calls) == 1 else real(*args)
+
+    monkeypatch.setattr(scene_module, "escaped_bodies", first_drop_escapes)
+    scene = build_scene(sim, small_config, 5)
+    assert scene.attempt == 1 and scene.resamples == {"escaped": 1}
+
+
+def test_a_scene_that_never_settles_is_an_error(sim):
+    config = SceneConfig(bags_min=6, bags_max=6, settle_linear_speed=0.0, settle_max_steps=40,
+                         max_resamples=1)
+    with pytest.raises(SceneError, match="failed 2 drops"):
+        build_scene(sim, config, 0)
+
+
+def test_same_sku_share_sets_the_main_product():
+    config = SceneConfig(bags_min=10, bags_max=10, same_sku_share=0.7)
+    _, plans = sample_contents(config, np.random.default_rng(0))
+    assert sum(p.product == 0 for p in plans) == 7
+    _, plans = sample_contents(SceneConfig(bags_min=10, bags_max=10, same_sku_share=1.0),
+                               np.random.default_rng(0))
+    assert {p.product for p in plans} == {0}
+
+
+def test_ground_truth_agrees_with_the_segmentation_buffer(sim, small_config):
+    observation, _ = render_scene(sim, small_config, 6)
+    scene = build_scene(sim, small_config, 6)  # same seed: the same bodies and instances
+    instance_of_body = scene.instance_of_body
+    grid = TopDownGrid.from_config(small_config)
+    seen_in_buffers = set()
+    for camera, image in zip(camera_rig(small_config), observation.cameras, strict=True):
+        bodies = body_of_segmentation(image.segmentation)
+        points = back_project(image.depth.astype(np.float64), camera)
+        rows, cols = grid.tote_to_pixel(points[..., 0], points[..., 1])
+        on_grid = (rows >= 1) & (rows < grid.rows - 1) & (cols >= 1) & (cols < grid.cols - 1)
+        for body, instance in instance_of_body.items():
+            pixels = (bodies == body) & on_grid
+            if pixels.sum() < 50:
+                continue
+            seen_in_buffers.add(instance)
+            r, c = rows[pixels], cols[pixels]
+            top = np.abs(observation.height[r, c] - points[..., 2][pixels]) < 0.003
+            agree = observation.instances[r, c][top] == instance
+            assert agree.mean() > 0.9, (instance, agree.mean())
+    visible = set(np.unique(observation.instances)) - {0}
+    assert seen_in_buffers <= visible
