@@ -1,0 +1,26 @@
+"""What every result file records: the exact command, the commit, and the machine."""
+
+from __future__ import annotations
+
+import os
+import platform
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def commit() -> str:
+    """The checked-out commit, with '+dirty' when tracked files differ from it."""
+    def git(*args: str) -> str:
+        return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout
+    sha = git("rev-parse", "HEAD").strip() or "unknown"
+    return sha + ("+dirty" if git("status", "--porcelain", "--untracked-files=no").strip() else "")
+
+
+def provenance() -> dict[str, Any]:
+    return {"command": " ".join(["python", *sys.argv]), "commit": commit(),
+            "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor()}",
+            "python": platform.python_version()}
