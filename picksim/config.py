@@ -42,7 +42,7 @@ class SceneConfig:
     friction: float = 0.6  # plastic on plastic
 
     # Ambiguity knobs (see DESIGN, "Why the scenes must be ambiguous").
-    same_sku_share: float = 0.6  # share of a tote's bags that belong to its main product
+    same_sku_share: float = 0.6  # share of bags of the main product; each other bag is unique
     rim_contrast: float = 0.35  # 0: the rim looks like the bag; 1: a bright, clear rim
     fold_contrast: float = 0.5  # 0: folds invisible; 1: folds as bright as a rim
     fold_crease: float = 0.5  # depth of a fold's crease as a share of the bag's thickness

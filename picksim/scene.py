@@ -20,7 +20,6 @@ from picksim.polybag import (
     collision_points,
     sample_bag_shape,
     segment_mesh,
-    vertex_normals,
 )
 from picksim.textures import Product, bag_texture, product_texture, sample_product
 from picksim.tote import build_tote
@@ -88,10 +87,14 @@ class Scene:
 
 def sample_contents(config: SceneConfig, rng: np.random.Generator
                     ) -> tuple[list[Product], list[BagPlan]]:
-    """The tote's products and bags: a main SKU holding `same_sku_share` of the bags."""
+    """The tote's products and bags: a main SKU holding `same_sku_share` of the bags.
+
+    Every other bag is a product of its own, so the knob's two ends are a tote of one
+    product (1.0) and a tote of all different products (0.0).
+    """
     n = int(rng.integers(config.bags_min, config.bags_max + 1))
-    n_main = int(round(config.same_sku_share * n))
-    n_others = int(rng.integers(1, 4)) if n_main < n else 0
+    n_main = max(1, int(round(config.same_sku_share * n)))
+    n_others = n - n_main
 
     def random_size() -> tuple[float, float, float, float]:
         return tuple(float(rng.uniform(*r)) for r in (
@@ -100,7 +103,7 @@ def sample_contents(config: SceneConfig, rng: np.random.Generator
 
     products = [sample_product(rng, random_size(), config.label_probability)
                 for _ in range(1 + n_others)]
-    assignment = [0] * n_main + [int(rng.integers(1, 1 + n_others)) for _ in range(n - n_main)]
+    assignment = [0] * n_main + list(range(1, 1 + n_others))
     plans = []
     for index in assignment:
         p = products[index]
@@ -178,8 +181,8 @@ def create_bag(sim: BulletSim, config: SceneConfig, plan: BagPlan, texture: int,
             c.GEOM_MESH, vertices=(collision_points(shape, a, b) - shift).tolist()))
         visuals.append(c.createVisualShape(
             c.GEOM_MESH, vertices=vertices.tolist(), indices=mesh.faces.flatten().tolist(),
-            uvs=np.asarray(mesh.visual.uv).tolist(), normals=vertex_normals(mesh).tolist(),
-            rgbaColor=[1, 1, 1, 1]))
+            uvs=np.asarray(mesh.visual.uv).tolist(),
+            normals=np.asarray(mesh.vertex_normals).tolist(), rgbaColor=[1, 1, 1, 1]))
     masses = [plan.mass * (b - a) / shape.length for a, b in bounds]
     n_links = len(bounds) - 1
     yaw = pose.yaw

@@ -93,6 +93,9 @@ def test_same_sku_share_sets_the_main_product():
     _, plans = sample_contents(SceneConfig(bags_min=10, bags_max=10, same_sku_share=1.0),
                                np.random.default_rng(0))
     assert {p.product for p in plans} == {0}
+    _, plans = sample_contents(SceneConfig(bags_min=10, bags_max=10, same_sku_share=0.0),
+                               np.random.default_rng(0))
+    assert sorted(p.product for p in plans) == list(range(10))
 
 
 def test_ground_truth_agrees_with_the_segmentation_buffer(sim, small_config):

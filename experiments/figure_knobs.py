@@ -1,0 +1,64 @@
+"""README picture: the fused view of one seed with each ambiguity knob at low and high.
+
+    python experiments/figure_knobs.py [--seed 2] [--out docs/img/knobs.png]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from picksim.bullet import BulletSim  # noqa: E402
+from picksim.config import SceneConfig  # noqa: E402
+from picksim.dataset import render_scene  # noqa: E402
+from picksim.figures import overlay_instances  # noqa: E402
+
+# (knob, low, high): high is always the more ambiguous end.
+KNOBS = [
+    ("same_sku_share", 0.0, 1.0),
+    ("rim_contrast", 1.0, 0.0),
+    ("fold_contrast", 0.0, 1.0),
+    ("fold_crease", 0.0, 0.9),
+    ("packing_tightness", 0.0, 1.0),
+]
+EASY = dict(same_sku_share=0.0, rim_contrast=1.0, fold_contrast=0.0, fold_crease=0.0,
+            packing_tightness=0.0)
+HARD = dict(same_sku_share=1.0, rim_contrast=0.0, fold_contrast=1.0, fold_crease=0.9,
+            packing_tightness=1.0)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--seed", type=int, default=2)
+    parser.add_argument("--out", default="docs/img/knobs.png")
+    args = parser.parse_args()
+    base = SceneConfig()
+    rows = [(f"{k} = {lo}", f"{k} = {hi}", {k: lo}, {k: hi}) for k, lo, hi in KNOBS]
+    rows.append(("all knobs easy", "all knobs hard", EASY, HARD))
+    fig, axes = plt.subplots(len(rows), 3, figsize=(11, 2.45 * len(rows)),
+                             constrained_layout=True)
+    with BulletSim(base.time_step) as sim:
+        for ax_row, (lo_label, hi_label, lo, hi) in zip(axes, rows, strict=True):
+            lo_obs, _ = render_scene(sim, dataclasses.replace(base, **lo), args.seed)
+            hi_obs, _ = render_scene(sim, dataclasses.replace(base, **hi), args.seed)
+            panels = [(lo_obs.color, lo_label), (hi_obs.color, hi_label),
+                      (overlay_instances(hi_obs.color, hi_obs.instances),
+                       f"{hi_label}: ground truth")]
+            for ax, (image, label) in zip(ax_row, panels, strict=True):
+                ax.imshow(image)
+                ax.set_title(label, fontsize=9)
+                ax.set_xticks([])
+                ax.set_yticks([])
+    fig.suptitle(f"Ambiguity knobs, seed {args.seed} (fused top-down colour); "
+                 "left: low, middle: high", fontsize=10)
+    fig.savefig(args.out, dpi=75)
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
