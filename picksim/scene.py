@@ -113,54 +113,72 @@ def sample_contents(config: SceneConfig, rng: np.random.Generator
     return products, [plans[i] for i in order]
 
 
-def spawn_poses(config: SceneConfig, plans: list[BagPlan], rng: np.random.Generator
-                ) -> list[Pose2D]:
-    """Where each bag starts: packed bags in flush rows, the rest scattered above them.
+def _footprint(shape: BagShape, yaw: float) -> tuple[float, float]:
+    """Half-extents along x and y of a bag's footprint turned by `yaw`."""
+    c, s = abs(math.cos(yaw)), abs(math.sin(yaw))
+    return c * shape.length / 2 + s * shape.width / 2, s * shape.length / 2 + c * shape.width / 2
 
-    With probability `packing_tightness` a bag joins the current layer's rows (laid flat,
-    aligned with the tote, neighbours close); the others fall from random poses above.
+
+def _layout_xy(config: SceneConfig, plans: list[BagPlan], rng: np.random.Generator
+               ) -> tuple[list[tuple[float, float, float]], list[int]]:
+    """(x, y, yaw) of every bag: packed bags in flush rows, layer after layer; others random.
+
+    With probability `packing_tightness` a bag joins the rows (laid flat, aligned with the
+    tote, neighbours close); the others fall from random poses.
     """
     t = config.packing_tightness
     half_l, half_w = config.tote_length / 2, config.tote_width / 2
     gap = SPAWN_CLEARANCE + (1 - t) * 0.02
-    poses: list[Pose2D | None] = [None] * len(plans)
+    jitter = (1 - t) * np.radians(8)
+    poses: list[tuple[float, float, float] | None] = [None] * len(plans)
     packed = [i for i in range(len(plans)) if rng.random() < t]
-    level, i = 0.0, 0
-    while i < len(packed):  # one layer of rows per pass
+    i = 0
+    while i < len(packed):  # one layer of rows per pass, mirrored at random
         x_sign, y_sign = rng.choice([-1.0, 1.0], size=2)
-        y_cursor, layer_top, row = -half_w, 0.0, []
-        x_cursor, row_width = -half_l, 0.0
+        x_cursor, y_cursor, row_width = -half_l, -half_w, 0.0
         while i < len(packed):
-            s = plans[packed[i]].shape
-            if x_cursor + s.length > half_l:  # next row
-                y_cursor += row_width + gap
-                x_cursor, row_width = -half_l, 0.0
-            if y_cursor + s.width > half_w:
+            shape = plans[packed[i]].shape
+            if x_cursor + shape.length > half_l:  # next row
+                x_cursor, y_cursor, row_width = -half_l, y_cursor + row_width + gap, 0.0
+            if y_cursor + shape.width > half_w:  # next layer
                 break
-            x = x_cursor + s.length / 2
-            y = y_cursor + s.width / 2
-            jitter = (1 - t) * np.radians(8)
-            poses[packed[i]] = Pose2D(x=float(x_sign * x), y=float(y_sign * y),
-                                      z=level + s.thickness / 2 + SPAWN_CLEARANCE,
-                                      yaw=float(rng.uniform(-jitter, jitter)))
-            row.append(packed[i])
-            layer_top = max(layer_top, s.thickness)
-            x_cursor += s.length + gap
-            row_width = max(row_width, s.width)
+            poses[packed[i]] = (float(x_sign * (x_cursor + shape.length / 2)),
+                                float(y_sign * (y_cursor + shape.width / 2)),
+                                float(rng.uniform(-jitter, jitter)))
+            x_cursor += shape.length + gap
+            row_width = max(row_width, shape.width)
             i += 1
-        level += layer_top + SPAWN_CLEARANCE
-    for j in range(len(plans)):
-        if poses[j] is not None:
-            continue
-        s = plans[j].shape
-        yaw = float(rng.uniform(-np.pi, np.pi))
-        ex = abs(math.cos(yaw)) * s.length / 2 + abs(math.sin(yaw)) * s.width / 2
-        ey = abs(math.sin(yaw)) * s.length / 2 + abs(math.cos(yaw)) * s.width / 2
-        x = rng.uniform(-max(half_l - ex, 0.0), max(half_l - ex, 0.0))
-        y = rng.uniform(-max(half_w - ey, 0.0), max(half_w - ey, 0.0))
-        poses[j] = Pose2D(x=float(x), y=float(y), z=level + s.thickness / 2 + SPAWN_CLEARANCE,
-                          yaw=yaw)
-        level += s.thickness + SPAWN_CLEARANCE
+    for j, pose in enumerate(poses):
+        if pose is None:
+            yaw = float(rng.uniform(-np.pi, np.pi))
+            ex, ey = _footprint(plans[j].shape, yaw)
+            poses[j] = (float(rng.uniform(-max(half_l - ex, 0.0), max(half_l - ex, 0.0))),
+                        float(rng.uniform(-max(half_w - ey, 0.0), max(half_w - ey, 0.0))), yaw)
+    order = packed + [j for j in range(len(plans)) if j not in set(packed)]
+    return [poses[j] for j in order], order
+
+
+def spawn_poses(config: SceneConfig, plans: list[BagPlan], rng: np.random.Generator
+                ) -> list[Pose2D]:
+    """Where each bag starts: its layout pose, just above every earlier bag below it.
+
+    Bags are stacked in layout order; each starts `SPAWN_CLEARANCE` above the highest
+    earlier bag whose footprint box overlaps its own, so nothing starts in contact and
+    nothing falls further than it must (short drops settle in fewer steps).
+    """
+    layout, order = _layout_xy(config, plans, rng)
+    placed: list[tuple[float, float, float, float, float]] = []  # x0, x1, y0, y1, top
+    poses: list[Pose2D | None] = [None] * len(plans)
+    for j, (x, y, yaw) in zip(order, layout, strict=True):
+        shape = plans[j].shape
+        ex, ey = _footprint(shape, yaw)
+        box = (x - ex, x + ex, y - ey, y + ey)
+        below = [p[4] for p in placed
+                 if p[0] < box[1] and box[0] < p[1] and p[2] < box[3] and box[2] < p[3]]
+        bottom = max(below, default=0.0) + SPAWN_CLEARANCE
+        height = shape.thickness + 2 * config.wrinkle_amplitude
+        placed.append((*box, bottom + height))
+        poses[j] = Pose2D(x=x, y=y, z=bottom + height / 2, yaw=yaw)
     return [p for p in poses if p is not None]
 
 
