@@ -16,7 +16,10 @@ import trimesh
 from picksim.config import SceneConfig
 
 GRID_SPACING = 0.015  # metres between interior grid lines: 1.5 cm keeps a bag near 1.7k triangles
-EDGE_ROUNDING = 0.05  # metres over which the pillow rises from rim to full thickness
+# The pillow rises from rim to full thickness over EDGE_ROUNDING_PER_THICKNESS times the
+# bag's thickness: a folded garment's edge is rounded with about its own half-thickness.
+# (A fixed 5 cm ramp left little flat top: few cups of the 3 x 3 grid could seal.)
+EDGE_ROUNDING_PER_THICKNESS = 1.0
 FOLD_HALF_WIDTH = 0.008  # metres: half-width of a fold's crease and of its drawn line
 
 
@@ -73,7 +76,7 @@ def half_thickness(shape: BagShape, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     puff = np.ones(np.broadcast(x, y).shape)
     for coord, extent in ((x, shape.length), (y, shape.width)):
         inside = extent / 2 - np.abs(coord) - shape.rim_width
-        ramp = min(EDGE_ROUNDING, extent / 2 - shape.rim_width)
+        ramp = min(EDGE_ROUNDING_PER_THICKNESS * shape.thickness, extent / 2 - shape.rim_width)
         s = np.clip(inside / ramp, 0.0, 1.0)
         puff = puff * np.sqrt(1.0 - (1.0 - s) ** 2)  # a quarter circle: rounded pillow edge
     crease = np.ones_like(puff)
@@ -84,14 +87,12 @@ def half_thickness(shape: BagShape, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.maximum(height, rim_h)
 
 
-def _grid_lines(lo: float, hi: float, rim: float, extra: tuple[float, ...] = ()) -> np.ndarray:
+def _grid_lines(lo: float, hi: float, extra: tuple[float, ...] = ()) -> np.ndarray:
     """Grid coordinates over [lo, hi] with lines at the rim edges and at given positions."""
     n = max(2, int(np.ceil((hi - lo) / GRID_SPACING)))
-    points = set(np.round(np.linspace(lo, hi, n + 1), 6))
-    for p in extra:
-        points.add(round(p, 6))
-    kept = sorted(p for p in points if lo <= p <= hi)
-    return np.array(kept)
+    inner = np.concatenate([np.linspace(lo, hi, n + 1)[1:-1], np.asarray(extra, dtype=float)])
+    inner = np.unique(np.round(inner[(inner > lo + 1e-6) & (inner < hi - 1e-6)], 6))
+    return np.concatenate([[lo], inner, [hi]])  # the ends exactly: segments must abut
 
 
 def segment_mesh(shape: BagShape, x_lo: float, x_hi: float) -> trimesh.Trimesh:
@@ -102,9 +103,9 @@ def segment_mesh(shape: BagShape, x_lo: float, x_hi: float) -> trimesh.Trimesh:
     """
     hl, hw = shape.length / 2, shape.width / 2
     fold_lines = tuple(f + d for f in shape.folds for d in (-FOLD_HALF_WIDTH, 0.0, FOLD_HALF_WIDTH))
-    xs = _grid_lines(x_lo, x_hi, shape.rim_width,
+    xs = _grid_lines(x_lo, x_hi,
                      (-hl + shape.rim_width, hl - shape.rim_width, *fold_lines))
-    ys = _grid_lines(-hw, hw, shape.rim_width, (-hw + shape.rim_width, hw - shape.rim_width))
+    ys = _grid_lines(-hw, hw, (-hw + shape.rim_width, hw - shape.rim_width))
     gx, gy = np.meshgrid(xs, ys, indexing="ij")  # (nx, ny)
     h = half_thickness(shape, gx, gy)
     nx, ny = gx.shape
@@ -140,15 +141,12 @@ def segment_mesh(shape: BagShape, x_lo: float, x_hi: float) -> trimesh.Trimesh:
                            visual=trimesh.visual.TextureVisuals(uv=uv))
 
 
-def collision_points(shape: BagShape, x_lo: float, x_hi: float) -> np.ndarray:
-    """Points whose convex hull is the segment's collision shape.
+def collision_points(mesh: trimesh.Trimesh) -> np.ndarray:
+    """Points whose convex hull is the segment's collision shape: the visual mesh's vertices.
 
-    A coarse 7 x 5 grid of the surface: PyBullet builds the hull itself, and contacts
-    between small hulls keep a settling tote near 2 ms per step (the full visual grid
-    costs twice that). The hull lies at most a few millimetres inside the visual surface.
+    Suction rays hit collision shapes, so the hull must follow the pillow's rounded edge;
+    a coarse 7 x 5 grid lay up to a centimetre inside it there, and rays meant for a bag's
+    edge hit the bag below. PyBullet builds the hull itself. What the hull cannot follow
+    are the concave parts: wrinkles and the creases of unsegmented bags are bridged.
     """
-    gx, gy = np.meshgrid(np.linspace(x_lo, x_hi, 7),
-                         np.linspace(-shape.width / 2, shape.width / 2, 5), indexing="ij")
-    h = half_thickness(shape, gx, gy)
-    top = np.stack([gx, gy, h], axis=-1).reshape(-1, 3)
-    return np.concatenate([top, top * np.array([1.0, 1.0, -1.0])])
+    return np.asarray(mesh.vertices)

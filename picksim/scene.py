@@ -80,6 +80,11 @@ class Scene:
     def instance_of_body(self) -> dict[int, int]:
         return {bag.body: bag.instance for bag in self.bags}
 
+    def remove(self, bag: Bag) -> None:
+        """Take a bag out of the tote (and out of the simulation): it was picked."""
+        self.sim.client.removeBody(bag.body)
+        self.bags.remove(bag)
+
     def noise_rng(self) -> np.random.Generator:
         """The generator of this scene's sensor noise (a stream separate from its contents)."""
         return np.random.default_rng(np.random.SeedSequence([self.seed, self.attempt, 1]))
@@ -196,7 +201,7 @@ def create_bag(sim: BulletSim, config: SceneConfig, plan: BagPlan, texture: int,
         shift = np.array([origin, 0.0, 0.0])
         vertices = np.asarray(mesh.vertices) - shift
         collisions.append(c.createCollisionShape(
-            c.GEOM_MESH, vertices=(collision_points(shape, a, b) - shift).tolist()))
+            c.GEOM_MESH, vertices=(collision_points(mesh) - shift).tolist()))
         visuals.append(c.createVisualShape(
             c.GEOM_MESH, vertices=vertices.tolist(), indices=mesh.faces.flatten().tolist(),
             uvs=np.asarray(mesh.visual.uv).tolist(),
@@ -244,10 +249,13 @@ def _max_speeds(sim: BulletSim, bodies: list[int]) -> tuple[float, float]:
     return lin, ang
 
 
-def settle(sim: BulletSim, config: SceneConfig, bodies: list[int]) -> tuple[bool, int]:
-    """Step until every bag is slow; returns (settled, steps taken)."""
+def settle(sim: BulletSim, config: SceneConfig, bodies: list[int],
+           max_steps: int | None = None) -> tuple[bool, int]:
+    """Step until every bag is slow (at most `max_steps`, default the config's cap);
+    returns (settled, steps taken)."""
     steps = 0
-    while steps < config.settle_max_steps:
+    cap = config.settle_max_steps if max_steps is None else max_steps
+    while steps < cap:
         sim.step(config.settle_check_every)
         steps += config.settle_check_every
         lin, ang = _max_speeds(sim, bodies)
@@ -310,3 +318,22 @@ def build_scene(sim: BulletSim, config: SceneConfig, seed: int) -> Scene:
         resamples[failure] += 1
     raise SceneError(f"scene seed {seed} failed {config.max_resamples + 1} drops in a row "
                      f"({dict(resamples)})")
+
+
+def scripted_scene(sim: BulletSim, config: SceneConfig,
+                   bags: list[tuple[BagShape, float, Pose2D]]) -> Scene:
+    """A tote with bags placed by hand (shape, mass, pose), settled: for tests and demos."""
+    sim.reset()
+    tote = build_tote(sim, config)
+    product = sample_product(np.random.default_rng(0), (0.3, 0.2, 0.03, 0.3), 0.0)
+    image = product_texture(product)
+    placed = []
+    for k, (shape, mass, pose) in enumerate(bags):
+        plan = BagPlan(product=0, shape=shape, mass=mass)
+        texture = sim.load_texture(bag_texture(image, shape, config.rim_contrast,
+                                               config.fold_contrast))
+        placed.append(Bag(body=create_bag(sim, config, plan, texture, pose), instance=k + 1,
+                          plan=plan))
+    _, steps = settle(sim, config, [b.body for b in placed])
+    return Scene(sim=sim, config=config, seed=0, attempt=0, tote=tote, bags=placed,
+                 products=[product], settle_steps=steps)

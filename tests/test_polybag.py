@@ -54,6 +54,7 @@ def test_segment_meshes_are_closed_and_cover_the_bag(seed):
         volume += mesh.volume
         uv = np.asarray(mesh.visual.uv)
         assert uv.min() >= 0 and uv.max() <= 1
-        hull = collision_points(bag, lo, hi)
-        assert hull[:, 0].min() == pytest.approx(lo) and hull[:, 0].max() == pytest.approx(hi)
+        hull = collision_points(mesh)
+        assert hull[:, 0].min() == pytest.approx(lo, abs=1e-5)
+        assert hull[:, 0].max() == pytest.approx(hi, abs=1e-5)
     assert 0.5 * 0.32 * 0.22 * 0.03 < volume < 0.32 * 0.22 * 0.03

@@ -1,0 +1,197 @@
+"""Execute one suction grasp: descend, seal test per cup, lift, count what came up.
+
+The arm is kinematic (IK and collision checks at the grasp and along the descent); the
+bags are physical. Each sealed cup holds its bag with a force-limited point constraint at
+the cup's contact point, and the constraints are raised 0.3 m; a bag is lifted when every
+part of it rose at least 0.10 m. Lifted bags are carried out (removed from the scene),
+the rest settle again.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+
+from picksim.planner import Grasp
+from picksim.robot import BELLOWS_COMPLIANCE, CUP_RADIUS, Arm, cup_offsets
+from picksim.scene import Scene, settle
+from picksim.seal import SealLimits, cup_ray_pattern, seal_test
+
+RAY_TOP = 1.0  # metres: rays start above anything in the tote
+RAY_BOTTOM = -0.05
+
+
+@dataclass(frozen=True)
+class PickConfig:
+    lift_height: float = 0.30
+    lift_speed: float = 0.5  # m/s
+    lifted_rise: float = 0.10  # DESIGN: lifted if it rose at least this much
+    # Per sealed cup: a 12 mm cup at about 55 kPa of vacuum holds pi r^2 dP = 25 N.
+    cup_force: float = 25.0
+    # Metres a bagged garment gives under the pressing tool, beyond the bellows' 8 mm: the
+    # bags here are rigid, real ones are soft. Calibrated on oracle runs of 8 default
+    # episodes: with 0, the top-most bags of a heap lie tilted (median 25 deg) and the oracle
+    # sealed 2.4 cups per lift; with 0.010 it sealed 4.85 (the paper's cell: 4.76-4.91).
+    item_compression: float = 0.010
+    hold_steps: int = 12  # steps at the top before counting, so loose passengers can drop
+    resettle_steps: int = 360  # cap on letting the tote settle after a pick
+    descent_checks: tuple[float, ...] = (0.0, 0.08, 0.2)  # metres above the grasp: arm checks
+    seal: SealLimits = field(default_factory=SealLimits)
+
+
+@dataclass(frozen=True)
+class CupResult:
+    cup: int
+    open: bool
+    sealed: bool
+    instance: int  # bag instance under the rim (0: tote or nothing)
+    reason: str
+
+
+@dataclass(frozen=True)
+class PickOutcome:
+    """What one grasp attempt did."""
+
+    outcome: str  # "single", "double" or "miss"
+    lifted: tuple[int, ...]  # instance ids of the bags that came out
+    sealed_cups: int
+    cups: tuple[CupResult, ...]
+    failure: str | None  # why a miss missed: unreachable, arm_collision, no_seal, dropped
+    tool_height: float  # metres: tool0 at the bottom of the descent
+    timings: dict[str, float]
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+def classify(lifted: int) -> str:
+    return "miss" if lifted == 0 else "single" if lifted == 1 else "double"
+
+
+def _cast_cups(scene: Scene, grasp: Grasp) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hit points (9, 16 + 9, 3), bodies and links (9, 25) of every cup's rays, top-down."""
+    rim, interior = cup_ray_pattern(CUP_RADIUS)
+    pattern = np.concatenate([rim, interior])
+    centres = np.array([grasp.x, grasp.y]) + cup_offsets(grasp.yaw)
+    xy = (centres[:, None, :] + pattern[None]).reshape(-1, 2)
+    starts = np.column_stack([xy, np.full(len(xy), RAY_TOP)])
+    ends = np.column_stack([xy, np.full(len(xy), RAY_BOTTOM)])
+    hits = scene.sim.client.rayTestBatch(starts.tolist(), ends.tolist())
+    points = np.array([h[3] if h[0] >= 0 else (*p, -np.inf) for h, p in zip(hits, xy, strict=True)])
+    bodies = np.array([h[0] for h in hits])
+    links = np.array([h[1] for h in hits])
+    shape = (9, len(pattern))
+    return points.reshape(*shape, 3), bodies.reshape(shape), links.reshape(shape)
+
+
+def _com_frame(scene: Scene, body: int, link: int) -> tuple[np.ndarray, np.ndarray]:
+    c = scene.sim.client
+    if link < 0:
+        pos, orn = c.getBasePositionAndOrientation(body)
+    else:
+        pos, orn = c.getLinkState(body, link)[:2]
+    return np.array(pos), np.array(orn)
+
+
+def _part_heights(scene: Scene, body: int) -> np.ndarray:
+    c = scene.sim.client
+    heights = [c.getBasePositionAndOrientation(body)[0][2]]
+    heights += [s[0][2] for s in c.getLinkStates(body, list(range(c.getNumJoints(body))))]
+    return np.array(heights)
+
+
+def execute(scene: Scene, arm: Arm, grasp: Grasp, config: PickConfig = PickConfig()
+            ) -> PickOutcome:
+    """Run one grasp attempt on the scene; picked bags leave it."""
+    c = scene.sim.client
+    timings: dict[str, float] = {}
+    start = time.perf_counter()
+    instance_of = scene.instance_of_body
+    points, bodies, links = _cast_cups(scene, grasp)
+    n_rim = len(cup_ray_pattern(CUP_RADIUS)[0])
+    open_cups = np.array(grasp.cups, dtype=bool)
+    tops = np.where(np.isfinite(points[..., 2]), points[..., 2], -np.inf).max(axis=1)
+    if not open_cups.any() or not np.isfinite(tops[open_cups]).any():
+        return _miss(grasp, "no_surface", 0.0, timings, start)
+    lip = float(tops[open_cups].max() - BELLOWS_COMPLIANCE - config.item_compression)
+    results = []
+    for k in range(9):
+        if not open_cups[k]:
+            results.append(CupResult(k, False, False, 0, "closed"))
+            continue
+        seal = seal_test(points[k, :n_rim], bodies[k, :n_rim], points[k, n_rim:], lip,
+                         config.seal)
+        on_bag = seal.body in instance_of
+        sealed = seal.sealed and on_bag
+        reason = seal.reason if (on_bag or not seal.sealed) else "on_tote"
+        results.append(CupResult(k, True, sealed, instance_of.get(seal.body, 0), reason))
+    timings["seal"] = time.perf_counter() - start
+
+    t = time.perf_counter()
+    for dz in config.descent_checks:
+        if arm.solve_top_down((grasp.x, grasp.y, lip + dz), grasp.yaw) is None:
+            return _miss(grasp, "unreachable", lip, timings, start, results)
+        if arm.touches(scene.tote):
+            return _miss(grasp, "arm_collision", lip, timings, start, results)
+    timings["ik"] = time.perf_counter() - t
+    sealed = [r for r in results if r.sealed]
+    if not sealed:
+        return _miss(grasp, "no_seal", lip, timings, start, results)
+
+    t = time.perf_counter()
+    centres = np.array([grasp.x, grasp.y]) + cup_offsets(grasp.yaw)
+    constraints = []
+    for r in sealed:
+        rim = points[r.cup, :n_rim]
+        contact = np.array([*centres[r.cup], rim[:, 2].mean()])
+        body = int(bodies[r.cup, 0])
+        link = int(np.bincount(links[r.cup, :n_rim] + 1).argmax()) - 1  # the rim's main link
+        pos, orn = _com_frame(scene, body, link)
+        inv_pos, inv_orn = c.invertTransform(pos.tolist(), orn.tolist())
+        local, _ = c.multiplyTransforms(inv_pos, inv_orn, contact.tolist(), (0, 0, 0, 1))
+        cid = c.createConstraint(body, link, -1, -1, c.JOINT_POINT2POINT, (0, 0, 0), local,
+                                 contact.tolist())
+        c.changeConstraint(cid, maxForce=config.cup_force)
+        constraints.append((cid, contact))
+    before = {bag.body: _part_heights(scene, bag.body) for bag in scene.bags}
+    steps = max(1, round(config.lift_height / config.lift_speed / scene.sim.time_step))
+    for step in range(1, steps + 1):
+        rise = config.lift_height * step / steps
+        for cid, contact in constraints:
+            c.changeConstraint(cid, (contact + (0.0, 0.0, rise)).tolist(),
+                               maxForce=config.cup_force)
+        scene.sim.step()
+    scene.sim.step(config.hold_steps)
+    lifted_bags = [bag for bag in scene.bags
+                   if (_part_heights(scene, bag.body) - before[bag.body]).min()
+                   >= config.lifted_rise]
+    arm.solve_top_down((grasp.x, grasp.y, lip + config.lift_height), grasp.yaw)
+    for cid, _ in constraints:
+        c.removeConstraint(cid)
+    timings["lift"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    lifted = tuple(sorted(bag.instance for bag in lifted_bags))
+    for bag in lifted_bags:
+        scene.remove(bag)
+    settle(scene.sim, scene.config, [b.body for b in scene.bags], config.resettle_steps)
+    timings["settle"] = time.perf_counter() - t
+    timings["total"] = time.perf_counter() - start
+    return PickOutcome(outcome=classify(len(lifted)), lifted=lifted, sealed_cups=len(sealed),
+                       cups=tuple(results), failure=None if lifted else "dropped",
+                       tool_height=lip, timings=timings)
+
+
+def _miss(grasp: Grasp, reason: str, lip: float, timings: dict[str, float], start: float,
+          results: list[CupResult] | None = None) -> PickOutcome:
+    timings["total"] = time.perf_counter() - start
+    if results:  # the test's verdicts stand, but nothing touched a bag
+        cups = tuple(CupResult(r.cup, r.open, False, r.instance, r.reason) for r in results)
+    else:
+        cups = tuple(CupResult(k, bool(o), False, 0, reason) for k, o in enumerate(grasp.cups))
+    return PickOutcome(outcome="miss", lifted=(), sealed_cups=0, cups=cups, failure=reason,
+                       tool_height=lip if math.isfinite(lip) else 0.0, timings=timings)

@@ -1,0 +1,167 @@
+"""Grasp planning on predicted masks: where to put the 3 x 3 cup grid and which cups to open.
+
+For each mask, the cup-centre map (pixels where a whole cup disc fits inside the mask)
+is correlated with the footprint's nine cup offsets at every candidate yaw; the best
+placement opens as many cups as possible. Among masks, the top-most item wins, then the
+one with the most cups (DESIGN, "Planner"). Everything is vectorised numpy and
+deterministic: ties go to the smaller yaw index, then the first pixel in raster order.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from picksim.fusion import TopDownGrid
+from picksim.observation import Observation
+from picksim.robot import CUP_PITCH, CUP_RADIUS, TOOL_HALF_WIDTH, cup_offsets
+from segmentation.prediction import Prediction
+
+MARGIN_WEIGHT = 1e-4  # the distance-to-edge tie-break never outweighs one more cup
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    yaws: int = 12  # candidate yaws over [0, 90) deg: the footprint repeats every 90 deg
+    erode_px: int = 0  # shrink every mask first: the naive baseline the paper argues against
+    min_cups: int = 1
+    height_tolerance: float = 0.03  # metres: masks this close to the highest count as top-most
+    wall_clearance: float = 0.005  # metres between the cup plate and the tote's inner walls
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """A top-down suction grasp in the tote frame."""
+
+    x: float
+    y: float
+    yaw: float
+    cups: tuple[bool, ...]  # the 9 valves, cup k = 3 i + j (see robot.cup_offsets)
+    mask: int = -1  # index of the predicted mask it was planned on
+    height: float = 0.0  # median observed height of that mask (metres)
+
+    @property
+    def open_cups(self) -> int:
+        return sum(self.cups)
+
+
+def disc(radius_px: float) -> np.ndarray:
+    """Boolean disc of pixel centres within radius_px of the centre pixel."""
+    r = int(math.floor(radius_px))
+    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
+    return xx * xx + yy * yy <= radius_px * radius_px
+
+
+def pixel_offsets(yaw: float, pixel_size: float) -> np.ndarray:
+    """(9, 2) integer (row, col) offsets of the cup centres from the footprint centre."""
+    xy = cup_offsets(yaw) / pixel_size
+    return np.rint(np.stack([-xy[:, 1], xy[:, 0]], axis=1)).astype(int)  # rows run along -y
+
+
+def shifted(image: np.ndarray, dr: int, dc: int) -> np.ndarray:
+    """out[r, c] = image[r + dr, c + dc], zero outside."""
+    out = np.zeros_like(image)
+    h, w = image.shape
+    rs, re = max(0, -dr), min(h, h - dr)
+    cs, ce = max(0, -dc), min(w, w - dc)
+    if rs < re and cs < ce:
+        out[rs:re, cs:ce] = image[rs + dr:re + dr, cs + dc:ce + dc]
+    return out
+
+
+def best_placement(mask: np.ndarray, grid: TopDownGrid, config: PlannerConfig
+                   ) -> tuple[int, int, int, float, np.ndarray] | None:
+    """(cups, row, col, yaw, open) of the best footprint on one mask, or None if none fits.
+
+    Works on the mask's bounding box grown by the footprint's reach (same answer, a
+    fraction of the pixels).
+    """
+    rows, cols = np.nonzero(mask)
+    if rows.size == 0:
+        return None
+    centre_rows, centre_cols = np.mgrid[0:mask.shape[0], 0:mask.shape[1]]
+    cx, cy = grid.pixel_to_tote(centre_rows, centre_cols)
+    reach = int(math.ceil(math.sqrt(2) * CUP_PITCH / grid.pixel_size)) + 2
+    r0, c0 = max(rows.min() - reach, 0), max(cols.min() - reach, 0)
+    window = (slice(r0, rows.max() + reach + 1), slice(c0, cols.max() + reach + 1))
+    found = _best_in(mask[window], cx[window], cy[window], grid, config)
+    if found is None:
+        return None
+    cups, row, col, yaw, open_cups = found
+    return cups, row + r0, col + c0, yaw, open_cups
+
+
+def plate_inside(cx: np.ndarray, cy: np.ndarray, yaw: float, grid: TopDownGrid,
+                 clearance: float) -> np.ndarray:
+    """Where a tool centred at (cx, cy) and turned by yaw keeps its plate off the walls."""
+    reach = TOOL_HALF_WIDTH * (abs(math.cos(yaw)) + abs(math.sin(yaw))) + clearance
+    half_x = grid.cols * grid.pixel_size / 2
+    half_y = grid.rows * grid.pixel_size / 2
+    x_mid = grid.x_min + half_x
+    y_mid = grid.y_max - half_y
+    return (np.abs(cx - x_mid) <= half_x - reach) & (np.abs(cy - y_mid) <= half_y - reach)
+
+
+def _best_in(mask: np.ndarray, cx: np.ndarray, cy: np.ndarray, grid: TopDownGrid,
+             config: PlannerConfig) -> tuple[int, int, int, float, np.ndarray] | None:
+    allowed = ndimage.binary_erosion(mask, structure=disc(CUP_RADIUS / grid.pixel_size),
+                                     border_value=0)
+    if not allowed.any():
+        return None
+    depth = np.minimum(ndimage.distance_transform_edt(mask), 50.0)
+    fit, margin = allowed.astype(np.float64), np.where(allowed, depth, 0.0)
+    best = None
+    for k in range(config.yaws):
+        yaw = k * (math.pi / 2) / config.yaws
+        offsets = pixel_offsets(yaw, grid.pixel_size)
+        count = sum(shifted(fit, dr, dc) for dr, dc in offsets)
+        score = count + MARGIN_WEIGHT * sum(shifted(margin, dr, dc) for dr, dc in offsets)
+        score = np.where(plate_inside(cx, cy, yaw, grid, config.wall_clearance), score, -1.0)
+        flat = int(np.argmax(score))
+        if best is None or score.flat[flat] > best[0]:
+            best = (float(score.flat[flat]), flat, yaw, offsets)
+    if best[0] < 1.0:  # no placement opens a cup with the plate off the walls
+        return None
+    _, flat, yaw, offsets = best
+    row, col = divmod(flat, mask.shape[1])
+    cups = np.array([shifted(allowed, dr, dc)[row, col] for dr, dc in offsets], dtype=bool)
+    return int(cups.sum()), row, col, yaw, cups
+
+
+class GraspPlanner:
+    """Picks one grasp per observation from a segmenter's prediction."""
+
+    def __init__(self, config: PlannerConfig = PlannerConfig()) -> None:
+        self.config = config
+
+    def plan(self, observation: Observation, prediction: Prediction,
+             avoid: tuple[tuple[float, float], ...] = ()) -> Grasp | None:
+        """The grasp to try next; masks holding a point of `avoid` (tote-frame centres of
+        grasps that just failed on this unchanged tote) are skipped."""
+        grid, cfg = observation.grid, self.config
+        avoid_px = [grid.tote_to_pixel(np.array(x), np.array(y)) for x, y in avoid]
+        candidates = []
+        for index, mask in enumerate(prediction.masks):
+            if any(0 <= r < grid.rows and 0 <= c < grid.cols and mask[r, c] for r, c in avoid_px):
+                continue
+            if cfg.erode_px > 0:
+                mask = ndimage.binary_erosion(mask, structure=disc(cfg.erode_px), border_value=0)
+            if not mask.any():
+                continue
+            placement = best_placement(mask, grid, cfg)
+            if placement is None or placement[0] < cfg.min_cups:
+                continue
+            height = float(np.median(observation.height[mask]))
+            candidates.append((index, height, placement))
+        if not candidates:
+            return None
+        top = max(h for _, h, _ in candidates)
+        eligible = [c for c in candidates if c[1] >= top - cfg.height_tolerance]
+        index, height, (_, row, col, yaw, cups) = max(
+            eligible, key=lambda c: (c[2][0], c[1], -c[0]))
+        x, y = grid.pixel_to_tote(np.array(row), np.array(col))
+        return Grasp(x=float(x), y=float(y), yaw=yaw, cups=tuple(bool(c) for c in cups),
+                     mask=index, height=height)

@@ -1,0 +1,92 @@
+import math
+
+import numpy as np
+import pytest
+
+from picksim.config import SceneConfig
+from picksim.picking import PickConfig, classify, execute
+from picksim.planner import Grasp
+from picksim.polybag import BagShape
+from picksim.robot import Arm, cup_offsets
+from picksim.scene import Pose2D, scripted_scene
+
+CONFIG = SceneConfig()
+ALL = (True,) * 9
+
+
+def flat_bag(length: float, width: float, thickness: float = 0.03) -> BagShape:
+    return BagShape(length=length, width=width, thickness=thickness, rim_width=0.012,
+                    rim_thickness=0.002, folds=(), crease=0.0, segments=1, wrinkles=())
+
+
+def on_floor(x: float, y: float, shape: BagShape) -> Pose2D:
+    return Pose2D(x=x, y=y, z=shape.thickness / 2 + 0.003, yaw=0.0)
+
+
+def test_cup_offsets_turn_with_the_tool():
+    np.testing.assert_allclose(cup_offsets(0.0)[0], [-0.04, -0.04])
+    np.testing.assert_allclose(cup_offsets(math.pi / 2)[0], [0.04, -0.04], atol=1e-12)
+
+
+def test_classify():
+    assert [classify(n) for n in (0, 1, 2, 3)] == ["miss", "single", "double", "double"]
+
+
+def test_reachability_over_the_interior(sim):
+    """10 x 10 cup-centre grid, three heights, four yaws: IK within 2 mm everywhere."""
+    arm = Arm(sim)
+    worst = 0.0
+    for x in np.linspace(-0.23, 0.23, 10):
+        for y in np.linspace(-0.13, 0.13, 10):
+            for z in (0.03, 0.15, 0.30):
+                for yaw in (0.0, math.pi / 4, math.pi / 2, -math.pi / 3):
+                    assert arm.solve_top_down((x, y, z), yaw) is not None, (x, y, z, yaw)
+                    position, rotation = arm.tool_pose()
+                    worst = max(worst, float(np.linalg.norm(position - (x, y, z))))
+                    np.testing.assert_allclose(rotation[:, 2], [0, 0, -1], atol=0.02)
+    assert worst <= 0.002
+
+
+def test_one_large_bag_nine_cups_single_pick(sim):
+    bag = flat_bag(0.30, 0.24)
+    scene = scripted_scene(sim, CONFIG, [(bag, 0.5, on_floor(0.0, 0.0, bag))])
+    outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL))
+    assert outcome.outcome == "single" and outcome.lifted == (1,)
+    assert outcome.sealed_cups == 9 and outcome.failure is None
+    assert scene.bags == []  # carried out of the tote
+
+
+def test_grasp_across_two_flush_bags_is_a_double_pick(sim):
+    bag = flat_bag(0.25, 0.20)
+    scene = scripted_scene(sim, CONFIG, [(bag, 0.3, on_floor(-0.126, 0.0, bag)),
+                                         (bag, 0.3, on_floor(0.126, 0.0, bag))])
+    outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL))
+    assert outcome.outcome == "double" and outcome.lifted == (1, 2)
+    straddling = [c for c in outcome.cups if c.cup in (3, 4, 5)]  # i = 1: the middle column
+    assert all(c.reason == "two_bodies" for c in straddling)
+
+
+def test_grasp_on_the_tote_floor_is_a_miss(sim):
+    bag = flat_bag(0.20, 0.15)
+    scene = scripted_scene(sim, CONFIG, [(bag, 0.3, on_floor(-0.18, 0.0, bag))])
+    outcome = execute(scene, Arm(sim), Grasp(x=0.15, y=0.0, yaw=0.0, cups=ALL))
+    assert outcome.outcome == "miss" and outcome.failure == "no_seal"
+    assert {c.reason for c in outcome.cups} == {"on_tote"}
+    assert len(scene.bags) == 1
+
+
+@pytest.mark.parametrize("force, expected", [(25.0, "single"), (0.5, "miss")])
+def test_the_cup_force_limit_decides_whether_a_heavy_bag_comes_up(sim, force, expected):
+    bag = flat_bag(0.30, 0.24)
+    scene = scripted_scene(sim, CONFIG, [(bag, 0.8, on_floor(0.0, 0.0, bag))])
+    one_cup = tuple(k == 4 for k in range(9))
+    outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=one_cup),
+                      PickConfig(cup_force=force))
+    assert outcome.outcome == expected and outcome.sealed_cups == 1
+
+
+def test_tool_over_the_wall_is_an_arm_collision(sim):
+    bag = flat_bag(0.20, 0.15)
+    scene = scripted_scene(sim, CONFIG, [(bag, 0.3, on_floor(-0.18, 0.0, bag))])
+    outcome = execute(scene, Arm(sim), Grasp(x=0.27, y=0.0, yaw=0.0, cups=ALL))
+    assert outcome.outcome == "miss" and outcome.failure == "arm_collision"

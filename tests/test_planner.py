@@ -1,0 +1,89 @@
+import math
+
+import numpy as np
+
+from picksim.config import SceneConfig
+from picksim.fusion import TopDownGrid
+from picksim.observation import Observation
+from picksim.planner import GraspPlanner, PlannerConfig, disc, pixel_offsets
+from segmentation.prediction import Prediction
+
+GRID = TopDownGrid.from_config(SceneConfig())
+
+
+def observation(height: np.ndarray) -> Observation:
+    shape = (GRID.rows, GRID.cols)
+    return Observation(color=np.zeros((*shape, 3), np.uint8), height=height.astype(np.float32),
+                       instances=np.zeros(shape, np.int32), observed=np.ones(shape, bool),
+                       cameras=(), grid=GRID)
+
+
+def masks(*boxes):
+    out = np.zeros((len(boxes), GRID.rows, GRID.cols), bool)
+    for k, (r0, r1, c0, c1) in enumerate(boxes):
+        out[k, r0:r1, c0:c1] = True
+    return out
+
+
+def test_offsets_form_the_3x3_grid():
+    offsets = pixel_offsets(0.0, GRID.pixel_size)
+    assert sorted(map(tuple, offsets)) == sorted((r, c) for r in (-16, 0, 16) for c in (-16, 0, 16))
+    assert disc(4.8).sum() == 69
+
+
+def test_large_square_mask_opens_all_nine_cups_at_its_centre():
+    m = masks((50, 110, 90, 150))  # 60 x 60 px = 150 mm square
+    grasp = GraspPlanner().plan(observation(np.zeros((GRID.rows, GRID.cols))),
+                                Prediction(masks=m, scores=np.ones(1)))
+    assert grasp.open_cups == 9 and grasp.yaw == 0.0
+    x, y = GRID.pixel_to_tote(np.array(79.5), np.array(119.5))
+    assert abs(grasp.x - x) <= 0.0025 and abs(grasp.y - y) <= 0.0025
+
+
+def test_narrow_mask_opens_one_row_turned_along_it():
+    m = masks((70, 82, 60, 180))  # 12 px tall, 120 px long: one row of cups along x
+    grasp = GraspPlanner().plan(observation(np.zeros((GRID.rows, GRID.cols))),
+                                Prediction(masks=m, scores=np.ones(1)))
+    assert grasp.open_cups == 3
+    assert grasp.yaw == 0.0
+    rows_used = {k % 3 for k, is_open in enumerate(grasp.cups) if is_open}
+    assert len(rows_used) == 1  # cups 3 i + j with one j: a single row along the mask
+
+
+def test_top_most_mask_wins_even_with_fewer_cups():
+    m = masks((10, 70, 20, 80), (90, 102, 100, 200))
+    height = np.zeros((GRID.rows, GRID.cols))
+    height[90:102, 100:200] = 0.2  # the narrow mask is 20 cm higher
+    grasp = GraspPlanner().plan(observation(height), Prediction(masks=m, scores=np.ones(2)))
+    assert grasp.mask == 1 and grasp.open_cups == 3
+
+
+def test_within_tolerance_the_most_cups_win_and_avoid_skips_a_mask():
+    m = masks((10, 70, 20, 80), (90, 102, 100, 200))
+    height = np.zeros((GRID.rows, GRID.cols))
+    height[90:102, 100:200] = 0.02
+    planner = GraspPlanner()
+    grasp = planner.plan(observation(height), Prediction(masks=m, scores=np.ones(2)))
+    assert grasp.mask == 0 and grasp.open_cups == 9
+    again = planner.plan(observation(height), Prediction(masks=m, scores=np.ones(2)),
+                         avoid=((grasp.x, grasp.y),))
+    assert again.mask == 1
+
+
+def test_plate_stays_off_the_walls_and_erosion_shrinks():
+    m = masks((0, 60, 0, 60))  # a square in the tote's corner
+    grasp = GraspPlanner().plan(observation(np.zeros((GRID.rows, GRID.cols))),
+                                Prediction(masks=m, scores=np.ones(1)))
+    half = 0.06 * (abs(math.cos(grasp.yaw)) + abs(math.sin(grasp.yaw)))
+    assert grasp.x - half >= -0.3 and grasp.y + half <= 0.2
+    small = masks((50, 92, 90, 132))  # 42 px: nine cups fit only without erosion
+    plain = GraspPlanner().plan(observation(np.zeros((GRID.rows, GRID.cols))),
+                                Prediction(masks=small, scores=np.ones(1)))
+    eroded = GraspPlanner(PlannerConfig(erode_px=3)).plan(
+        observation(np.zeros((GRID.rows, GRID.cols))), Prediction(masks=small, scores=np.ones(1)))
+    assert plain.open_cups == 9 and eroded.open_cups < 9
+
+
+def test_no_mask_no_grasp():
+    empty = Prediction.empty((GRID.rows, GRID.cols))
+    assert GraspPlanner().plan(observation(np.zeros((GRID.rows, GRID.cols))), empty) is None
