@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
@@ -33,11 +34,12 @@ class Attempt:
     outcome: PickOutcome | None  # None when the planner found no grasp
     observation: Observation
     bags_left: int
+    timings: dict[str, float]  # seconds: observe (render + fuse), segment, plan
 
     def record(self) -> dict[str, Any]:
         return {"step": self.step, "grasp": None if self.grasp is None else vars(self.grasp),
                 "outcome": None if self.outcome is None else self.outcome.to_dict(),
-                "bags_left": self.bags_left}
+                "bags_left": self.bags_left, "timings": self.timings}
 
 
 class PickCell:
@@ -73,11 +75,17 @@ def run_episode(sim: BulletSim, config: SceneConfig, seed: int, segmenter: Segme
     for step in range(rules.max_picks):
         if not cell.scene.bags:
             return
+        t0 = time.perf_counter()
         observation = cell.observe()
-        grasp = planner.plan(observation, segmenter.predict(observation), tuple(failed))
+        t1 = time.perf_counter()
+        prediction = segmenter.predict(observation)
+        t2 = time.perf_counter()
+        grasp = planner.plan(observation, prediction, tuple(failed))
+        t3 = time.perf_counter()
         outcome = None if grasp is None else execute(cell.scene, cell.arm, grasp, pick)
         yield Attempt(step=step, grasp=grasp, outcome=outcome, observation=observation,
-                      bags_left=len(cell.scene.bags))
+                      bags_left=len(cell.scene.bags),
+                      timings={"observe": t1 - t0, "segment": t2 - t1, "plan": t3 - t2})
         missed = outcome is None or outcome.outcome == "miss"
         misses = misses + 1 if missed else 0
         if grasp is not None and missed:

@@ -88,5 +88,6 @@ def test_the_cup_force_limit_decides_whether_a_heavy_bag_comes_up(sim, force, ex
 def test_tool_over_the_wall_is_an_arm_collision(sim):
     bag = flat_bag(0.20, 0.15)
     scene = scripted_scene(sim, CONFIG, [(bag, 0.3, on_floor(-0.18, 0.0, bag))])
-    outcome = execute(scene, Arm(sim), Grasp(x=0.27, y=0.0, yaw=0.0, cups=ALL))
+    # Turned 45 deg, the cups stay inside the tote but the plate's corner reaches the wall.
+    outcome = execute(scene, Arm(sim), Grasp(x=0.23, y=0.0, yaw=math.pi / 4, cups=ALL))
     assert outcome.outcome == "miss" and outcome.failure == "arm_collision"
