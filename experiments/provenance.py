@@ -20,7 +20,17 @@ def commit() -> str:
     return sha + ("+dirty" if git("status", "--porcelain", "--untracked-files=no").strip() else "")
 
 
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown cpu"
+
+
 def provenance() -> dict[str, Any]:
     return {"command": " ".join(["python", *sys.argv]), "commit": commit(),
-            "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.processor()}",
+            "machine": f"{platform.machine()}, {os.cpu_count()} cores, {cpu_model()}",
             "python": platform.python_version()}
