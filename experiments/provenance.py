@@ -13,11 +13,13 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def commit() -> str:
-    """The checked-out commit, with '+dirty' when tracked files differ from it."""
+    """The checked-out commit, with '+dirty' when tracked code differs from it (result
+    files written by an earlier script of the same run do not count)."""
     def git(*args: str) -> str:
         return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout
     sha = git("rev-parse", "HEAD").strip() or "unknown"
-    return sha + ("+dirty" if git("status", "--porcelain", "--untracked-files=no").strip() else "")
+    return sha + ("+dirty" if git("status", "--porcelain", "--untracked-files=no", "--", ".",
+                                 ":!experiments/results").strip() else "")
 
 
 def cpu_model() -> str:
