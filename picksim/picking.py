@@ -100,7 +100,9 @@ def _com_frame(scene: Scene, body: int, link: int) -> tuple[np.ndarray, np.ndarr
 def _part_heights(scene: Scene, body: int) -> np.ndarray:
     c = scene.sim.client
     heights = [c.getBasePositionAndOrientation(body)[0][2]]
-    heights += [s[0][2] for s in c.getLinkStates(body, list(range(c.getNumJoints(body))))]
+    links = list(range(c.getNumJoints(body)))
+    if links:
+        heights += [s[0][2] for s in c.getLinkStates(body, links)]
     return np.array(heights)
 
 
