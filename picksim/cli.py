@@ -64,6 +64,25 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_run(args: argparse.Namespace) -> int:
+    from picksim.harness import RunSpec, format_table, run
+
+    spec = RunSpec(model=args.model, mode=args.mode, p=args.p, samples=args.samples,
+                   erode=args.erode, weights=args.weights, seed=args.seed, grasps=args.grasps)
+    out = Path(args.out or f"runs/{args.model}")
+    summary = run(spec, out, workers=args.workers, scene_config=_load_config(args.config))
+    print(format_table([summary]))
+    print(f"records: {out / 'records.jsonl'}  summary: {out / 'summary.json'}")
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from picksim.harness import compare
+
+    print(compare([Path(d) for d in args.runs]))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="picksim", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -82,6 +101,24 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--workers", type=int, default=1)
     gen.add_argument("--config", help="JSON file of SceneConfig overrides")
     gen.set_defaults(func=cmd_generate)
+
+    run = sub.add_parser("run", help="the benchmark: pick with a model, print the robot table")
+    run.add_argument("--model", choices=["oracle", "maskrcnn", "latent"], required=True)
+    run.add_argument("--mode", choices=["confidence", "mean", "union"], default="confidence")
+    run.add_argument("--p", type=float, default=0.9, help="confidence level of the masks")
+    run.add_argument("--samples", type=int, default=16, help="latent samples K")
+    run.add_argument("--erode", type=int, default=0, help="erode every mask by N pixels")
+    run.add_argument("--weights", help="checkpoint (default: the shipped weights)")
+    run.add_argument("--grasps", type=int, default=200, help="at least this many attempts")
+    run.add_argument("--seed", type=int, default=0)
+    run.add_argument("--workers", type=int, default=2)
+    run.add_argument("--config", help="JSON file of SceneConfig overrides")
+    run.add_argument("--out", help="run folder (default runs/MODEL); a rerun resumes")
+    run.set_defaults(func=cmd_run)
+
+    comp = sub.add_parser("compare", help="robot table of several runs, with significance")
+    comp.add_argument("runs", nargs="+", help="run folders; the first is the baseline")
+    comp.set_defaults(func=cmd_compare)
     return parser
 
 

@@ -117,7 +117,9 @@ def execute(scene: Scene, arm: Arm, grasp: Grasp, config: PickConfig = PickConfi
     n_rim = len(cup_ray_pattern(CUP_RADIUS)[0])
     open_cups = np.array(grasp.cups, dtype=bool)
     tops = np.where(np.isfinite(points[..., 2]), points[..., 2], -np.inf).max(axis=1)
-    if not open_cups.any() or not np.isfinite(tops[open_cups]).any():
+    if not open_cups.any():
+        return _miss(grasp, "no_open_cup", 0.0, timings, start)
+    if not np.isfinite(tops[open_cups]).any():
         return _miss(grasp, "no_surface", 0.0, timings, start)
     lip = float(tops[open_cups].max() - BELLOWS_COMPLIANCE - config.item_compression)
     results = []

@@ -22,3 +22,16 @@ def test_mean_interval():
     mean, lo, hi = mean_interval([4.0, 5.0, 6.0])
     assert mean == 5.0 and lo < 5.0 < hi
     assert math.isnan(mean_interval([])[0])
+
+
+def test_fisher_on_known_tables():
+    from scipy import stats
+
+    from picksim.stats import fisher_exact, mann_whitney
+    # Fisher's tea-tasting table: 3 of 4 right against 1 of 4, p = 0.486.
+    assert fisher_exact(3, 4, 1, 4) == pytest.approx(0.4857142857)
+    assert fisher_exact(11, 250, 2, 244) == pytest.approx(
+        stats.fisher_exact([[11, 239], [2, 242]]).pvalue)
+    assert fisher_exact(0, 10, 0, 10) == 1.0
+    assert mann_whitney([5, 6, 7, 8], [1, 2, 3, 4]) < 0.05
+    assert math.isnan(mann_whitney([], [1.0]))

@@ -1,0 +1,161 @@
+"""`picksim/TotePick-v0`: the pick cell as a gymnasium environment.
+
+One step is one grasp attempt. Every reset rebuilds the simulation from (config, seed),
+so nothing leaks between episodes. `info` is deterministic (check_env tests that): the
+full `Observation` (grid, ground truth) that policies such as the oracle and the
+segmentation harness need, and the wall time of the last attempt's phases, are the
+`observation` and `last_timings` attributes of the unwrapped env.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import Counter
+from typing import Any
+
+import cv2
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from picksim.bullet import BulletSim
+from picksim.config import SceneConfig
+from picksim.episode import PickCell
+from picksim.observation import Observation
+from picksim.picking import PickConfig, PickOutcome, execute
+from picksim.planner import Grasp
+from picksim.robot import CUP_RADIUS, cup_offsets
+
+MAX_HEIGHT = 2.0  # metres: bound of the height channel (the cameras hang at 1.2 m)
+RENDER_SCALE = 3
+
+
+class TotePickEnv(gym.Env):
+    """Pick polybags from a tote with a 9-cup suction gripper, one grasp per step."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
+
+    def __init__(self, scene_config: SceneConfig | None = None,
+                 pick_config: PickConfig | None = None, double_pick_penalty: float = -5.0,
+                 include_cameras: bool = False, render_mode: str | None = None) -> None:
+        self.config = scene_config or SceneConfig()
+        self.pick_config = pick_config or PickConfig()
+        self.double_pick_penalty = double_pick_penalty
+        self.include_cameras = include_cameras
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}")
+        self.render_mode = render_mode
+        rows, cols = self.config.grid_shape
+        half_l, half_w = self.config.tote_length / 2, self.config.tote_width / 2
+        observation = {
+            "color": spaces.Box(0, 255, (rows, cols, 3), np.uint8),
+            "height": spaces.Box(0.0, MAX_HEIGHT, (rows, cols), np.float32),
+        }
+        if include_cameras:
+            shape = (2, self.config.camera_height_px, self.config.camera_width, 3)
+            observation["cameras"] = spaces.Box(0, 255, shape, np.uint8)
+        self.observation_space = spaces.Dict(observation)
+        self.action_space = spaces.Dict({
+            "pose": spaces.Box(np.array([-half_l, -half_w, -math.pi], np.float32),
+                               np.array([half_l, half_w, math.pi], np.float32)),
+            "cups": spaces.MultiBinary(9),
+        })
+        self._sim: BulletSim | None = None
+        self._cell: PickCell | None = None
+        self._observation: Observation | None = None
+        self._last: tuple[Grasp, PickOutcome] | None = None
+        self._counts: Counter = Counter()
+        self._scene_seed = 0
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
+              ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
+        super().reset(seed=seed)
+        self._scene_seed = int(self.np_random.integers(2**31))
+        if self._sim is None:
+            self._sim = BulletSim(self.config.time_step)
+        self._cell = PickCell(self._sim, self.config, self._scene_seed)
+        self._counts = Counter()
+        self._last = None
+        self._observation = self._cell.observe()
+        return self._arrays(), self._info(None)
+
+    def step(self, action: dict[str, np.ndarray]
+             ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        if self._cell is None:
+            raise RuntimeError("call reset() before step()")
+        x, y, yaw = (float(v) for v in np.asarray(action["pose"], dtype=np.float64))
+        cups = tuple(bool(c) for c in np.asarray(action["cups"]).reshape(9))
+        grasp = Grasp(x=x, y=y, yaw=yaw, cups=cups)
+        outcome = execute(self._cell.scene, self._cell.arm, grasp, self.pick_config)
+        self._counts[outcome.outcome] += 1
+        self._last = (grasp, outcome)
+        reward = {"single": 1.0, "double": self.double_pick_penalty, "miss": 0.0}[outcome.outcome]
+        terminated = not self._cell.scene.bags
+        self._observation = self._cell.observe()
+        return self._arrays(), reward, terminated, False, self._info(outcome)
+
+    def _arrays(self) -> dict[str, np.ndarray]:
+        obs = self._observation
+        arrays = {"color": obs.color, "height": np.clip(obs.height, 0.0, MAX_HEIGHT)}
+        if self.include_cameras:
+            arrays["cameras"] = np.stack([c.color for c in obs.cameras])
+        return arrays
+
+    @property
+    def observation(self) -> Observation:
+        """The full observation behind the last arrays returned."""
+        return self._observation
+
+    @property
+    def last_timings(self) -> dict[str, float]:
+        return {} if self._last is None else dict(self._last[1].timings)
+
+    def _info(self, outcome: PickOutcome | None) -> dict[str, Any]:
+        record = None
+        if outcome is not None:
+            record = outcome.to_dict()
+            del record["timings"]  # wall time is not deterministic; see last_timings
+        return {"scene_seed": self._scene_seed, "bags_left": len(self._cell.scene.bags),
+                "outcome": record,
+                "counts": {k: self._counts[k] for k in ("single", "double", "miss")}}
+
+    def render(self) -> np.ndarray | None:
+        """The top-down colour view with the last grasp's footprint (green: sealed cup,
+        orange: open but not sealed, grey: closed) and its outcome."""
+        if self.render_mode != "rgb_array" or self._observation is None:
+            return None
+        obs = self._observation
+        image = cv2.resize(obs.color, None, fx=RENDER_SCALE, fy=RENDER_SCALE,
+                           interpolation=cv2.INTER_NEAREST)
+        if self._last is not None:
+            grasp, outcome = self._last
+            centres = np.array([grasp.x, grasp.y]) + cup_offsets(grasp.yaw)
+            radius = max(1, round(CUP_RADIUS / obs.grid.pixel_size * RENDER_SCALE))
+            for cup, (cx, cy) in zip(outcome.cups, centres, strict=True):
+                col = (cx - obs.grid.x_min) / obs.grid.pixel_size * RENDER_SCALE
+                row = (obs.grid.y_max - cy) / obs.grid.pixel_size * RENDER_SCALE
+                color = (40, 200, 60) if cup.sealed else (255, 150, 0) if cup.open else (128,) * 3
+                cv2.circle(image, (round(col), round(row)), radius, color, 2)
+            label = f"{outcome.outcome}: {outcome.sealed_cups} sealed"
+            cv2.putText(image, label, (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.7, (255, 255, 255), 2)
+        return image
+
+    def close(self) -> None:
+        if self._sim is not None:
+            self._sim.close()
+            self._sim = None
+        super().close()
+
+
+class FlatActionWrapper(gym.ActionWrapper):
+    """One Box action for RL libraries: (x, y, yaw, 9 cup values; a cup opens above 0.5)."""
+
+    def __init__(self, env: gym.Env) -> None:
+        super().__init__(env)
+        pose = env.action_space["pose"]
+        self.action_space = spaces.Box(np.concatenate([pose.low, np.zeros(9, np.float32)]),
+                                       np.concatenate([pose.high, np.ones(9, np.float32)]))
+
+    def action(self, action: np.ndarray) -> dict[str, np.ndarray]:
+        action = np.asarray(action, dtype=np.float32)
+        return {"pose": action[:3], "cups": (action[3:] > 0.5).astype(np.int8)}

@@ -1,0 +1,337 @@
+"""The benchmark run: a segmentation policy picking over the gymnasium env, episode after
+episode, one JSONL record per grasp attempt, resumable, the same with any worker count.
+
+Episodes are numbered 0, 1, 2, ...; episode e resets the env with a seed derived from
+(run seed, e) and is run whole. A run takes whole episodes in that order until it has at
+least `grasps` attempts, so its records do not depend on how many workers made them.
+Records of an episode are appended together, the last one marked `final`; a rerun keeps
+the finished episodes and drops a torn or unfinished one, then goes on from there.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import multiprocessing
+import os
+import time
+from collections import Counter
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from picksim import __version__
+from picksim.config import SceneConfig
+from picksim.env import TotePickEnv
+from picksim.errors import UsageError
+from picksim.observation import Observation
+from picksim.planner import Grasp, GraspPlanner, PlannerConfig
+from picksim.segmenter import OracleSegmenter, Segmenter
+from picksim.stats import mean_interval, wilson_interval
+
+MODELS = ("oracle", "maskrcnn", "latent")
+MODES = ("confidence", "mean", "union")
+WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "assets" / "weights"
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything a run follows from; written to run.json and into its summary."""
+
+    model: str = "oracle"
+    mode: str = "confidence"
+    p: float = 0.9
+    samples: int = 16
+    erode: int = 0
+    weights: str | None = None
+    seed: int = 0
+    grasps: int = 200
+    max_picks: int = 30  # per episode
+    max_misses_in_a_row: int = 3
+
+    def validate(self) -> None:
+        if self.model not in MODELS:
+            raise UsageError(f"unknown model {self.model!r}; choose from {', '.join(MODELS)}")
+        if self.mode not in MODES:
+            raise UsageError(f"unknown mode {self.mode!r}; choose from {', '.join(MODES)}")
+        if not 0.0 < self.p <= 1.0:
+            raise UsageError(f"--p must lie in (0, 1], got {self.p}")
+        for name in ("samples", "grasps", "max_picks", "max_misses_in_a_row"):
+            if getattr(self, name) < 1:
+                raise UsageError(f"--{name} must be at least 1, got {getattr(self, name)}")
+        for name in ("erode", "seed"):
+            if getattr(self, name) < 0:
+                raise UsageError(f"--{name} must be non-negative, got {getattr(self, name)}")
+
+    @property
+    def label(self) -> str:
+        """How the run appears in tables: 'oracle', 'latent confidence p=0.9 K=16', ..."""
+        text = self.model
+        if self.model == "latent":
+            text += f" {self.mode}" + (f" p={self.p:g}" if self.mode == "confidence" else "")
+            text += f" K={self.samples}"
+        if self.erode:
+            text += f" erode={self.erode}px"
+        return text
+
+
+def make_segmenter(spec: RunSpec) -> Segmenter:
+    """The segmenter a run asks for; models without trained weights are a usage error."""
+    if spec.model == "oracle":
+        return OracleSegmenter()
+    path = Path(spec.weights) if spec.weights else WEIGHTS_DIR / f"{spec.model}.pt"
+    if not path.exists():
+        raise UsageError(f"no weights for --model {spec.model}: {path} does not exist "
+                         "(pass --weights FILE, or run --model oracle)")
+    raise UsageError(f"--model {spec.model} cannot load {path}: the segmentation models are "
+                     f"not part of picksim {__version__} yet; run --model oracle")
+
+
+class SegmentationPolicy:
+    """Observation -> grasp through a segmenter and the planner."""
+
+    def __init__(self, segmenter: Segmenter, planner: GraspPlanner) -> None:
+        self.segmenter, self.planner = segmenter, planner
+
+    def __call__(self, observation: Observation, avoid: tuple[tuple[float, float], ...]
+                 ) -> tuple[Grasp | None, dict[str, float]]:
+        t0 = time.perf_counter()
+        prediction = self.segmenter.predict(observation)
+        t1 = time.perf_counter()
+        grasp = self.planner.plan(observation, prediction, avoid)
+        return grasp, {"segment": t1 - t0, "plan": time.perf_counter() - t1}
+
+
+def episode_seed(seed: int, episode: int) -> int:
+    return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
+
+
+def grasp_action(grasp: Grasp | None) -> dict[str, np.ndarray]:
+    """The env action of a grasp; no grasp is an attempt with every valve closed (a miss)."""
+    if grasp is None:
+        return {"pose": np.zeros(3, np.float32), "cups": np.zeros(9, np.int8)}
+    return {"pose": np.array([grasp.x, grasp.y, grasp.yaw], np.float32),
+            "cups": np.array(grasp.cups, np.int8)}
+
+
+def run_episode(env: TotePickEnv, policy: SegmentationPolicy, spec: RunSpec, episode: int
+                ) -> list[dict[str, Any]]:
+    """All attempts of one episode: until the tote is empty, max_picks, or the misses rule.
+
+    After a miss the tote is unchanged and a deterministic planner would try the same grasp
+    again, so the policy skips the masks of the grasps that failed since the last pick.
+    """
+    _, info = env.reset(seed=episode_seed(spec.seed, episode))
+    records, failed, misses = [], [], 0
+    for step in range(spec.max_picks):
+        t0 = time.perf_counter()
+        grasp, timings = policy(env.observation, tuple(failed))
+        _, reward, terminated, _, info = env.step(grasp_action(grasp))
+        outcome = info["outcome"]
+        missed = outcome["outcome"] == "miss"
+        misses = misses + 1 if missed else 0
+        if missed and grasp is not None:
+            failed.append((grasp.x, grasp.y))
+        elif not missed:
+            failed.clear()
+        records.append({
+            "episode": episode, "step": step, "scene_seed": info["scene_seed"],
+            "model": spec.label, "grasp": None if grasp is None else dataclasses.asdict(grasp),
+            "outcome": outcome["outcome"], "lifted": outcome["lifted"],
+            "sealed_cups": outcome["sealed_cups"], "failure": outcome["failure"],
+            "cups": outcome["cups"], "reward": reward, "bags_left": info["bags_left"],
+            "timings": {**timings, **env.last_timings,
+                        "attempt": time.perf_counter() - t0}, "final": False})
+        if terminated or misses >= spec.max_misses_in_a_row:
+            break
+    records[-1]["final"] = True
+    return records
+
+
+_worker: dict[str, Any] = {}
+
+
+def _init_worker(spec: RunSpec, scene_config: SceneConfig, threads: int) -> None:
+    import torch
+
+    torch.set_num_threads(threads)
+    _worker["spec"] = spec
+    _worker["env"] = TotePickEnv(scene_config)
+    _worker["policy"] = SegmentationPolicy(make_segmenter(spec),
+                                           GraspPlanner(PlannerConfig(erode_px=spec.erode)))
+
+
+def _run_one(episode: int) -> list[dict[str, Any]]:
+    return run_episode(_worker["env"], _worker["policy"], _worker["spec"], episode)
+
+
+def _episodes(start: int, spec: RunSpec, scene_config: SceneConfig, workers: int
+              ) -> Iterator[list[dict[str, Any]]]:
+    """Episodes start, start + 1, ... in order, computed by `workers` processes."""
+    threads = max(1, (os.cpu_count() or 1) // workers)
+    if workers == 1:
+        _init_worker(spec, scene_config, threads)
+        episode = start
+        while True:
+            yield _run_one(episode)
+            episode += 1
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(workers, initializer=_init_worker,
+                      initargs=(spec, scene_config, threads)) as pool:
+        # A bounded window of episodes in flight; the caller stops when it has enough.
+        episode = start
+        while True:
+            batch = list(range(episode, episode + 4 * workers))
+            episode += len(batch)
+            yield from pool.imap(_run_one, batch)
+
+
+def read_records(path: Path) -> tuple[list[dict[str, Any]], bool]:
+    """Records of finished episodes, and whether anything else (torn, unfinished) was there."""
+    if not path.exists():
+        return [], False
+    records, dirty = [], False
+    for line in path.read_text().splitlines():
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:
+            dirty = True
+    finished = {r["episode"] for r in records if r.get("final")}
+    kept = [r for r in records if r["episode"] in finished]
+    return kept, dirty or len(kept) != len(records)
+
+
+def _without_grasps(request: dict[str, Any]) -> dict[str, Any]:
+    """A run's settings less its length: a rerun may ask for more grasps and go on."""
+    return {**request, "run": {k: v for k, v in request.get("run", {}).items() if k != "grasps"}}
+
+
+def _prepare(out: Path, request: dict[str, Any]) -> None:
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"cannot create output folder {out}: {exc.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise UsageError(f"output folder {out} is not writable")
+    marker = out / "run.json"
+    if marker.exists():
+        try:
+            previous = json.loads(marker.read_text())
+        except json.JSONDecodeError:
+            raise UsageError(f"{marker} is corrupt; use another --out") from None
+        if _without_grasps(previous) != _without_grasps(request):
+            raise UsageError(f"{out} holds a run with other settings; use another --out")
+    (marker.with_suffix(".tmp")).write_text(json.dumps(request, indent=2))
+    os.replace(marker.with_suffix(".tmp"), marker)
+
+
+def summarize(records: list[dict[str, Any]], spec: RunSpec, config: dict[str, Any]
+              ) -> dict[str, Any]:
+    """The robot table's row for a run, with its intervals and where the time went."""
+    attempts = len(records)
+    counts = Counter(r["outcome"] for r in records)
+    sealed = [r["sealed_cups"] for r in records if r["lifted"]]
+    mean, lo, hi = mean_interval(sealed)
+    phases: Counter = Counter()
+    for r in records:
+        phases.update(r["timings"])
+    return {"model": spec.label, "protocol": __version__, "attempts": attempts,
+            "episodes": len({r["episode"] for r in records}),
+            "singles": counts["single"], "double_picks": counts["double"],
+            "misses": counts["miss"], "dpr": counts["double"] / attempts if attempts else 0.0,
+            "dpr_ci95": list(wilson_interval(counts["double"], attempts)),
+            "mean_sealed_cups": mean, "sealed_cups_ci95": [lo, hi],
+            "miss_reasons": dict(Counter(r["failure"] for r in records
+                                         if r["outcome"] == "miss")),
+            "mean_phase_s": {k: v / max(attempts, 1) for k, v in sorted(phases.items())},
+            "seed": spec.seed, "config": config}
+
+
+def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | None = None,
+        progress: bool = True) -> dict[str, Any]:
+    """Run (or finish) a benchmark run in `out`; returns its summary."""
+    spec.validate()
+    if workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {workers}")
+    scene_config = scene_config or SceneConfig()
+    make_segmenter(spec)  # fail on bad weights before touching the folder
+    config = {"run": dataclasses.asdict(spec), "scene": scene_config.to_dict(),
+              "planner": dataclasses.asdict(PlannerConfig(erode_px=spec.erode)),
+              "version": __version__}
+    request = json.loads(json.dumps(config))
+    out = Path(out)
+    _prepare(out, request)
+    log = out / "records.jsonl"
+    records, dirty = read_records(log)
+    if dirty:  # drop a torn line or an unfinished episode, atomically
+        tmp = log.with_suffix(".tmp")
+        tmp.write_text("".join(json.dumps(r) + "\n" for r in records))
+        os.replace(tmp, log)
+    start = time.perf_counter()
+    next_episode = max((r["episode"] for r in records), default=-1) + 1
+    if len(records) < spec.grasps:
+        with open(log, "a") as handle, tqdm(total=spec.grasps, initial=len(records),
+                                            unit="grasp", disable=not progress) as bar:
+            for episode in _episodes(next_episode, spec, scene_config, workers):
+                handle.write("".join(json.dumps(r) + "\n" for r in episode))
+                handle.flush()
+                records.extend(episode)
+                bar.total = max(bar.total, len(records))  # the last episode runs whole
+                bar.update(len(episode))
+                if len(records) >= spec.grasps:
+                    break
+    summary = summarize(records, spec, config)
+    summary["wall_s_this_invocation"] = time.perf_counter() - start
+    tmp = out / "summary.tmp"
+    tmp.write_text(json.dumps(summary, indent=2) + "\n")
+    os.replace(tmp, out / "summary.json")
+    return summary
+
+
+def load_run(folder: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """A finished run's summary and records, or a usage error naming what is missing."""
+    try:
+        summary = json.loads((folder / "summary.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        raise UsageError(f"{folder} has no readable summary.json; is it a picksim run?") from None
+    records, _ = read_records(folder / "records.jsonl")
+    return summary, records
+
+
+def compare(folders: list[Path], alpha: float = 0.05) -> str:
+    """The table of several runs, each tested against the first: Fisher's exact test on
+    double picks, Mann-Whitney U on sealed cups per lifted grasp; * marks p < alpha."""
+    from picksim.stats import fisher_exact, mann_whitney
+
+    runs = [load_run(Path(f)) for f in folders]
+    base_summary, base_records = runs[0]
+    base_cups = [r["sealed_cups"] for r in base_records if r["lifted"]]
+    marks, notes = [""], []
+    for summary, records in runs[1:]:
+        p_dpr = fisher_exact(summary["double_picks"], summary["attempts"],
+                             base_summary["double_picks"], base_summary["attempts"])
+        p_cups = mann_whitney([r["sealed_cups"] for r in records if r["lifted"]], base_cups)
+        marks.append("*" if p_dpr < alpha else "")
+        notes.append(f"{summary['model']} vs {base_summary['model']}: Fisher p = {p_dpr:.4f} "
+                     f"(double picks), Mann-Whitney p = {p_cups:.4f} (sealed cups)")
+    table = format_table([s for s, _ in runs], marks)
+    return "\n".join([table, "", *notes, f"* double-pick rate differs from the first run "
+                       f"at p < {alpha} (Fisher's exact test)."])
+
+
+def format_table(rows: list[dict[str, Any]], marks: list[str] | None = None) -> str:
+    """The paper's robot table: model, double-pick rate with CI, sealed cups with CI, misses."""
+    lines = ["| model | attempts | double pick rate (95 % CI) | avg sealed cups (95 % CI) | "
+             "misses |", "|---|---|---|---|---|"]
+    for k, s in enumerate(rows):
+        lo, hi = s["dpr_ci95"]
+        c_lo, c_hi = s["sealed_cups_ci95"]
+        mark = marks[k] if marks else ""
+        lines.append(f"| {s['model']} | {s['attempts']} | {100 * s['dpr']:.2f} % "
+                     f"[{100 * lo:.2f}, {100 * hi:.2f}]{mark} | {s['mean_sealed_cups']:.2f} "
+                     f"[{c_lo:.2f}, {c_hi:.2f}] | {s['misses']} |")
+    return "\n".join(lines)

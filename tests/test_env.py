@@ -1,0 +1,69 @@
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import picksim  # noqa: F401  (registers the env)
+from picksim.config import SceneConfig
+from picksim.env import FlatActionWrapper, TotePickEnv
+
+SMALL = SceneConfig(bags_min=6, bags_max=7)
+CENTRE_ALL = {"pose": np.zeros(3, np.float32), "cups": np.ones(9, np.int8)}
+
+
+@pytest.mark.slow
+def test_check_env_passes():
+    env = gym.make("picksim/TotePick-v0", scene_config=SMALL)
+    check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+def test_reset_rebuilds_the_same_tote_from_the_same_seed():
+    env = TotePickEnv(SMALL)
+    first, info = env.reset(seed=5)
+    env.step(CENTRE_ALL)
+    again, info_again = env.reset(seed=5)  # after a pick changed the tote
+    np.testing.assert_array_equal(first["color"], again["color"])
+    np.testing.assert_array_equal(first["height"], again["height"])
+    assert info == info_again
+    other, _ = env.reset(seed=6)
+    assert not np.array_equal(first["color"], other["color"])
+    env.close()
+
+
+def test_a_scripted_policy_over_a_few_steps():
+    env = gym.make("picksim/TotePick-v0", scene_config=SMALL, render_mode="rgb_array")
+    obs, info = env.reset(seed=1)
+    assert obs["color"].shape == (160, 240, 3) and obs["height"].dtype == np.float32
+    total = 0.0
+    for _ in range(3):
+        obs, reward, terminated, truncated, info = env.step(CENTRE_ALL)
+        assert info["outcome"]["outcome"] in ("single", "double", "miss")
+        assert reward == {"single": 1.0, "double": -5.0, "miss": 0.0}[info["outcome"]["outcome"]]
+        total += reward
+        if terminated:
+            break
+    assert sum(info["counts"].values()) >= 1
+    frame = env.render()
+    assert frame.shape == (480, 720, 3) and frame.dtype == np.uint8
+    env.close()
+
+
+def test_flat_action_wrapper():
+    env = FlatActionWrapper(TotePickEnv(SMALL))
+    assert env.action_space.shape == (12,)
+    action = env.action(np.array([0.1, -0.1, 0.5] + [0.9, 0.1] * 4 + [0.6], np.float32))
+    np.testing.assert_allclose(action["pose"], [0.1, -0.1, 0.5])
+    assert action["cups"].tolist() == [1, 0, 1, 0, 1, 0, 1, 0, 1]
+
+
+@pytest.mark.slow
+def test_async_vector_env_has_one_client_per_worker():
+    envs = gym.vector.AsyncVectorEnv(
+        [lambda: gym.make("picksim/TotePick-v0", scene_config=SMALL) for _ in range(2)])
+    obs, _ = envs.reset(seed=[3, 3])
+    np.testing.assert_array_equal(obs["color"][0], obs["color"][1])
+    actions = {"pose": np.zeros((2, 3), np.float32), "cups": np.ones((2, 9), np.int8)}
+    _, rewards, _, _, _ = envs.step(actions)
+    assert rewards[0] == rewards[1]
+    envs.close()

@@ -1,0 +1,105 @@
+import json
+import subprocess
+import sys
+
+import pytest
+
+from picksim.config import SceneConfig
+from picksim.errors import UsageError
+from picksim.harness import RunSpec, compare, run
+
+SMALL = SceneConfig(bags_min=6, bags_max=6)
+
+
+def strip(records):
+    return [{k: v for k, v in r.items() if k != "timings"} for r in records]
+
+
+def records_of(folder):
+    return [json.loads(line) for line in (folder / "records.jsonl").read_text().splitlines()]
+
+
+@pytest.fixture(scope="module")
+def baseline(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    summary = run(RunSpec(grasps=8, seed=3), out, workers=1, scene_config=SMALL, progress=False)
+    return out, summary
+
+
+def test_summary_fields_and_records(baseline):
+    out, summary = baseline
+    for key in ("model", "attempts", "double_picks", "dpr", "dpr_ci95", "misses",
+                "mean_sealed_cups", "seed", "config"):
+        assert key in summary
+    records = records_of(out)
+    assert len(records) == summary["attempts"] >= 8
+    assert records[-1]["final"] and {"episode", "step", "scene_seed", "grasp", "outcome",
+                                     "sealed_cups", "timings"} <= set(records[0])
+    assert json.loads((out / "summary.json").read_text())["attempts"] == summary["attempts"]
+
+
+def test_resume_after_a_killed_run_loses_and_duplicates_nothing(baseline, tmp_path):
+    out, _ = baseline
+    lines = (out / "records.jsonl").read_text().splitlines()
+    first_final = next(i for i, line in enumerate(lines) if json.loads(line)["final"])
+    (tmp_path / "run.json").write_text((out / "run.json").read_text())
+    # Killed mid-episode: the first episode finished, half of the next one and a torn line.
+    kept = lines[:first_final + 1] + lines[first_final + 1:first_final + 2]
+    (tmp_path / "records.jsonl").write_text("\n".join(kept) + "\n" + lines[-1][:30])
+    run(RunSpec(grasps=8, seed=3), tmp_path, workers=1, scene_config=SMALL, progress=False)
+    assert strip(records_of(tmp_path)) == strip(records_of(out))
+
+
+@pytest.mark.slow
+def test_one_and_two_workers_give_the_same_records(baseline, tmp_path):
+    out, _ = baseline
+    run(RunSpec(grasps=8, seed=3), tmp_path, workers=2, scene_config=SMALL, progress=False)
+    assert strip(records_of(tmp_path)) == strip(records_of(out))
+
+
+def test_other_settings_in_the_same_folder_are_refused(baseline):
+    out, _ = baseline
+    before = (out / "records.jsonl").read_text()
+    with pytest.raises(UsageError, match="other settings"):
+        run(RunSpec(grasps=8, seed=4), out, workers=1, scene_config=SMALL, progress=False)
+    assert (out / "records.jsonl").read_text() == before
+
+
+def test_compare_marks_and_tests(baseline):
+    out, _ = baseline
+    text = compare([out, out])
+    assert "Fisher p = 1.0000" in text and text.count("| oracle |") == 2
+
+
+def picksim(*args):
+    return subprocess.run([sys.executable, "-m", "picksim.cli", *args], capture_output=True,
+                          text=True)
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--model", "latent", "--p", "0"], "--p must lie in (0, 1]"),
+    (["--model", "latent", "--p", "1.5"], "--p must lie in (0, 1]"),
+    (["--model", "mrcnn"], "invalid choice: 'mrcnn'"),
+    (["--model", "maskrcnn"], "no weights for --model maskrcnn"),
+    (["--model", "latent", "--weights", "/no/such.pt"], "/no/such.pt does not exist"),
+    (["--model", "latent", "--weights", "CORRUPT"], "cannot load"),
+    (["--model", "oracle", "--grasps", "-3"], "--grasps must be at least 1"),
+    (["--model", "oracle", "--samples", "0"], "--samples must be at least 1"),
+    (["--model", "oracle", "--erode", "-1"], "--erode must be non-negative"),
+    (["--model", "oracle", "--workers", "0", "--out", "OUT"], "--workers must be at least 1"),
+    (["--model", "oracle", "--out", "FILE/run"], "cannot create output folder"),
+])
+def test_bad_run_arguments_are_one_line_and_exit_2(tmp_path, args, words):
+    (tmp_path / "FILE").write_text("x")
+    (tmp_path / "CORRUPT").write_bytes(b"not a checkpoint")
+    args = [a.replace("OUT", str(tmp_path / "out")).replace("FILE", str(tmp_path / "FILE"))
+            .replace("CORRUPT", str(tmp_path / "CORRUPT")) for a in args]
+    result = picksim("run", *args)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("picksim: error:") and words in lines[0]
+
+
+def test_compare_of_a_folder_that_is_no_run(tmp_path):
+    result = picksim("compare", str(tmp_path))
+    assert result.returncode == 2 and "no readable summary.json" in result.stderr
