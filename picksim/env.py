@@ -10,6 +10,7 @@ segmentation harness need, and the wall time of the last attempt's phases, are t
 from __future__ import annotations
 
 import math
+import time
 from collections import Counter
 from typing import Any
 
@@ -66,6 +67,7 @@ class TotePickEnv(gym.Env):
         self._last: tuple[Grasp, PickOutcome] | None = None
         self._counts: Counter = Counter()
         self._scene_seed = 0
+        self._observe_s = 0.0
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None
               ) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
@@ -91,7 +93,9 @@ class TotePickEnv(gym.Env):
         self._last = (grasp, outcome)
         reward = {"single": 1.0, "double": self.double_pick_penalty, "miss": 0.0}[outcome.outcome]
         terminated = not self._cell.scene.bags
+        start = time.perf_counter()
         self._observation = self._cell.observe()
+        self._observe_s = time.perf_counter() - start
         return self._arrays(), reward, terminated, False, self._info(outcome)
 
     def _arrays(self) -> dict[str, np.ndarray]:
@@ -108,7 +112,10 @@ class TotePickEnv(gym.Env):
 
     @property
     def last_timings(self) -> dict[str, float]:
-        return {} if self._last is None else dict(self._last[1].timings)
+        """Seconds of the last step's phases: the pick's, and observe (render + fuse)."""
+        if self._last is None:
+            return {}
+        return {**self._last[1].timings, "observe": self._observe_s}
 
     def _info(self, outcome: PickOutcome | None) -> dict[str, Any]:
         record = None

@@ -184,7 +184,7 @@ def execute(scene: Scene, arm: Arm, grasp: Grasp, config: PickConfig = PickConfi
         scene.remove(bag)
     settle(scene.sim, scene.config, [b.body for b in scene.bags], config.resettle_steps)
     timings["settle"] = time.perf_counter() - t
-    timings["total"] = time.perf_counter() - start
+    timings["pick"] = time.perf_counter() - start
     return PickOutcome(outcome=classify(len(lifted)), lifted=lifted, sealed_cups=len(sealed),
                        cups=tuple(results), failure=None if lifted else "dropped",
                        tool_height=lip, timings=timings)
@@ -192,7 +192,7 @@ def execute(scene: Scene, arm: Arm, grasp: Grasp, config: PickConfig = PickConfi
 
 def _miss(grasp: Grasp, reason: str, lip: float, timings: dict[str, float], start: float,
           results: list[CupResult] | None = None) -> PickOutcome:
-    timings["total"] = time.perf_counter() - start
+    timings["pick"] = time.perf_counter() - start
     if results:  # the test's verdicts stand, but nothing touched a bag
         cups = tuple(CupResult(r.cup, r.open, False, r.instance, r.reason) for r in results)
     else:
