@@ -79,8 +79,40 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     from picksim.harness import compare
 
-    print(compare([Path(d) for d in args.runs]))
+    print(compare([Path(d) for d in args.runs],
+                  allow_protocol_mismatch=args.allow_protocol_mismatch))
     return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    from picksim.report import build_report
+
+    out = Path(args.out)
+    _check_writable_file(out)
+    entries = build_report([Path(d) for d in args.runs], out, sample=args.sample)
+    print(f"wrote {out} ({entries} gallery entries)")
+    return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from picksim.replay import attempt_picture, replay, write_png
+
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"cannot create output folder {out}: {exc.strerror}") from None
+    replayed = replay(Path(args.run), args.attempt)
+    path = out / f"attempt_{args.attempt:05d}.png"
+    write_png(path, attempt_picture(replayed))
+    r = replayed.record
+    if replayed.matches:
+        print(f"attempt {args.attempt}: replay matches the record ({r['outcome']}, lifted "
+              f"{r['lifted'] or 'none'}, {r['sealed_cups']} sealed cups); wrote {path}")
+        return 0
+    print(f"attempt {args.attempt}: replay DIFFERS from the record: "
+          + "; ".join(replayed.differences) + f"; wrote {path}")
+    return 1
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -118,7 +150,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     comp = sub.add_parser("compare", help="robot table of several runs, with significance")
     comp.add_argument("runs", nargs="+", help="run folders; the first is the baseline")
+    comp.add_argument("--allow-protocol-mismatch", action="store_true",
+                      help="compare runs made under different protocol versions")
     comp.set_defaults(func=cmd_compare)
+
+    rep = sub.add_parser("report", help="HTML report: summary and a gallery of failures")
+    rep.add_argument("runs", nargs="+", help="run folders")
+    rep.add_argument("--out", default="report.html")
+    rep.add_argument("--sample", type=int, default=6, help="misses and singles shown per run")
+    rep.set_defaults(func=cmd_report)
+
+    rpl = sub.add_parser("replay", help="re-simulate one recorded attempt and draw it")
+    rpl.add_argument("run", help="run folder")
+    rpl.add_argument("--attempt", type=int, required=True, help="0-based attempt number")
+    rpl.add_argument("--out", default="replay")
+    rpl.set_defaults(func=cmd_replay)
     return parser
 
 

@@ -22,10 +22,10 @@ from gymnasium import spaces
 from picksim.bullet import BulletSim
 from picksim.config import SceneConfig
 from picksim.episode import PickCell
+from picksim.figures import draw_footprint
 from picksim.observation import Observation
 from picksim.picking import PickConfig, PickOutcome, execute
 from picksim.planner import Grasp
-from picksim.robot import CUP_RADIUS, cup_offsets
 
 MAX_HEIGHT = 2.0  # metres: bound of the height channel (the cameras hang at 1.2 m)
 RENDER_SCALE = 3
@@ -136,13 +136,7 @@ class TotePickEnv(gym.Env):
                            interpolation=cv2.INTER_NEAREST)
         if self._last is not None:
             grasp, outcome = self._last
-            centres = np.array([grasp.x, grasp.y]) + cup_offsets(grasp.yaw)
-            radius = max(1, round(CUP_RADIUS / obs.grid.pixel_size * RENDER_SCALE))
-            for cup, (cx, cy) in zip(outcome.cups, centres, strict=True):
-                col = (cx - obs.grid.x_min) / obs.grid.pixel_size * RENDER_SCALE
-                row = (obs.grid.y_max - cy) / obs.grid.pixel_size * RENDER_SCALE
-                color = (40, 200, 60) if cup.sealed else (255, 150, 0) if cup.open else (128,) * 3
-                cv2.circle(image, (round(col), round(row)), radius, color, 2)
+            draw_footprint(image, obs.grid, grasp, outcome.cups, RENDER_SCALE)
             label = f"{outcome.outcome}: {outcome.sealed_cups} sealed"
             cv2.putText(image, label, (8, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.7, (255, 255, 255), 2)
         return image

@@ -35,6 +35,25 @@ def overlay_instances(color: np.ndarray, instances: np.ndarray, alpha: float = 0
     return out.astype(np.uint8)
 
 
+def draw_footprint(image: np.ndarray, grid, grasp, cups, scale: int) -> None:
+    """Draw the 3 x 3 footprint on an image `scale` times the grid: green a sealed cup,
+    orange an open cup that did not seal, grey a closed one. `cups` are CupResult-like
+    dicts or objects with `open` and `sealed`."""
+    import cv2
+
+    from picksim.robot import CUP_RADIUS, cup_offsets
+
+    centres = np.array([grasp.x, grasp.y]) + cup_offsets(grasp.yaw)
+    radius = max(1, round(CUP_RADIUS / grid.pixel_size * scale))
+    for cup, (cx, cy) in zip(cups, centres, strict=True):
+        is_open = cup["open"] if isinstance(cup, dict) else cup.open
+        sealed = cup["sealed"] if isinstance(cup, dict) else cup.sealed
+        col = (cx - grid.x_min) / grid.pixel_size * scale
+        row = (grid.y_max - cy) / grid.pixel_size * scale
+        color = (40, 220, 60) if sealed else (255, 150, 0) if is_open else (150, 150, 150)
+        cv2.circle(image, (round(col), round(row)), radius, color, 2)
+
+
 def scene_figure(observation: Observation, title: str, path: str | Path) -> None:
     """Both camera views, fused colour, fused height and the ground truth, in one PNG."""
     fig, axes = plt.subplots(2, 3, figsize=(13.5, 6.6), constrained_layout=True)

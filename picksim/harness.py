@@ -30,6 +30,7 @@ from picksim.env import TotePickEnv
 from picksim.errors import UsageError
 from picksim.observation import Observation
 from picksim.planner import Grasp, GraspPlanner, PlannerConfig
+from picksim.protocol import PROTOCOL_VERSION
 from picksim.segmenter import OracleSegmenter, Segmenter
 from picksim.stats import mean_interval, wilson_interval
 
@@ -239,7 +240,7 @@ def summarize(records: list[dict[str, Any]], spec: RunSpec, config: dict[str, An
     phases: Counter = Counter()
     for r in records:
         phases.update(r["timings"])
-    return {"model": spec.label, "protocol": __version__, "attempts": attempts,
+    return {"model": spec.label, "protocol": PROTOCOL_VERSION, "attempts": attempts,
             "episodes": len({r["episode"] for r in records}),
             "singles": counts["single"], "double_picks": counts["double"],
             "misses": counts["miss"], "dpr": counts["double"] / attempts if attempts else 0.0,
@@ -302,12 +303,17 @@ def load_run(folder: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     return summary, records
 
 
-def compare(folders: list[Path], alpha: float = 0.05) -> str:
+def compare(folders: list[Path], alpha: float = 0.05, allow_protocol_mismatch: bool = False
+            ) -> str:
     """The table of several runs, each tested against the first: Fisher's exact test on
     double picks, Mann-Whitney U on sealed cups per lifted grasp; * marks p < alpha."""
     from picksim.stats import fisher_exact, mann_whitney
 
     runs = [load_run(Path(f)) for f in folders]
+    versions = {s.get("protocol", "unknown") for s, _ in runs}
+    if len(versions) > 1 and not allow_protocol_mismatch:
+        raise UsageError(f"runs of different protocol versions ({', '.join(sorted(versions))}) "
+                         "are not comparable; pass --allow-protocol-mismatch to compare anyway")
     base_summary, base_records = runs[0]
     base_cups = [r["sealed_cups"] for r in base_records if r["lifted"]]
     marks, notes = [""], []
@@ -319,6 +325,8 @@ def compare(folders: list[Path], alpha: float = 0.05) -> str:
         notes.append(f"{summary['model']} vs {base_summary['model']}: Fisher p = {p_dpr:.4f} "
                      f"(double picks), Mann-Whitney p = {p_cups:.4f} (sealed cups)")
     table = format_table([s for s, _ in runs], marks)
+    if len(versions) > 1:
+        notes.append(f"WARNING: protocol versions differ: {', '.join(sorted(versions))}")
     return "\n".join([table, "", *notes, f"* double-pick rate differs from the first run "
                        f"at p < {alpha} (Fisher's exact test)."])
 

@@ -71,6 +71,19 @@ def test_compare_marks_and_tests(baseline):
     assert "Fisher p = 1.0000" in text and text.count("| oracle |") == 2
 
 
+def test_runs_of_two_protocol_versions_need_the_override(baseline, tmp_path):
+    out, _ = baseline
+    older = tmp_path / "older"
+    older.mkdir()
+    summary = json.loads((out / "summary.json").read_text())
+    (older / "summary.json").write_text(json.dumps({**summary, "protocol": "0.9"}))
+    (older / "records.jsonl").write_text((out / "records.jsonl").read_text())
+    with pytest.raises(UsageError, match="different protocol versions"):
+        compare([out, older])
+    assert "WARNING: protocol versions differ" in compare([out, older],
+                                                         allow_protocol_mismatch=True)
+
+
 def picksim(*args):
     return subprocess.run([sys.executable, "-m", "picksim.cli", *args], capture_output=True,
                           text=True)

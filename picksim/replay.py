@@ -1,0 +1,135 @@
+"""Re-simulate one recorded attempt, check it ends the same way, and draw it.
+
+An attempt follows from its run's settings, its episode's seed and the grasps recorded
+before it in that episode; replaying those grasps rebuilds the tote it saw.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+
+from picksim.config import SceneConfig
+from picksim.env import TotePickEnv
+from picksim.errors import UsageError
+from picksim.figures import draw_footprint, overlay_instances
+from picksim.harness import RunSpec, episode_seed, grasp_action, make_segmenter, read_records
+from picksim.observation import Observation
+from picksim.planner import Grasp
+from segmentation.prediction import Prediction
+
+COMPARED = ("outcome", "lifted", "sealed_cups", "failure")
+SCALE = 2
+
+
+@dataclass
+class Replayed:
+    """What re-simulating one attempt showed."""
+
+    index: int
+    record: dict[str, Any]
+    before: Observation
+    prediction: Prediction
+    grasp: Grasp | None
+    outcome: dict[str, Any]
+    differences: list[str] = field(default_factory=list)
+
+    @property
+    def matches(self) -> bool:
+        return not self.differences
+
+
+def load_run_settings(folder: Path) -> tuple[RunSpec, SceneConfig, list[dict[str, Any]]]:
+    """A run folder's spec, scene config and finished records."""
+    try:
+        config = json.loads((Path(folder) / "run.json").read_text())
+        spec = RunSpec(**config["run"])
+        scene = SceneConfig.from_dict(config["scene"])
+    except (OSError, json.JSONDecodeError, KeyError, TypeError):
+        raise UsageError(f"{folder} has no readable run.json; is it a picksim run?") from None
+    records, _ = read_records(Path(folder) / "records.jsonl")
+    return spec, scene, records
+
+
+def _grasp(record: dict[str, Any]) -> Grasp | None:
+    g = record["grasp"]
+    return None if g is None else Grasp(**{**g, "cups": tuple(g["cups"])})
+
+
+def replay(folder: Path, index: int, env: TotePickEnv | None = None) -> Replayed:
+    """Re-simulate attempt `index` (0-based, in record order) of a run."""
+    spec, scene, records = load_run_settings(folder)
+    if not 0 <= index < len(records):
+        raise UsageError(f"--attempt must lie in 0..{len(records) - 1}, got {index}")
+    record = records[index]
+    earlier = sorted((r for r in records if r["episode"] == record["episode"]
+                      and r["step"] < record["step"]), key=lambda r: r["step"])
+    env = env or TotePickEnv(scene)
+    env.reset(seed=episode_seed(spec.seed, record["episode"]))
+    for r in earlier:
+        env.step(grasp_action(_grasp(r)))
+    before = env.observation
+    prediction = make_segmenter(spec).predict(before)
+    grasp = _grasp(record)
+    _, _, _, _, info = env.step(grasp_action(grasp))
+    outcome = info["outcome"]
+    differences = [f"{key}: recorded {record[key]!r}, replayed {outcome[key]!r}"
+                   for key in COMPARED if _plain(record[key]) != _plain(outcome[key])]
+    return Replayed(index=index, record=record, before=before, prediction=prediction,
+                    grasp=grasp, outcome=outcome, differences=differences)
+
+
+def _plain(value: Any) -> Any:
+    return list(value) if isinstance(value, tuple | list) else value
+
+
+def _panel(image: np.ndarray, title: str) -> np.ndarray:
+    big = cv2.resize(image, None, fx=SCALE, fy=SCALE, interpolation=cv2.INTER_NEAREST)
+    header = np.full((28, big.shape[1], 3), 255, np.uint8)
+    cv2.putText(header, title, (6, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (20, 20, 20), 1,
+                cv2.LINE_AA)
+    return np.concatenate([header, big])
+
+
+def attempt_picture(replayed: Replayed) -> np.ndarray:
+    """Four panels in one RGB image: the grasp on the colour view, the ground truth, the
+    predicted masks (the chosen one outlined), and which bags came up."""
+    obs = replayed.before
+    record = replayed.record
+    grasp_view = cv2.resize(obs.color, None, fx=SCALE, fy=SCALE, interpolation=cv2.INTER_NEAREST)
+    if replayed.grasp is not None:
+        draw_footprint(grasp_view, obs.grid, replayed.grasp, record["cups"], SCALE)
+    header = np.full((28, grasp_view.shape[1], 3), 255, np.uint8)
+    cv2.putText(header, f"grasp: {record['sealed_cups']} of "
+                f"{sum(c['open'] for c in record['cups'])} open cups sealed", (6, 20),
+                cv2.FONT_HERSHEY_SIMPLEX, 0.55, (20, 20, 20), 1, cv2.LINE_AA)
+    panels = [np.concatenate([header, grasp_view]),
+              _panel(overlay_instances(obs.color, obs.instances), "ground truth")]
+    labels = np.zeros(obs.instances.shape, np.int32)
+    for k, mask in enumerate(replayed.prediction.masks):
+        labels[mask & (labels == 0)] = k + 1
+    predicted = overlay_instances(obs.color, labels)
+    if replayed.grasp is not None and 0 <= replayed.grasp.mask < len(replayed.prediction.masks):
+        chosen = replayed.prediction.masks[replayed.grasp.mask].astype(np.uint8)
+        contours, _ = cv2.findContours(chosen, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+        cv2.drawContours(predicted, contours, -1, (255, 0, 255), 1)
+    panels.append(_panel(predicted, f"predicted: {len(replayed.prediction.masks)} masks"))
+    lifted = np.isin(obs.instances, record["lifted"])
+    came_up = obs.color.copy()
+    came_up[lifted] = (0.4 * came_up[lifted] + 0.6 * np.array([230, 30, 30])).astype(np.uint8)
+    verdict = record["outcome"] + (f" ({record['failure']})" if record["failure"] else "")
+    panels.append(_panel(came_up, f"lifted (red): {verdict}"))
+    return np.concatenate(panels, axis=1)
+
+
+def write_png(path: Path, rgb: np.ndarray) -> None:
+    ok, buffer = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+    if not ok:
+        raise RuntimeError("PNG encoding failed")
+    path.write_bytes(buffer.tobytes())
+

@@ -1,0 +1,89 @@
+import base64
+import re
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from picksim.config import SceneConfig
+from picksim.harness import RunSpec, run
+from picksim.replay import replay
+from picksim.report import build_report, gallery_indices
+
+SMALL = SceneConfig(bags_min=6, bags_max=6)
+
+
+@pytest.fixture(scope="module")
+def small_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    run(RunSpec(grasps=6, seed=2), out, workers=1, scene_config=SMALL, progress=False)
+    return out
+
+
+def test_gallery_takes_every_double_and_a_seeded_sample():
+    records = ([{"outcome": "double"}] * 3 + [{"outcome": "miss"}] * 10
+               + [{"outcome": "single"}] * 10)
+    chosen = gallery_indices(records, sample=4)
+    assert [i for i in chosen if records[i]["outcome"] == "double"] == [0, 1, 2]
+    assert sum(records[i]["outcome"] == "miss" for i in chosen) == 4
+    assert sum(records[i]["outcome"] == "single" for i in chosen) == 4
+    assert chosen == gallery_indices(records, sample=4) == sorted(chosen)
+
+
+def test_replay_gives_the_recorded_outcome(small_run):
+    import json
+    records = [json.loads(line) for line in
+               (small_run / "records.jsonl").read_text().splitlines()]
+    for index in (0, len(records) - 1):
+        replayed = replay(small_run, index)
+        assert replayed.matches, replayed.differences
+        assert replayed.outcome["outcome"] == records[index]["outcome"]
+
+
+@pytest.mark.slow
+def test_report_has_an_entry_per_double_and_images_decode(small_run, tmp_path):
+    import json
+    records = [json.loads(line) for line in
+               (small_run / "records.jsonl").read_text().splitlines()]
+    out = tmp_path / "report.html"
+    entries = build_report([small_run], out, sample=2, progress=False)
+    text = out.read_text()
+    doubles = sum(r["outcome"] == "double" for r in records)
+    assert text.count("data-outcome='double'") == doubles
+    assert entries == len(gallery_indices(records, 2))
+    images = re.findall(r"src='data:image/png;base64,([^']+)'", text)
+    assert len(images) == entries > 0
+    for data in images:
+        image = cv2.imdecode(np.frombuffer(base64.b64decode(data), np.uint8), cv2.IMREAD_COLOR)
+        assert image is not None and image.shape[0] > 100
+    assert "replay differs" not in text
+
+
+def test_replay_command_writes_a_png_and_checks(small_run, tmp_path):
+    result = subprocess.run([sys.executable, "-m", "picksim.cli", "replay", str(small_run),
+                             "--attempt", "0", "--out", str(tmp_path)], capture_output=True,
+                            text=True)
+    assert result.returncode == 0, result.stderr
+    assert "replay matches the record" in result.stdout
+    assert (tmp_path / "attempt_00000.png").read_bytes()[:4] == b"\x89PNG"
+    bad = subprocess.run([sys.executable, "-m", "picksim.cli", "replay", str(small_run),
+                          "--attempt", "999", "--out", str(tmp_path)], capture_output=True,
+                         text=True)
+    assert bad.returncode == 2 and "--attempt must lie in" in bad.stderr
+
+
+def test_replay_of_a_tampered_record_says_so_and_exits_1(small_run, tmp_path):
+    import json
+    import shutil
+    copy = tmp_path / "copy"
+    shutil.copytree(small_run, copy)
+    lines = (copy / "records.jsonl").read_text().splitlines()
+    first = json.loads(lines[0])
+    first["sealed_cups"] += 1
+    (copy / "records.jsonl").write_text("\n".join([json.dumps(first), *lines[1:]]) + "\n")
+    result = subprocess.run([sys.executable, "-m", "picksim.cli", "replay", str(copy),
+                             "--attempt", "0", "--out", str(tmp_path / "png")],
+                            capture_output=True, text=True)
+    assert result.returncode == 1 and "DIFFERS" in result.stdout and "sealed_cups" in result.stdout
