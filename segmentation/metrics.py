@@ -1,0 +1,198 @@
+"""Data-set metrics of the paper (Table II, Table III, the double-pick figure) and sample
+diversity, on top of pycocotools (COCO matching is not re-implemented).
+
+- `summarize(coco_gt, results, overlap)`: AP (COCO segm, IoU 0.50:0.05:0.95, 101-point),
+  AR (recall averaged over the same thresholds) and MR@HP, with the overlap between a
+  prediction P and a ground truth G taken as IoU, IoP = |P n G| / |P| or IoG = |P n G| / |G|.
+- `circle_double_pick_rate`: circles of the gripper's cup radius inside exactly one
+  predicted mask (N), of which D touch more than one ground-truth instance; DPR = D / N.
+- `pickable_area`, `roc_auc`, `iop_quantiles`, `set_distance`, `sample_diversity`,
+  `generalized_energy_distance`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import io
+import math
+from dataclasses import dataclass
+from itertools import combinations
+from typing import Any
+
+import numpy as np
+from pycocotools import mask as mask_utils
+from pycocotools.coco import COCO
+from pycocotools.cocoeval import COCOeval
+from scipy import ndimage, stats
+from scipy.optimize import linear_sum_assignment
+
+OVERLAPS = ("iou", "iop", "iog")
+HIGH_PRECISION = (0.75, 0.80, 0.85, 0.90, 0.95)  # MR@HP's precision levels and thresholds
+
+
+class OverlapEval(COCOeval):
+    """COCOeval whose overlap is IoU, IoP or IoG; matching and accumulation are COCO's."""
+
+    def __init__(self, coco_gt: COCO, coco_dt: COCO, overlap: str) -> None:
+        if overlap not in OVERLAPS:
+            raise ValueError(f"overlap must be one of {OVERLAPS}, got {overlap!r}")
+        super().__init__(coco_gt, coco_dt, iouType="segm")
+        self.overlap = overlap
+
+    def computeIoU(self, imgId: int, catId: int) -> np.ndarray | list:  # noqa: N802 (COCO API)
+        if self.overlap == "iou":
+            return super().computeIoU(imgId, catId)
+        gts = self._gts[imgId, catId] if self.params.useCats else [
+            g for c in self.params.catIds for g in self._gts[imgId, c]]
+        dts = self._dts[imgId, catId] if self.params.useCats else [
+            d for c in self.params.catIds for d in self._dts[imgId, c]]
+        if not gts or not dts:
+            return []
+        # Best score first and at most maxDets, as COCOeval's own computeIoU orders them.
+        order = np.argsort([-d["score"] for d in dts], kind="mergesort")
+        dts = [dts[i] for i in order][: self.params.maxDets[-1]]
+        d = [x["segmentation"] for x in dts]
+        g = [x["segmentation"] for x in gts]
+        if self.overlap == "iop":  # the crowd overlap of pycocotools is |d n g| / |d|
+            return mask_utils.iou(d, g, [1] * len(g))
+        return np.asarray(mask_utils.iou(g, d, [1] * len(d))).T  # |d n g| / |g|
+
+
+def summarize(coco_gt: COCO, results: list[dict[str, Any]], overlap: str = "iou"
+              ) -> dict[str, float]:
+    """AP, AR and MR@HP (fractions in [0, 1]) of COCO result dicts; `results` is not changed."""
+    if not results:
+        return {"AP": 0.0, "AR": 0.0, "MR@HP": 0.0}
+    with contextlib.redirect_stdout(io.StringIO()):  # pycocotools prints its progress
+        coco_dt = coco_gt.loadRes(copy.deepcopy(results))
+        evaluation = OverlapEval(coco_gt, coco_dt, overlap)
+        evaluation.evaluate()
+        evaluation.accumulate()
+    precision = evaluation.eval["precision"][:, :, 0, 0, -1]  # (T, R): one class, all areas
+    recall = evaluation.eval["recall"][:, 0, 0, -1]  # (T,)
+    valid = precision[precision > -1]
+    thresholds = evaluation.params.iouThrs
+    rec_points = evaluation.params.recThrs
+    best = []
+    for tau in HIGH_PRECISION:
+        t = int(np.argmin(np.abs(thresholds - tau)))
+        for p in HIGH_PRECISION:
+            reached = rec_points[precision[t] >= p]
+            best.append(float(reached.max()) if reached.size else 0.0)
+    return {"AP": float(valid.mean()) if valid.size else 0.0,
+            "AR": float(recall[recall > -1].mean()) if (recall > -1).any() else 0.0,
+            "MR@HP": float(np.mean(best))}
+
+
+def _disc(radius_px: float) -> np.ndarray:
+    r = int(math.floor(radius_px))
+    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
+    return xx * xx + yy * yy <= radius_px * radius_px
+
+
+@dataclass(frozen=True)
+class CircleDPR:
+    inside_one: int  # N: sampled circles inside exactly one predicted mask
+    double: int  # D: of those, circles touching more than one ground-truth instance
+
+    @property
+    def rate(self) -> float:
+        """D / N; nan when no circle fits inside any single prediction."""
+        return self.double / self.inside_one if self.inside_one else math.nan
+
+
+def circle_double_pick_rate(pred_masks: np.ndarray, gt_instances: np.ndarray,
+                            radius_px: float, samples: int = 5000, seed: int = 0
+                            ) -> CircleDPR:
+    """Simulated double picks by circle sampling (DESIGN, "Metrics, exactly").
+
+    pred_masks: (N, H, W) bool; gt_instances: (H, W) int, 0 background.
+    """
+    disc = _disc(radius_px)
+    h, w = gt_instances.shape
+    inside = np.zeros((h, w), np.int32)
+    for mask in pred_masks:
+        inside += ndimage.binary_erosion(mask, structure=disc, border_value=0)
+    touched = np.zeros((h, w), np.int32)
+    for instance in np.unique(gt_instances):
+        if instance != 0:
+            touched += ndimage.binary_dilation(gt_instances == instance, structure=disc)
+    rng = np.random.default_rng(seed)
+    rows, cols = rng.integers(0, h, samples), rng.integers(0, w, samples)
+    one = inside[rows, cols] == 1
+    return CircleDPR(inside_one=int(one.sum()), double=int((one & (touched[rows, cols] > 1)).sum()))
+
+
+def pickable_area(pred_masks: np.ndarray, gt_instances: np.ndarray) -> float:
+    """Total predicted area over total ground-truth area."""
+    gt = int((gt_instances > 0).sum())
+    return float(pred_masks.sum()) / gt if gt else math.nan
+
+
+def _overlap_matrix(pred: np.ndarray, gt: np.ndarray, kind: str) -> np.ndarray:
+    """(P, G) IoU, IoP or IoG between boolean mask stacks."""
+    p = pred.reshape(len(pred), -1).astype(np.float64)
+    g = gt.reshape(len(gt), -1).astype(np.float64)
+    inter = p @ g.T
+    if kind == "iop":
+        denominator = p.sum(1)[:, None]
+    elif kind == "iog":
+        denominator = g.sum(1)[None, :]
+    else:
+        denominator = p.sum(1)[:, None] + g.sum(1)[None, :] - inter
+    return np.divide(inter, denominator, out=np.zeros_like(inter), where=denominator > 0)
+
+
+def roc_auc(scores: np.ndarray, correct: np.ndarray) -> float:
+    """Area under the ROC curve of scores predicting `correct` (nan without both classes)."""
+    scores, correct = np.asarray(scores, float), np.asarray(correct, bool)
+    n_pos, n_neg = int(correct.sum()), int((~correct).sum())
+    if n_pos == 0 or n_neg == 0:
+        return math.nan
+    ranks = stats.rankdata(scores)
+    return float((ranks[correct].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
+
+
+def score_correctness(pred_masks: np.ndarray, gt_masks: np.ndarray, threshold: float = 0.5
+                      ) -> np.ndarray:
+    """Whether each prediction's IoU with its best ground truth reaches `threshold`."""
+    if len(pred_masks) == 0:
+        return np.zeros(0, bool)
+    if len(gt_masks) == 0:
+        return np.zeros(len(pred_masks), bool)
+    return _overlap_matrix(pred_masks, gt_masks, "iou").max(axis=1) >= threshold
+
+
+def iop_quantiles(pred_masks: np.ndarray, gt_masks: np.ndarray,
+                  quantiles: tuple[float, ...] = (0.05, 0.25, 0.5, 0.75, 0.95)) -> list[float]:
+    """Quantiles of each prediction's IoP with the ground truth it lies most inside."""
+    if len(pred_masks) == 0 or len(gt_masks) == 0:
+        return [math.nan] * len(quantiles)
+    best = _overlap_matrix(pred_masks, gt_masks, "iop").max(axis=1)
+    return [float(q) for q in np.quantile(best, quantiles)]
+
+
+def set_distance(a: np.ndarray, b: np.ndarray) -> float:
+    """1 - (sum of Hungarian-matched IoUs) / max(|A|, |B|) between two instance sets."""
+    if len(a) == 0 and len(b) == 0:
+        return 0.0
+    if len(a) == 0 or len(b) == 0:
+        return 1.0
+    iou = _overlap_matrix(a, b, "iou")
+    rows, cols = linear_sum_assignment(-iou)
+    return 1.0 - float(iou[rows, cols].sum()) / max(len(a), len(b))
+
+
+def sample_diversity(samples: list[np.ndarray]) -> float:
+    """Mean set distance between pairs of samples: 0 when every sample is the same."""
+    pairs = list(combinations(range(len(samples)), 2))
+    if not pairs:
+        return 0.0
+    return float(np.mean([set_distance(samples[i], samples[j]) for i, j in pairs]))
+
+
+def generalized_energy_distance(samples: list[np.ndarray], truths: list[np.ndarray]) -> float:
+    """D^2_GED = 2 E d(S, Y) - E d(S, S') - E d(Y, Y') with the instance-set distance."""
+    cross = np.mean([set_distance(s, y) for s in samples for y in truths])
+    return float(2 * cross - sample_diversity(samples) - sample_diversity(truths))

@@ -1,0 +1,161 @@
+import contextlib
+import copy
+import io
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from pycocotools import mask as mask_utils
+from pycocotools.coco import COCO
+from pycocotools.cocoeval import COCOeval
+
+from segmentation.metrics import (
+    _overlap_matrix,
+    circle_double_pick_rate,
+    generalized_energy_distance,
+    iop_quantiles,
+    pickable_area,
+    roc_auc,
+    sample_diversity,
+    score_correctness,
+    set_distance,
+    summarize,
+)
+
+H, W = 40, 60
+
+
+def rle(mask):
+    r = mask_utils.encode(np.asfortranarray(mask.astype(np.uint8)))
+    return {"size": r["size"], "counts": r["counts"].decode("ascii")}
+
+
+def box(r0, r1, c0, c1):
+    m = np.zeros((H, W), bool)
+    m[r0:r1, c0:c1] = True
+    return m
+
+
+def coco_of(gt_masks_per_image):
+    images, anns = [], []
+    for image_id, masks in enumerate(gt_masks_per_image, start=1):
+        images.append({"id": image_id, "width": W, "height": H, "file_name": f"{image_id}.png"})
+        for m in masks:
+            r = rle(m)
+            anns.append({"id": len(anns) + 1, "image_id": image_id, "category_id": 1,
+                         "iscrowd": 0, "segmentation": r, "area": float(m.sum()),
+                         "bbox": [float(v) for v in mask_utils.toBbox(r)]})
+    coco = COCO()
+    coco.dataset = {"images": images, "annotations": anns,
+                    "categories": [{"id": 1, "name": "bag"}]}
+    with contextlib.redirect_stdout(io.StringIO()):
+        coco.createIndex()
+    return coco
+
+
+def result(image_id, mask, score):
+    return {"image_id": image_id, "category_id": 1, "segmentation": rle(mask), "score": score}
+
+
+@given(seed=st.integers(0, 10_000))
+@settings(max_examples=15, deadline=None)
+def test_ap_with_iou_equals_plain_cocoeval(seed):
+    rng = np.random.default_rng(seed)
+    gts, results = [], []
+    for image_id in (1, 2):
+        masks = []
+        for _ in range(int(rng.integers(1, 4))):
+            r0, c0 = int(rng.integers(0, H - 10)), int(rng.integers(0, W - 10))
+            masks.append(box(r0, r0 + int(rng.integers(5, 10)), c0, c0 + int(rng.integers(5, 10))))
+        gts.append(masks)
+        for _ in range(int(rng.integers(1, 5))):
+            r0, c0 = int(rng.integers(0, H - 12)), int(rng.integers(0, W - 12))
+            results.append(result(image_id, box(r0, r0 + int(rng.integers(4, 12)), c0,
+                                                c0 + int(rng.integers(4, 12))),
+                                  float(rng.uniform())))
+    coco = coco_of(gts)
+    frozen = copy.deepcopy(results)
+    ours = summarize(coco, results, "iou")["AP"]
+    assert results == frozen  # the caller's results are untouched
+    with contextlib.redirect_stdout(io.StringIO()):
+        plain = COCOeval(coco, coco.loadRes(copy.deepcopy(results)), iouType="segm")
+        plain.evaluate()
+        plain.accumulate()
+        plain.summarize()
+    expected = max(plain.stats[0], 0.0)  # pycocotools reports -1 where nothing is defined
+    assert ours == pytest.approx(expected, abs=1e-9)
+
+
+def test_iop_and_iog_by_hand():
+    left, right = box(0, 20, 0, 20), box(0, 20, 20, 40)
+    inside = box(5, 10, 5, 10)
+    both = box(0, 20, 0, 40)
+    np.testing.assert_allclose(_overlap_matrix(inside[None], left[None], "iop"), [[1.0]])
+    np.testing.assert_allclose(_overlap_matrix(both[None], np.stack([left, right]), "iog"),
+                               [[1.0, 1.0]])
+    np.testing.assert_allclose(_overlap_matrix(both[None], np.stack([left, right]), "iop"),
+                               [[0.5, 0.5]])
+    coco = coco_of([[left, right]])
+    merged = [result(1, both, 0.9)]
+    # Under IoG the merged mask covers each bag fully: it matches one of them at every
+    # threshold; under IoP it is half inside either, so it matches only at IoP >= 0.50,
+    # one threshold of ten: recall 0.5 there, AR 0.05.
+    assert summarize(coco, merged, "iog")["AR"] == pytest.approx(0.5)
+    assert summarize(coco, merged, "iop")["AR"] == pytest.approx(0.05)
+    assert summarize(coco, [result(1, inside, 0.9)], "iop")["AR"] == pytest.approx(0.5)
+
+
+def test_mr_at_hp_by_hand():
+    a, b = box(0, 10, 0, 10), box(20, 30, 20, 30)
+    coco = coco_of([[a, b]])
+    # One perfect mask and one on nothing, scored lower: precision 1 up to recall 0.5.
+    results = [result(1, a, 0.9), result(1, box(0, 10, 40, 50), 0.8)]
+    assert summarize(coco, results, "iou")["MR@HP"] == pytest.approx(0.5)
+    # The wrong mask first: precision at recall 0.5 is 0.5 < 0.75, so MR@HP is 0.
+    results = [result(1, a, 0.5), result(1, box(0, 10, 40, 50), 0.8)]
+    assert summarize(coco, results, "iou")["MR@HP"] == 0.0
+    assert summarize(coco, [], "iou") == {"AP": 0.0, "AR": 0.0, "MR@HP": 0.0}
+
+
+def test_circle_dpr_on_merged_perfect_and_empty_predictions():
+    gt = np.zeros((H, W), np.int32)
+    gt[:, :30], gt[:, 30:] = 1, 2
+    merged = np.ones((1, H, W), bool)
+    perfect = np.stack([gt == 1, gt == 2])
+    d_merged = circle_double_pick_rate(merged, gt, radius_px=4.0, samples=4000)
+    assert d_merged.inside_one > 0 and 0 < d_merged.rate < 0.5
+    # A circle of radius 4 straddles the boundary when its centre is within 4 px of it.
+    assert d_merged.rate == pytest.approx(8 / 52, abs=0.04)
+    assert circle_double_pick_rate(perfect, gt, 4.0).rate == 0.0
+    empty = circle_double_pick_rate(np.zeros((0, H, W), bool), gt, 4.0)
+    assert empty.inside_one == 0 and math.isnan(empty.rate)
+    assert pickable_area(perfect, gt) == 1.0
+
+
+def test_roc_auc_and_correctness():
+    assert roc_auc(np.array([0.9, 0.8, 0.3, 0.1]), np.array([1, 1, 0, 0], bool)) == 1.0
+    assert roc_auc(np.array([0.1, 0.2, 0.8, 0.9]), np.array([1, 1, 0, 0], bool)) == 0.0
+    assert math.isnan(roc_auc(np.array([0.5]), np.array([True])))
+    a, b = box(0, 10, 0, 10), box(20, 30, 20, 30)
+    correct = score_correctness(np.stack([a, box(0, 10, 40, 50)]), np.stack([a, b]))
+    assert correct.tolist() == [True, False]
+
+
+def test_iop_quantiles():
+    gt = np.stack([box(0, 20, 0, 20)])
+    preds = np.stack([box(0, 10, 0, 10), box(0, 20, 10, 30)])  # IoP 1.0 and 0.5
+    assert iop_quantiles(preds, gt, (0.0, 1.0)) == [0.5, 1.0]
+
+
+def test_set_distance_and_diversity():
+    a, b = box(0, 10, 0, 10), box(20, 30, 20, 30)
+    same = np.stack([a, b])
+    assert set_distance(same, same[::-1]) == 0.0
+    assert set_distance(same, a[None]) == pytest.approx(0.5)
+    assert set_distance(same, np.zeros((0, H, W), bool)) == 1.0
+    assert sample_diversity([same, same, same]) == 0.0
+    assert sample_diversity([same, a[None]]) == pytest.approx(0.5)
+    assert generalized_energy_distance([same, same], [same]) == 0.0
+    assert generalized_energy_distance([a[None]], [same]) == pytest.approx(1.0)
