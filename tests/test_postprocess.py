@@ -1,0 +1,112 @@
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from segmentation.postprocess import confidence_masks, union_nms
+from segmentation.prediction import SampleSet
+
+H, W = 48, 64
+
+
+def box(r0, r1, c0, c1):
+    m = np.zeros((H, W), bool)
+    m[r0:r1, c0:c1] = True
+    return m
+
+
+def sample(*masks, scores=None):
+    stack = np.stack(masks) if masks else np.zeros((0, H, W), bool)
+    return SampleSet(stack, np.array(scores if scores is not None else [0.9] * len(masks)))
+
+
+def test_identical_samples_give_back_their_masks_and_scores():
+    a, b = box(0, 20, 0, 30), box(24, 48, 32, 64)
+    samples = [sample(a, b, scores=[0.9, 0.7]) for _ in range(5)]
+    result = confidence_masks(samples, p=0.9)
+    assert len(result.masks) == 2
+    order = np.argsort(-result.scores)
+    np.testing.assert_array_equal(result.masks[order[0]], a)
+    np.testing.assert_array_equal(result.masks[order[1]], b)
+    np.testing.assert_allclose(np.sort(result.scores), [0.7, 0.9])
+    clusters, _ = union_nms(samples)
+    assert len(clusters.masks) == 2
+    np.testing.assert_array_equal(clusters.masks[np.argmax(clusters.scores)], a)
+
+
+def test_p1_on_disagreeing_samples_keeps_only_the_common_part():
+    # One bag seen as wide in one sample and narrow in the other: p = 1 keeps the overlap.
+    wide, narrow = box(0, 30, 0, 40), box(0, 30, 20, 60)
+    result = confidence_masks([sample(wide), sample(narrow)], p=1.0)
+    assert len(result.masks) == 1
+    np.testing.assert_array_equal(result.masks[0], wide & narrow)
+    # Its score: mean of s_j IoU(c, m_j) = 0.9 * (600 / 1200) for both.
+    assert result.scores[0] == np.float64(0.9 * (600 / 1200))
+
+
+def test_a_merge_in_some_samples_is_split_at_high_p():
+    left, right = box(0, 30, 0, 30), box(0, 30, 30, 60)
+    merged = left | right
+    samples = [sample(left, right)] * 3 + [sample(merged)]
+    strict = confidence_masks(samples, p=1.0)
+    assert len(strict.masks) == 2
+    for m in strict.masks:
+        assert not (m & left).any() or not (m & right).any()  # never across the seam
+
+
+@given(seed=st.integers(0, 5000), p=st.sampled_from([0.25, 0.5, 0.75, 0.9, 1.0]),
+       k=st.integers(1, 6))
+@settings(max_examples=40, deadline=None)
+def test_confidence_mask_invariants(seed, p, k):
+    rng = np.random.default_rng(seed)
+    samples = []
+    for _ in range(k):
+        masks = []
+        for _ in range(int(rng.integers(0, 4))):
+            r0, c0 = int(rng.integers(0, H - 8)), int(rng.integers(0, W - 8))
+            masks.append(box(r0, r0 + int(rng.integers(8, 24)), c0, c0 + int(rng.integers(8, 30))))
+        samples.append(sample(*masks, scores=rng.uniform(0.2, 1.0, len(masks)).tolist()))
+    result = confidence_masks(samples, p)
+    stacked = np.concatenate([s.masks for s in samples]) if any(len(s.masks) for s in samples) \
+        else np.zeros((0, H, W), bool)
+    owners = np.concatenate([np.full(len(s.masks), g) for g, s in enumerate(samples)])
+    need = math.ceil(k * p - 1e-9)
+    for mask, members in zip(result.masks, result.members, strict=True):
+        assert mask.any()
+        assert len({int(owners[j]) for j in members}) >= need  # from >= ceil(k p) samples
+        for j in members:
+            assert not (mask & ~stacked[j]).any()  # inside every mask it intersects
+    total = result.masks.sum(axis=0) if len(result.masks) else np.zeros((H, W))
+    assert total.max(initial=0) <= 1  # disjoint
+    assert np.all(result.scores > 0.1)
+
+
+@given(seed=st.integers(0, 5000))
+@settings(max_examples=30, deadline=None)
+def test_union_nms_outputs_contain_their_top_member(seed):
+    rng = np.random.default_rng(seed)
+    samples = []
+    for _ in range(int(rng.integers(1, 5))):
+        masks = []
+        for _ in range(int(rng.integers(1, 4))):
+            r0, c0 = int(rng.integers(0, H - 8)), int(rng.integers(0, W - 8))
+            masks.append(box(r0, r0 + int(rng.integers(8, 24)), c0, c0 + int(rng.integers(8, 30))))
+        samples.append(sample(*masks, scores=rng.uniform(0.2, 1.0, len(masks)).tolist()))
+    prediction, clusters = union_nms(samples)
+    stacked = np.concatenate([s.masks for s in samples])
+    scores = np.concatenate([s.scores for s in samples])
+    assert sorted(j for c in clusters for j in c) == list(range(len(stacked)))
+    for mask, score, members in zip(prediction.masks, prediction.scores, clusters, strict=True):
+        assert not (stacked[members[0]] & ~mask).any()
+        assert score == scores[members[0]] == scores[list(members)].max()
+
+
+def test_union_nms_keeps_the_top_member_whole_among_many():
+    top = box(0, 20, 0, 20)
+    shifted = box(0, 20, 4, 24)
+    samples = [sample(top, scores=[0.95])] + [sample(shifted, scores=[0.5])] * 15
+    prediction, clusters = union_nms(samples)
+    assert len(clusters) == 1 and len(clusters[0]) == 16
+    np.testing.assert_array_equal(prediction.masks[0], top | shifted)
+    assert prediction.scores[0] == 0.95
