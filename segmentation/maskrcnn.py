@@ -1,0 +1,79 @@
+"""The MaskRCNN baseline: torchvision's Mask R-CNN, small, trained from scratch.
+
+ResNet-18 with GroupNorm (no downloadable weights exist here, and frozen random
+BatchNorm is the pitfall DESIGN warns of), a narrow FPN, narrow heads, a 4-channel input
+(RGB + height) at its native size (no resize to 800 px), and anchors sized for bags at
+2.5 mm per pixel (48-144 px long). Sizes follow DESIGN's budget probe (64 FPN channels,
+heads of 64/256: 0.9 s per batch of 4 on 2 cores).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+from torchvision.models import resnet18
+from torchvision.models.detection import MaskRCNN
+from torchvision.models.detection.anchor_utils import AnchorGenerator
+from torchvision.models.detection.backbone_utils import BackboneWithFPN
+from torchvision.models.detection.faster_rcnn import FastRCNNPredictor, TwoMLPHead
+from torchvision.models.detection.mask_rcnn import MaskRCNNHeads, MaskRCNNPredictor
+from torchvision.models.detection.rpn import RPNHead
+from torchvision.ops.feature_pyramid_network import LastLevelMaxPool
+
+# Input normalisation: colour in [0, 1], height in metres (tote floor 0, rim 0.3).
+CHANNEL_MEAN = (0.5, 0.5, 0.5, 0.10)
+CHANNEL_STD = (0.25, 0.25, 0.25, 0.08)
+
+
+@dataclass(frozen=True)
+class ModelConfig:
+    image_size: tuple[int, int] = (160, 240)  # rows, cols of the observation
+    fpn_channels: int = 64
+    groups: int = 8  # GroupNorm groups
+    box_head: int = 256
+    mask_head: int = 64
+    anchor_sizes: tuple[int, ...] = (16, 32, 64, 128, 256)  # one per FPN level, pixels
+    aspect_ratios: tuple[float, ...] = (0.5, 1.0, 2.0)
+    detections: int = 50
+    score_threshold: float = 0.05
+
+
+def _group_norm(groups: int):
+    return lambda channels: nn.GroupNorm(groups, channels)
+
+
+def build_backbone(config: ModelConfig) -> BackboneWithFPN:
+    """ResNet-18 body on 4 channels with GroupNorm, all layers trainable, FPN on top."""
+    body = resnet18(weights=None, norm_layer=_group_norm(config.groups))
+    body.conv1 = nn.Conv2d(4, 64, kernel_size=7, stride=2, padding=3, bias=False)
+    return BackboneWithFPN(body, return_layers={"layer1": "0", "layer2": "1", "layer3": "2",
+                                                "layer4": "3"},
+                           in_channels_list=[64, 128, 256, 512],
+                           out_channels=config.fpn_channels, extra_blocks=LastLevelMaxPool())
+
+
+def build_maskrcnn(config: ModelConfig = ModelConfig()) -> MaskRCNN:
+    """The baseline model, with one foreground class (polybag)."""
+    backbone = build_backbone(config)
+    anchors = AnchorGenerator(sizes=tuple((s,) for s in config.anchor_sizes),
+                              aspect_ratios=(config.aspect_ratios,) * len(config.anchor_sizes))
+    c = config.fpn_channels
+    rows, cols = config.image_size
+    return MaskRCNN(
+        backbone, num_classes=None, min_size=min(rows, cols), max_size=max(rows, cols),
+        image_mean=list(CHANNEL_MEAN), image_std=list(CHANNEL_STD),
+        rpn_anchor_generator=anchors,
+        rpn_head=RPNHead(c, anchors.num_anchors_per_location()[0]),
+        box_head=TwoMLPHead(c * 7 * 7, config.box_head),
+        box_predictor=FastRCNNPredictor(config.box_head, 2),
+        mask_head=MaskRCNNHeads(c, [config.mask_head] * 4, 1),
+        mask_predictor=MaskRCNNPredictor(config.mask_head, config.mask_head, 2),
+        box_detections_per_img=config.detections, box_score_thresh=config.score_threshold)
+
+
+def image_tensor(color: torch.Tensor, height: torch.Tensor) -> torch.Tensor:
+    """(H, W, 3) uint8 colour and (H, W) height in metres -> (4, H, W) float input."""
+    rgb = color.permute(2, 0, 1).float() / 255.0
+    return torch.cat([rgb, height[None].float()], dim=0)

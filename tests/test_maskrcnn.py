@@ -1,0 +1,124 @@
+import json
+import subprocess
+import sys
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import torch
+
+from segmentation.checkpoint import CheckpointError, load, save
+from segmentation.maskrcnn import ModelConfig, build_maskrcnn, image_tensor
+from segmentation.segmenter import MaskRCNNSegmenter
+
+TINY = ModelConfig(image_size=(64, 96), anchor_sizes=(8, 16, 32, 64, 128))
+
+
+def tiny_batch(n=4, seed=0):
+    rng = np.random.default_rng(seed)
+    images, targets = [], []
+    for _ in range(n):
+        masks, boxes = [], []
+        image = torch.zeros(4, 64, 96)
+        for _ in range(2):
+            r0, c0 = int(rng.integers(0, 30)), int(rng.integers(0, 50))
+            h, w = int(rng.integers(16, 30)), int(rng.integers(20, 40))
+            m = torch.zeros(64, 96, dtype=torch.uint8)
+            m[r0:r0 + h, c0:c0 + w] = 1
+            image[:3, r0:r0 + h, c0:c0 + w] = torch.tensor(rng.uniform(0.2, 1.0, 3),
+                                                          dtype=torch.float32)[:, None, None]
+            image[3, r0:r0 + h, c0:c0 + w] = 0.03
+            masks.append(m)
+            boxes.append([c0, r0, c0 + w, r0 + h])
+        images.append(image)
+        targets.append({"boxes": torch.tensor(boxes, dtype=torch.float32),
+                        "labels": torch.ones(len(boxes), dtype=torch.int64),
+                        "masks": torch.stack(masks)})
+    return images, targets
+
+
+def test_outputs_have_torchvisions_shapes():
+    torch.manual_seed(0)
+    model = build_maskrcnn(TINY)
+    images, targets = tiny_batch(2)
+    losses = model(images, targets)
+    assert set(losses) == {"loss_classifier", "loss_box_reg", "loss_mask", "loss_objectness",
+                           "loss_rpn_box_reg"}
+    model.eval()
+    with torch.no_grad():
+        out = model(images[:1])[0]
+    n = len(out["scores"])
+    assert out["boxes"].shape == (n, 4) and out["masks"].shape == (n, 1, 64, 96)
+    assert out["masks"].dtype == torch.float32 and n <= TINY.detections
+    assert isinstance(model.backbone.body.bn1, torch.nn.GroupNorm)
+    assert model.transform.min_size == (64,) and model.transform.max_size == 96
+
+
+def test_image_tensor():
+    color = torch.full((3, 5, 3), 255, dtype=torch.uint8)
+    height = torch.full((3, 5), 0.2)
+    x = image_tensor(color, height)
+    assert x.shape == (4, 3, 5) and x[:3].max() == 1.0 and x[3].max() == pytest.approx(0.2)
+
+
+@pytest.mark.slow
+def test_a_short_overfit_lowers_the_loss():
+    torch.manual_seed(0)
+    model = build_maskrcnn(TINY)
+    images, targets = tiny_batch(4)
+    optimiser = torch.optim.AdamW(model.parameters(), lr=1e-3)
+    losses = []
+    for _ in range(50):
+        loss = sum(model(images, targets).values())
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+        losses.append(float(loss.detach()))
+    assert np.mean(losses[-5:]) < 0.6 * np.mean(losses[:5])
+
+
+def test_checkpoint_round_trip_and_errors(tmp_path):
+    torch.manual_seed(0)
+    model = build_maskrcnn(TINY).eval()
+    path = tmp_path / "m.pt"
+    save(path, "maskrcnn", TINY, model, {"iterations": 0})
+    loaded, config, meta = load(path, "maskrcnn")
+    assert config == TINY and meta == {"iterations": 0}
+    x = [tiny_batch(1)[0][0]]
+    with torch.no_grad():
+        assert torch.equal(model.backbone(x[0][None])["0"], loaded.backbone(x[0][None])["0"])
+    with pytest.raises(CheckpointError, match="holds a maskrcnn model, not latent"):
+        load(path, "latent")
+    (tmp_path / "bad.pt").write_bytes(b"garbage")
+    with pytest.raises(CheckpointError, match="corrupt"):
+        load(tmp_path / "bad.pt", "maskrcnn")
+    with pytest.raises(CheckpointError, match="does not exist"):
+        load(tmp_path / "none.pt", "maskrcnn")
+    payload = torch.load(path, weights_only=True)
+    del payload["state_dict"]["roi_heads.box_predictor.cls_score.weight"]
+    torch.save(payload, tmp_path / "partial.pt")
+    with pytest.raises(CheckpointError, match="1 missing"):
+        load(tmp_path / "partial.pt", "maskrcnn")
+
+
+def test_segmenter_returns_a_prediction():
+    torch.manual_seed(0)
+    segmenter = MaskRCNNSegmenter(build_maskrcnn(TINY), min_score=0.0)
+    obs = SimpleNamespace(color=np.zeros((64, 96, 3), np.uint8),
+                          height=np.zeros((64, 96), np.float32))
+    prediction = segmenter.predict(obs)
+    assert prediction.masks.dtype == bool and prediction.masks.shape[1:] == (64, 96)
+    assert prediction.scores.shape == (len(prediction.masks),)
+
+
+@pytest.mark.slow
+def test_picksim_run_takes_a_maskrcnn_checkpoint(tmp_path):
+    torch.manual_seed(0)
+    save(tmp_path / "m.pt", "maskrcnn", ModelConfig(), build_maskrcnn(ModelConfig()))
+    result = subprocess.run([sys.executable, "-m", "picksim.cli", "run", "--model", "maskrcnn",
+                             "--weights", str(tmp_path / "m.pt"), "--grasps", "2",
+                             "--workers", "1", "--out", str(tmp_path / "run")],
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["model"] == "maskrcnn" and summary["attempts"] >= 2
