@@ -34,8 +34,9 @@ def _check_writable_file(path: Path) -> None:
 
 def cmd_scene(args: argparse.Namespace) -> int:
     from picksim.bullet import BulletSim
-    from picksim.dataset import render_scene, write_atomic
+    from picksim.dataset import render_scene
     from picksim.figures import scene_figure
+    from picksim.outdir import write_atomic
 
     if args.seed < 0:
         raise UsageError(f"--seed must be non-negative, got {args.seed}")

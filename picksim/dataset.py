@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import json
 import multiprocessing
-import os
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +33,7 @@ from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.fusion import TopDownGrid
 from picksim.observation import Observation, observe
+from picksim.outdir import claim_folder, write_atomic
 from picksim.scene import build_scene
 
 HEIGHT_SCALE = 1e-4  # metres per unit of the 16-bit height PNG: 0.1 mm, up to 6.5 m
@@ -81,13 +81,6 @@ def plan_tasks(split: dict[str, int], seed: int) -> list[SceneTask]:
             tasks.append(SceneTask(split=name, index=index, scene_seed=scene_seed(seed, index)))
             index += 1
     return tasks
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write a file so that readers see the old one or the whole new one, never a part."""
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
 
 
 def encode_png(image: np.ndarray) -> bytes:
@@ -191,30 +184,6 @@ def coco_split(records: list[dict[str, Any]], info: dict[str, Any]) -> dict[str,
             "categories": [CATEGORY]}
 
 
-def _prepare_folder(out: Path, request: dict[str, Any]) -> None:
-    """Create the folder, or check that an existing one was made with the same request."""
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        for split in request["splits"]:
-            (out / "images" / split).mkdir(parents=True, exist_ok=True)
-        (out / "annotations").mkdir(exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"cannot create data set folder {out}: {exc.strerror}") from None
-    if not os.access(out, os.W_OK):
-        raise UsageError(f"data set folder {out} is not writable")
-    marker = out / "generate.json"
-    if marker.exists():
-        try:
-            previous = json.loads(marker.read_text())
-        except json.JSONDecodeError:
-            raise UsageError(f"{marker} is corrupt; remove the folder to start over") from None
-        if previous != request:
-            raise UsageError(f"{out} holds a data set made with other settings "
-                             "(config, seed or splits); use another --out")
-    else:
-        write_atomic(marker, json.dumps(request, indent=2).encode())
-
-
 def _run_tasks(tasks: list[SceneTask], config: SceneConfig, out: Path, workers: int
                ) -> Iterator[dict[str, Any]]:
     if workers == 1:
@@ -240,7 +209,8 @@ def generate(out: Path, scenes: int, split_text: str | None, seed: int, config: 
     request = json.loads(json.dumps({"version": __version__, "seed": seed, "splits": split,
                                      "scene_config": config.to_dict()}))  # as stored: lists
     out = Path(out)
-    _prepare_folder(out, request)
+    claim_folder(out, "generate.json", request, "data set folder",
+                 subfolders=("annotations", *(f"images/{name}" for name in split)))
     log = out / "progress.jsonl"
     done = read_progress(log)
     tasks = plan_tasks(split, seed)

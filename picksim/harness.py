@@ -29,6 +29,7 @@ from picksim.config import SceneConfig
 from picksim.env import TotePickEnv
 from picksim.errors import UsageError
 from picksim.observation import Observation
+from picksim.outdir import claim_folder, write_atomic
 from picksim.planner import Grasp, GraspPlanner, PlannerConfig
 from picksim.protocol import PROTOCOL_VERSION
 from picksim.segmenter import OracleSegmenter, Segmenter
@@ -220,25 +221,6 @@ def _without_grasps(request: dict[str, Any]) -> dict[str, Any]:
     return {**request, "run": {k: v for k, v in request.get("run", {}).items() if k != "grasps"}}
 
 
-def _prepare(out: Path, request: dict[str, Any]) -> None:
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"cannot create output folder {out}: {exc.strerror}") from None
-    if not os.access(out, os.W_OK):
-        raise UsageError(f"output folder {out} is not writable")
-    marker = out / "run.json"
-    if marker.exists():
-        try:
-            previous = json.loads(marker.read_text())
-        except json.JSONDecodeError:
-            raise UsageError(f"{marker} is corrupt; use another --out") from None
-        if _without_grasps(previous) != _without_grasps(request):
-            raise UsageError(f"{out} holds a run with other settings; use another --out")
-    (marker.with_suffix(".tmp")).write_text(json.dumps(request, indent=2))
-    os.replace(marker.with_suffix(".tmp"), marker)
-
-
 def summarize(records: list[dict[str, Any]], spec: RunSpec, config: dict[str, Any]
               ) -> dict[str, Any]:
     """The robot table's row for a run, with its intervals and where the time went."""
@@ -274,13 +256,11 @@ def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | 
               "version": __version__}
     request = json.loads(json.dumps(config))
     out = Path(out)
-    _prepare(out, request)
+    claim_folder(out, "run.json", request, "output folder", comparable=_without_grasps)
     log = out / "records.jsonl"
     records, dirty = read_records(log)
     if dirty:  # drop a torn line or an unfinished episode, atomically
-        tmp = log.with_suffix(".tmp")
-        tmp.write_text("".join(json.dumps(r) + "\n" for r in records))
-        os.replace(tmp, log)
+        write_atomic(log, "".join(json.dumps(r) + "\n" for r in records).encode())
     start = time.perf_counter()
     next_episode = max((r["episode"] for r in records), default=-1) + 1
     if len(records) < spec.grasps:
@@ -296,9 +276,7 @@ def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | 
                     break
     summary = summarize(records, spec, config)
     summary["wall_s_this_invocation"] = time.perf_counter() - start
-    tmp = out / "summary.tmp"
-    tmp.write_text(json.dumps(summary, indent=2) + "\n")
-    os.replace(tmp, out / "summary.json")
+    write_atomic(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
     return summary
 
 

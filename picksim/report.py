@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import base64
 import html
-import os
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -20,6 +19,7 @@ from tqdm import tqdm
 
 from picksim.env import TotePickEnv
 from picksim.harness import load_run
+from picksim.outdir import write_atomic
 from picksim.replay import attempt_picture, load_run_settings, replay
 
 STYLE = """
@@ -121,7 +121,5 @@ def build_report(folders: list[Path], out: Path, sample: int = 6, progress: bool
                 bar.update()
             env.close()
     parts.append("</body></html>")
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text("\n".join(parts))
-    os.replace(tmp, out)
+    write_atomic(out, "\n".join(parts).encode())
     return entries

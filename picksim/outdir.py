@@ -1,0 +1,43 @@
+"""Output folders that runs resume in: claimed with a settings marker, files written whole."""
+
+from __future__ import annotations
+
+import json
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from picksim.errors import UsageError
+
+
+def write_atomic(path: Path, data: bytes) -> None:
+    """Write a file so that readers see the old one or the whole new one, never a part."""
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    tmp.write_bytes(data)
+    os.replace(tmp, path)
+
+
+def claim_folder(out: Path, marker: str, request: dict[str, Any], what: str,
+                 subfolders: tuple[str, ...] = (),
+                 comparable: Callable[[dict[str, Any]], Any] = lambda r: r) -> None:
+    """Create `out` (and its subfolders), or check that the settings stored in its marker
+    file match `request` (as seen through `comparable`), so that a rerun resumes its own
+    work and never mixes in work made with other settings. The marker is (re)written."""
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        for sub in subfolders:
+            (out / sub).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"cannot create {what} {out}: {exc.strerror}") from None
+    if not os.access(out, os.W_OK):
+        raise UsageError(f"{what} {out} is not writable")
+    path = out / marker
+    if path.exists():
+        try:
+            previous = json.loads(path.read_text())
+        except json.JSONDecodeError:
+            raise UsageError(f"{path} is corrupt; use another --out") from None
+        if comparable(previous) != comparable(request):
+            raise UsageError(f"{out} holds work made with other settings; use another --out")
+    write_atomic(path, json.dumps(request, indent=2).encode())
