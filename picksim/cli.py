@@ -77,6 +77,31 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_train(args: argparse.Namespace) -> int:
+    from segmentation.checkpoint import CheckpointError
+    from segmentation.data import DataError
+    from segmentation.train import TrainConfig, train
+
+    if args.model != "maskrcnn":
+        raise UsageError(f"training --model {args.model} is not part of this version (issue 4)")
+    if args.iters < 1 or args.batch < 1:
+        raise UsageError("--iters and --batch must be at least 1")
+    if args.threads is not None and args.threads < 1:
+        raise UsageError(f"--threads must be at least 1, got {args.threads}")
+    config = TrainConfig(iters=args.iters, batch=args.batch, threads=args.threads,
+                         seed=args.seed)
+    out = Path(args.out or f"runs/train-{args.model}")
+    try:
+        path = train(args.model, Path(args.data), out, config,
+                     init=Path(args.init) if args.init else None, resume=args.resume)
+    except (DataError, CheckpointError) as exc:
+        raise UsageError(str(exc)) from None
+    except OSError as exc:
+        raise UsageError(f"cannot write {out}: {exc.strerror}") from None
+    print(f"wrote {path} (log: {out / 'train.jsonl'})")
+    return 0
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     from picksim.harness import compare
 
@@ -148,6 +173,18 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--config", help="JSON file of SceneConfig overrides")
     run.add_argument("--out", help="run folder (default runs/MODEL); a rerun resumes")
     run.set_defaults(func=cmd_run)
+
+    tr = sub.add_parser("train", help="train a segmentation model on a generated data set")
+    tr.add_argument("--model", choices=["maskrcnn", "latent"], required=True)
+    tr.add_argument("--data", required=True, help="data set folder from picksim generate")
+    tr.add_argument("--init", help="checkpoint to start from")
+    tr.add_argument("--iters", type=int, default=2000)
+    tr.add_argument("--batch", type=int, default=4)
+    tr.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
+    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--out", help="training folder (default runs/train-MODEL)")
+    tr.add_argument("--resume", action="store_true", help="go on from OUT/last.pt")
+    tr.set_defaults(func=cmd_train)
 
     comp = sub.add_parser("compare", help="robot table of several runs, with significance")
     comp.add_argument("runs", nargs="+", help="run folders; the first is the baseline")

@@ -1,0 +1,86 @@
+"""The COCO-format tote data sets that `picksim generate` writes, as torch samples.
+
+Only files are read: colour PNG, 16-bit height PNG (metres per unit in the data set's
+`info.height_scale_m`) and RLE masks. Nothing here imports picksim.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import torch
+from pycocotools import mask as mask_utils
+
+from segmentation.maskrcnn import image_tensor
+
+
+class DataError(ValueError):
+    """A data set that cannot be read, with a one-line reason."""
+
+
+class ToteDataset(torch.utils.data.Dataset):
+    """Images and Mask R-CNN targets of one split; `flips` = (horizontal, vertical) per call."""
+
+    def __init__(self, root: str | Path, split: str) -> None:
+        self.root = Path(root)
+        path = self.root / "annotations" / f"{split}.json"
+        try:
+            coco = json.loads(path.read_text())
+        except OSError:
+            raise DataError(f"no annotations for split {split!r}: {path} is missing") from None
+        except json.JSONDecodeError:
+            raise DataError(f"{path} is not valid JSON") from None
+        try:
+            self.scale = float(coco["info"]["height_scale_m"])
+            self.images = sorted(coco["images"], key=lambda im: im["id"])
+            self.annotations: dict[int, list[dict[str, Any]]] = {}
+            for ann in coco["annotations"]:
+                self.annotations.setdefault(ann["image_id"], []).append(ann)
+        except (KeyError, TypeError):
+            raise DataError(f"{path} is not a picksim COCO data set (info, images, "
+                            "annotations)") from None
+        if not self.images:
+            raise DataError(f"{path} holds no images")
+
+    def __len__(self) -> int:
+        return len(self.images)
+
+    def _read(self, name: str, flags: int) -> np.ndarray:
+        image = cv2.imread(str(self.root / "images" / name), flags)
+        if image is None:
+            raise DataError(f"cannot read image {self.root / 'images' / name}")
+        return image
+
+    def load(self, index: int, flips: tuple[bool, bool] = (False, False)
+             ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        info = self.images[index]
+        color = cv2.cvtColor(self._read(info["file_name"], cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+        height = self._read(info["height_file"], cv2.IMREAD_UNCHANGED).astype(np.float32)
+        height *= self.scale
+        anns = self.annotations.get(info["id"], [])
+        masks = (np.stack([mask_utils.decode(a["segmentation"]) for a in anns])
+                 if anns else np.zeros((0, *height.shape), np.uint8))
+        for axis, flip in ((1, flips[0]), (0, flips[1])):
+            if flip:
+                color, height = np.flip(color, axis), np.flip(height, axis)
+                masks = np.flip(masks, axis + 1)
+        masks = np.ascontiguousarray(masks)
+        keep = masks.reshape(len(masks), -1).any(axis=1)
+        masks = masks[keep]
+        boxes = []
+        for m in masks:
+            rows, cols = np.nonzero(m)
+            boxes.append([cols.min(), rows.min(), cols.max() + 1, rows.max() + 1])
+        image = image_tensor(torch.from_numpy(np.ascontiguousarray(color)),
+                             torch.from_numpy(np.ascontiguousarray(height)))
+        target = {"boxes": torch.tensor(boxes, dtype=torch.float32).reshape(-1, 4),
+                  "labels": torch.ones(len(masks), dtype=torch.int64),
+                  "masks": torch.from_numpy(masks)}
+        return image, target
+
+    def __getitem__(self, index: int) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        return self.load(index)

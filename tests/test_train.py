@@ -1,0 +1,73 @@
+import json
+import subprocess
+import sys
+
+import pytest
+import torch
+
+from picksim.config import SceneConfig
+from picksim.dataset import generate
+from segmentation.checkpoint import load
+from segmentation.data import DataError, ToteDataset
+from segmentation.train import TrainConfig, batch_plan, train
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    out = tmp_path_factory.mktemp("data")
+    generate(out, 3, "train=2,val=1", seed=1, config=SceneConfig(bags_min=6, bags_max=6),
+             progress=False)
+    return out
+
+
+def test_dataset_samples_match_the_annotations(data):
+    dataset = ToteDataset(data, "train")
+    image, target = dataset.load(0)
+    assert image.shape == (4, 160, 240) and image[3].max() > 0.01  # height in metres
+    n = len(target["masks"])
+    assert n > 0 and target["boxes"].shape == (n, 4) and target["labels"].tolist() == [1] * n
+    flipped, flipped_target = dataset.load(0, (True, False))
+    assert torch.equal(flipped, image.flip(-1))
+    assert torch.equal(flipped_target["masks"], target["masks"].flip(-1))
+
+
+def test_bad_data_sets_name_the_problem(tmp_path, data):
+    with pytest.raises(DataError, match="no annotations for split 'test'"):
+        ToteDataset(data, "test")
+    (tmp_path / "annotations").mkdir()
+    (tmp_path / "annotations" / "train.json").write_text("{broken")
+    with pytest.raises(DataError, match="not valid JSON"):
+        ToteDataset(tmp_path, "train")
+
+
+def test_batches_follow_from_seed_and_step():
+    assert batch_plan(0, 7, 10, 4) == batch_plan(0, 7, 10, 4)
+    assert batch_plan(0, 7, 10, 4) != batch_plan(0, 8, 10, 4)
+    assert len({i for i, _, _ in batch_plan(3, 1, 10, 4)}) == 4
+
+
+@pytest.mark.slow
+def test_training_resumes_where_it_stopped(data, tmp_path):
+    config = TrainConfig(iters=2, batch=2, log_every=1)
+    train("maskrcnn", data, tmp_path / "a", config, progress=False)
+    longer = TrainConfig(iters=3, batch=2, log_every=1)
+    path = train("maskrcnn", data, tmp_path / "a", longer, resume=True, progress=False)
+    log = [json.loads(line) for line in (tmp_path / "a" / "train.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in log] == [1, 2, 3]
+    model, _, meta = load(path, "maskrcnn")
+    assert meta["iterations"] == 3
+    straight = train("maskrcnn", data, tmp_path / "b", longer, progress=False)
+    a, _, _ = load(path, "maskrcnn")
+    b, _, _ = load(straight, "maskrcnn")
+    for (name, x), (_, y) in zip(a.state_dict().items(), b.state_dict().items(), strict=True):
+        assert torch.allclose(x.float(), y.float(), atol=1e-5), name
+
+
+def test_train_command_errors(tmp_path):
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "picksim.cli", "train", *args],
+                              capture_output=True, text=True)
+    missing = run("--model", "maskrcnn", "--data", str(tmp_path / "none"))
+    assert missing.returncode == 2 and "no annotations for split 'train'" in missing.stderr
+    latent = run("--model", "latent", "--data", str(tmp_path))
+    assert latent.returncode == 2 and "not part of this version" in latent.stderr
