@@ -4,7 +4,7 @@ ResNet-18 with GroupNorm (no downloadable weights exist here, and frozen random
 BatchNorm is the pitfall DESIGN warns of), a narrow FPN, narrow heads, a 4-channel input
 (RGB + height) at its native size (no resize to 800 px), and anchors sized for bags at
 2.5 mm per pixel (48-144 px long). Sizes follow DESIGN's budget probe (64 FPN channels,
-heads of 64/256: 0.9 s per batch of 4 on 2 cores).
+heads of 64/256), with fewer training proposals than torchvision's defaults (see below).
 """
 
 from __future__ import annotations
@@ -38,6 +38,11 @@ class ModelConfig:
     aspect_ratios: tuple[float, ...] = (0.5, 1.0, 2.0)
     detections: int = 50
     score_threshold: float = 0.05
+    # Proposals kept in training and RoIs sampled per image. torchvision's 2000 / 2000 / 512
+    # cost 3.3 s per batch of 4 default totes on 2 cores; 1000 / 500 / 128 cost 1.6 s.
+    rpn_pre_nms_train: int = 1000
+    rpn_post_nms_train: int = 500
+    roi_batch: int = 128
 
 
 def _group_norm(groups: int):
@@ -70,7 +75,10 @@ def build_maskrcnn(config: ModelConfig = ModelConfig()) -> MaskRCNN:
         box_predictor=FastRCNNPredictor(config.box_head, 2),
         mask_head=MaskRCNNHeads(c, [config.mask_head] * 4, 1),
         mask_predictor=MaskRCNNPredictor(config.mask_head, config.mask_head, 2),
-        box_detections_per_img=config.detections, box_score_thresh=config.score_threshold)
+        box_detections_per_img=config.detections, box_score_thresh=config.score_threshold,
+        rpn_pre_nms_top_n_train=config.rpn_pre_nms_train,
+        rpn_post_nms_top_n_train=config.rpn_post_nms_train,
+        box_batch_size_per_image=config.roi_batch)
 
 
 def image_tensor(color: torch.Tensor, height: torch.Tensor) -> torch.Tensor:
