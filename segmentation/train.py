@@ -43,6 +43,23 @@ def batch_plan(seed: int, step: int, size: int, batch: int) -> list[tuple[int, b
     return [(int(i), bool(h), bool(v)) for i, (h, v) in zip(indices, flips, strict=True)]
 
 
+def _truncate_log(path: Path, step: int) -> None:
+    """Keep the log records up to the checkpoint a run resumes from (a killed run may have
+    logged steps after its last checkpoint; they are done again and logged again)."""
+    if not path.exists():
+        return
+    kept = []
+    for line in path.read_text().splitlines():
+        try:
+            if json.loads(line)["step"] <= step:
+                kept.append(line)
+        except (json.JSONDecodeError, KeyError, TypeError):
+            continue  # a torn last line
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text("".join(line + "\n" for line in kept))
+    tmp.replace(path)
+
+
 def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
           init: Path | None = None, resume: bool = False, progress: bool = True) -> Path:
     """Train (or go on training) a model; returns the path of model.pt."""
@@ -70,6 +87,7 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
         except (RuntimeError, KeyError, EOFError) as exc:
             raise CheckpointError(f"{last} cannot be resumed from ({type(exc).__name__})") from None
     model.train()
+    _truncate_log(out / "train.jsonl", start_step)
     log = open(out / "train.jsonl", "a")
     saved_at = time.monotonic()
 

@@ -51,6 +51,8 @@ def test_training_resumes_where_it_stopped(data, tmp_path):
     config = TrainConfig(iters=2, batch=2, log_every=1)
     train("maskrcnn", data, tmp_path / "a", config, progress=False)
     longer = TrainConfig(iters=3, batch=2, log_every=1)
+    with open(tmp_path / "a" / "train.jsonl", "a") as log:  # logged after the checkpoint
+        log.write(json.dumps({"step": 3, "loss": 9.9}) + "\n" + '{"step": 4, "lo')
     path = train("maskrcnn", data, tmp_path / "a", longer, resume=True, progress=False)
     log = [json.loads(line) for line in (tmp_path / "a" / "train.jsonl").read_text().splitlines()]
     assert [r["step"] for r in log] == [1, 2, 3]
