@@ -82,12 +82,12 @@ def best_placement(mask: np.ndarray, grid: TopDownGrid, config: PlannerConfig
     rows, cols = np.nonzero(mask)
     if rows.size == 0:
         return None
-    centre_rows, centre_cols = np.mgrid[0:mask.shape[0], 0:mask.shape[1]]
-    cx, cy = grid.pixel_to_tote(centre_rows, centre_cols)
     reach = int(math.ceil(math.sqrt(2) * CUP_PITCH / grid.pixel_size)) + 2
     r0, c0 = max(rows.min() - reach, 0), max(cols.min() - reach, 0)
-    window = (slice(r0, rows.max() + reach + 1), slice(c0, cols.max() + reach + 1))
-    found = _best_in(mask[window], cx[window], cy[window], grid, config)
+    r1 = min(rows.max() + reach + 1, mask.shape[0])
+    c1 = min(cols.max() + reach + 1, mask.shape[1])
+    cx, cy = grid.pixel_to_tote(*np.mgrid[r0:r1, c0:c1])  # tote coordinates of the window only
+    found = _best_in(mask[r0:r1, c0:c1], cx, cy, grid, config)
     if found is None:
         return None
     cups, row, col, yaw, open_cups = found
@@ -127,7 +127,9 @@ def _best_in(mask: np.ndarray, cx: np.ndarray, cy: np.ndarray, grid: TopDownGrid
         return None
     _, flat, yaw, offsets = best
     row, col = divmod(flat, mask.shape[1])
-    cups = np.array([shifted(allowed, dr, dc)[row, col] for dr, dc in offsets], dtype=bool)
+    h, w = allowed.shape
+    cups = np.array([0 <= row + dr < h and 0 <= col + dc < w and allowed[row + dr, col + dc]
+                     for dr, dc in offsets], dtype=bool)  # read 9 pixels, not 9 shifted copies
     return int(cups.sum()), row, col, yaw, cups
 
 
