@@ -82,14 +82,18 @@ def cmd_train(args: argparse.Namespace) -> int:
     from segmentation.data import DataError
     from segmentation.train import TrainConfig, train
 
-    if args.model != "maskrcnn":
-        raise UsageError(f"training --model {args.model} is not part of this version (issue 4)")
     if args.iters < 1 or args.batch < 1:
         raise UsageError("--iters and --batch must be at least 1")
     if args.threads is not None and args.threads < 1:
         raise UsageError(f"--threads must be at least 1, got {args.threads}")
+    if args.kl_weight < 0 or args.kl_start < 0 or args.kl_ramp < 0 or args.val_every < 0:
+        raise UsageError("--kl-weight, --kl-start, --kl-ramp and --val-every must be >= 0")
+    if not 0.0 <= args.posterior_share <= 1.0:
+        raise UsageError(f"--posterior-share must lie in [0, 1], got {args.posterior_share}")
     config = TrainConfig(iters=args.iters, batch=args.batch, threads=args.threads,
-                         seed=args.seed)
+                         seed=args.seed, kl_weight=args.kl_weight, kl_start=args.kl_start,
+                         kl_ramp=args.kl_ramp, posterior_share=args.posterior_share,
+                         val_every=args.val_every)
     out = Path(args.out or f"runs/train-{args.model}")
     try:
         path = train(args.model, Path(args.data), out, config,
@@ -184,6 +188,15 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--out", help="training folder (default runs/train-MODEL)")
     tr.add_argument("--resume", action="store_true", help="go on from OUT/last.pt")
+    latent = tr.add_argument_group("Latent-MaskRCNN")
+    latent.add_argument("--kl-weight", type=float, default=1e-5, help="final beta")
+    latent.add_argument("--kl-start", type=int, default=0, help="steps with beta = 0")
+    latent.add_argument("--kl-ramp", type=int, default=0,
+                        help="steps over which beta rises to --kl-weight (0: at once)")
+    latent.add_argument("--posterior-share", type=float, default=0.5,
+                        help="share of images decoded from a posterior sample, not the prior mean")
+    latent.add_argument("--val-every", type=int, default=200,
+                        help="steps between sample-diversity checks on the val split (0: never)")
     tr.set_defaults(func=cmd_train)
 
     comp = sub.add_parser("compare", help="robot table of several runs, with significance")

@@ -86,19 +86,18 @@ def make_segmenter(spec: RunSpec) -> Segmenter:
     if spec.model == "oracle":
         return OracleSegmenter()
     from segmentation.checkpoint import CheckpointError, load
-    from segmentation.segmenter import MaskRCNNSegmenter
+    from segmentation.segmenter import LatentSegmenter, MaskRCNNSegmenter
 
     path = Path(spec.weights) if spec.weights else WEIGHTS_DIR / f"{spec.model}.pt"
     if not path.exists():
         raise UsageError(f"no weights for --model {spec.model}: {path} does not exist "
                          "(pass --weights FILE, or run --model oracle)")
-    if spec.model == "latent":
-        raise UsageError(f"--model latent cannot load {path}: Latent-MaskRCNN is not part of "
-                         f"picksim {__version__} yet (issue 4)")
     try:
         model, _, _ = load(path, spec.model)
     except CheckpointError as exc:
         raise UsageError(f"cannot load --weights: {exc}") from None
+    if spec.model == "latent":
+        return LatentSegmenter(model, spec.mode, spec.p, spec.samples, seed=spec.seed)
     return MaskRCNNSegmenter(model)
 
 

@@ -10,10 +10,11 @@ from typing import Any
 
 import torch
 
+from segmentation.latent import LatentConfig, build_latent
 from segmentation.maskrcnn import ModelConfig, build_maskrcnn
 
 FORMAT = "picksim-segmentation/1"
-BUILDERS = {"maskrcnn": build_maskrcnn}
+KINDS = {"maskrcnn": (ModelConfig, build_maskrcnn), "latent": (LatentConfig, build_latent)}
 
 
 class CheckpointError(ValueError):
@@ -21,18 +22,22 @@ class CheckpointError(ValueError):
 
 
 def save(path: str | Path, kind: str, config: ModelConfig, model: torch.nn.Module,
-         meta: dict[str, Any] | None = None) -> None:
-    """Write atomically: a reader sees the old file or the whole new one."""
+         meta: dict[str, Any] | None = None, half: bool = False) -> None:
+    """Write atomically: a reader sees the old file or the whole new one. `half` stores
+    floating-point weights as fp16 (shipped files; `load` turns them back into fp32)."""
     path = Path(path)
+    weights = {name: t.half() if half and t.is_floating_point() else t
+               for name, t in model.state_dict().items()}
     payload = {"format": FORMAT, "kind": kind, "config": dataclasses.asdict(config),
-               "state_dict": model.state_dict(), "meta": meta or {}}
+               "state_dict": weights, "meta": {**(meta or {}), "stored_as": "fp16" if half
+                                               else "fp32"}}
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
     torch.save(payload, tmp)
     os.replace(tmp, path)
 
 
-def load(path: str | Path, kind: str) -> tuple[torch.nn.Module, ModelConfig, dict[str, Any]]:
-    """The model of a checkpoint, in eval mode; CheckpointError names what is wrong."""
+def read(path: str | Path) -> dict[str, Any]:
+    """The checked payload of a checkpoint file (format, kind, config, state_dict, meta)."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint {path} does not exist")
@@ -41,19 +46,33 @@ def load(path: str | Path, kind: str) -> tuple[torch.nn.Module, ModelConfig, dic
     except (RuntimeError, EOFError, pickle.UnpicklingError, ValueError, OSError) as exc:
         raise CheckpointError(f"checkpoint {path} is corrupt or not a torch file "
                               f"({type(exc).__name__})") from None
-    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+    if (not isinstance(payload, dict) or payload.get("format") != FORMAT
+            or not isinstance(payload.get("state_dict"), dict)):
         raise CheckpointError(f"{path} is not a picksim segmentation checkpoint")
+    return payload
+
+
+def load(path: str | Path, kind: str) -> tuple[torch.nn.Module, ModelConfig, dict[str, Any]]:
+    """The model of a checkpoint, in eval mode; CheckpointError names what is wrong."""
+    payload = read(path)
     if payload.get("kind") != kind:
         raise CheckpointError(f"{path} holds a {payload.get('kind')} model, not {kind}")
-    if kind not in BUILDERS:
+    if kind not in KINDS:
         raise CheckpointError(f"no model of kind {kind} in this version")
+    config_class, builder = KINDS[kind]
     try:
-        config = ModelConfig(**{k: tuple(v) if isinstance(v, list) else v
-                                for k, v in payload["config"].items()})
-    except TypeError as exc:
-        raise CheckpointError(f"{path} has an unknown model config: {exc}") from None
-    model = BUILDERS[kind](config)
-    missing, unexpected = model.load_state_dict(payload["state_dict"], strict=False)
+        config = config_class(**{k: tuple(v) if isinstance(v, list) else v
+                                 for k, v in payload["config"].items()})
+        model = builder(config)
+    except (TypeError, ValueError) as exc:
+        raise CheckpointError(f"{path} has an unusable model config: {exc}") from None
+    weights = {name: t.float() if t.is_floating_point() else t
+               for name, t in payload["state_dict"].items()}
+    try:
+        missing, unexpected = model.load_state_dict(weights, strict=False)
+    except RuntimeError as exc:  # a weight of the wrong shape
+        raise CheckpointError(f"{path} does not fit a {kind} model: "
+                              f"{str(exc).splitlines()[-1].strip()}") from None
     if missing or unexpected:
         names = ", ".join((missing + unexpected)[:3])
         raise CheckpointError(f"{path} does not fit a {kind} model: {len(missing)} missing and "

@@ -23,7 +23,12 @@ class DataError(ValueError):
 
 
 class ToteDataset(torch.utils.data.Dataset):
-    """Images and Mask R-CNN targets of one split; `flips` = (horizontal, vertical) per call."""
+    """Images and Mask R-CNN targets of one split, optionally flipped and transposed.
+
+    Transposing, then flipping horizontally and/or vertically, reaches all eight symmetries
+    of the rectangle's grid (the 90-degree rotations among them); a transposed tote is
+    160 px wide and 240 px tall.
+    """
 
     def __init__(self, root: str | Path, split: str) -> None:
         self.root = Path(root)
@@ -55,8 +60,8 @@ class ToteDataset(torch.utils.data.Dataset):
             raise DataError(f"cannot read image {self.root / 'images' / name}")
         return image
 
-    def load(self, index: int, flips: tuple[bool, bool] = (False, False)
-             ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    def load(self, index: int, flips: tuple[bool, bool] = (False, False),
+             transpose: bool = False) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         info = self.images[index]
         color = cv2.cvtColor(self._read(info["file_name"], cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
         height = self._read(info["height_file"], cv2.IMREAD_UNCHANGED).astype(np.float32)
@@ -64,6 +69,9 @@ class ToteDataset(torch.utils.data.Dataset):
         anns = self.annotations.get(info["id"], [])
         masks = (np.stack([mask_utils.decode(a["segmentation"]) for a in anns])
                  if anns else np.zeros((0, *height.shape), np.uint8))
+        if transpose:
+            color, height = color.transpose(1, 0, 2), height.T
+            masks = masks.transpose(0, 2, 1)
         for axis, flip in ((1, flips[0]), (0, flips[1])):
             if flip:
                 color, height = np.flip(color, axis), np.flip(height, axis)

@@ -12,26 +12,45 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import torch
 
 from segmentation.prediction import Prediction, SampleSet
 
-POOL = 8
+POOL = 8  # one packed byte is 8 pixels of a row; a cell is 8 such bytes stacked
+EVALUATED = 4  # candidates checked at full resolution per step, best pooled estimate first
 
 
-def pooled(masks: np.ndarray, factor: int = POOL) -> np.ndarray:
-    """(N, H, W) bool -> (N, ceil(H / f) * ceil(W / f)) share of each cell the mask covers."""
-    n, h, w = masks.shape
-    ph, pw = math.ceil(h / factor), math.ceil(w / factor)
-    padded = np.zeros((n, ph * factor, pw * factor), np.float32)
-    padded[:, :h, :w] = masks
-    return padded.reshape(n, ph, factor, pw, factor).mean(axis=(2, 4)).reshape(n, -1)
+def packed(masks: np.ndarray) -> np.ndarray:
+    """(N, H, W) bool -> (N, H padded to 8 rows, ceil(W / 8)) bytes, 8 pixels per byte.
+    Counting set bits (np.bitwise_count) gives exact areas and overlaps at an eighth of
+    the memory traffic of bool arrays."""
+    n, h, _ = masks.shape
+    bits = np.packbits(masks, axis=2)
+    rows = -h % POOL
+    return np.pad(bits, ((0, 0), (0, rows), (0, 0))) if rows else bits
+
+
+def pooled(bits: np.ndarray) -> np.ndarray:
+    """Packed masks -> (N, cells): the share of each 8 x 8 cell that a mask covers."""
+    n, h, wb = bits.shape
+    counts = np.bitwise_count(bits).reshape(n, h // POOL, POOL, wb)
+    total = counts[:, :, 0].astype(np.float32)
+    for row in range(1, POOL):
+        total += counts[:, :, row]
+    return total.reshape(n, -1) / (POOL * POOL)
+
+
+def _gram(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a @ b.T through torch, whose thread count the caller configures (numpy's BLAS
+    spawns its own threads, which cost 6x on this small product with a busy machine)."""
+    return (torch.from_numpy(a) @ torch.from_numpy(b).T).numpy()
 
 
 def _stack(samples: list[SampleSet]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """All masks of all samples in one stack, with their scores and sample index."""
     shapes = [s.masks.shape[1:] for s in samples if len(s.masks)]
     shape = shapes[0] if shapes else (0, 0)
-    masks = np.concatenate([s.masks.reshape(-1, *shape) for s in samples]).astype(bool)
+    masks = np.concatenate([s.masks.reshape(-1, *shape) for s in samples]).astype(bool, copy=False)
     scores = np.concatenate([s.scores for s in samples]).astype(np.float64)
     owner = np.concatenate([np.full(len(s.masks), k) for k, s in enumerate(samples)])
     return masks, scores, owner
@@ -67,58 +86,82 @@ def confidence_masks(samples: list[SampleSet], p: float, min_score: float = 0.1
     if shape is None:
         return ConfidenceMasks(np.zeros((0, 0, 0), bool), np.zeros(0), ())
     masks, scores, owner = _stack(samples)
-    need = math.ceil(k * p - 1e-9)
-    small = pooled(masks)
-    areas = np.maximum(small.sum(axis=1), 1e-9)
+    n, need = len(masks), math.ceil(k * p - 1e-9)
+    bits = packed(masks)
+    areas = np.bitwise_count(bits).sum(axis=(1, 2)).astype(np.float64)
+    # Entry n stands for "no mask" (a padded slot below): score 0, area 1.
+    scores_n, areas_n = np.append(scores, 0.0), np.append(np.maximum(areas, 1.0), 1.0)
+    small = pooled(bits)
+    # overlap[h, j] ~ |m_h n m_j \ M| in cells, kept up to date as M (the chosen masks)
+    # grows; column n is -1, the value of a padded slot below.
+    overlap = np.full((n, n + 1), -1.0, np.float32)
+    overlap[:, :n] = _gram(small, small)
+    # Each sample's mask indices in one row, padded with n.
     groups = [np.flatnonzero(owner == g) for g in range(k)]
-    taken = np.zeros(shape, bool)
-    rejected = np.zeros(len(masks), bool)  # candidates whose intersection vanished at full size
-    chosen_masks, chosen_scores, chosen_members = [], [], []
-    while True:
-        free = small * (1.0 - pooled(taken[None])[0])
-        overlap = free @ small.T  # overlap[h, j] ~ |m_h n m_j \ M|
-        # For every candidate h and sample g: the mask of g overlapping h most.
-        best_val = np.full((len(masks), k), -1.0)
-        best_idx = np.zeros((len(masks), k), int)
-        for g, members_g in enumerate(groups):
-            if members_g.size:
-                arg = np.argmax(overlap[:, members_g], axis=1)
-                best_idx[:, g] = members_g[arg]
-                best_val[:, g] = overlap[np.arange(len(masks)), members_g[arg]]
-        best_val[np.arange(len(masks)), owner] = -1.0  # a candidate's own sample is itself
+    index = np.full((k, max(len(g) for g in groups)), n)
+    for g, members in enumerate(groups):
+        index[g, :len(members)] = members
+    taken = np.zeros(bits.shape[1:], np.uint8)
+    rejected = np.zeros(n, bool)  # candidates whose intersection proved empty or too weak
+    plans = np.zeros((n, need), int)
+    guess = np.full(n, -np.inf)
+    stale = np.arange(n)  # candidates whose overlaps changed since their plan was made
+
+    def replan(rows: np.ndarray) -> None:
+        """For candidates `rows`: from each other sample the mask overlapping most, the
+        need - 1 samples overlapping most, and the pooled estimate of the score."""
+        values = overlap[rows][:, index]  # (rows, k, widest sample)
+        arg = values.argmax(axis=2)
+        best_val = np.take_along_axis(values, arg[..., None], axis=2)[..., 0]
+        best_idx = index[np.arange(k), arg]
+        best_val[np.arange(len(rows)), owner[rows]] = -1.0  # its own sample is itself
         top = np.argsort(-best_val, axis=1, kind="stable")[:, : need - 1]
-        others = np.take_along_axis(best_idx, top, axis=1)
-        valid = (np.take_along_axis(best_val, top, axis=1) > 0).all(axis=1) & ~rejected
-        plans = np.concatenate([np.arange(len(masks))[:, None], others], axis=1)
-        inter = np.minimum(free, np.min(small[plans[:, 1:]], axis=1)) if need > 1 else free
-        size = inter.sum(axis=1)
+        top_val = np.take_along_axis(best_val, top, axis=1)
+        free = overlap[rows, rows]
+        estimate = np.minimum(free, top_val.min(axis=1)) if need > 1 else free
+        plans[rows] = np.concatenate([rows[:, None], np.take_along_axis(best_idx, top, 1)], 1)
+        valid = (top_val > 0).all(axis=1) & (free > 0) & ~rejected[rows]
         # The intersection lies inside every member, so IoU with m_j is |c| / |m_j|.
-        candidate_scores = np.where(valid & (size > 0),
-                                    np.mean(scores[plans] * size[:, None] / areas[plans], axis=1),
-                                    -np.inf)
-        accepted = False
-        for h in np.argsort(-candidate_scores, kind="stable"):  # best first, until one holds
-            if candidate_scores[h] <= min_score:
+        guess[rows] = np.where(valid, np.mean(scores_n[plans[rows]] * (estimate * POOL * POOL)
+                                              [:, None] / areas_n[plans[rows]], axis=1), -np.inf)
+
+    chosen_bits, chosen_scores, chosen_members = [], [], []
+    while True:
+        if len(stale):
+            replan(stale)
+        best: tuple[float, int, np.ndarray] | None = None
+        checked = 0
+        for h in np.argsort(-guess, kind="stable"):  # best pooled estimate first
+            if guess[h] <= min_score or checked == EVALUATED:
                 break
-            plan = plans[h]
-            mask = np.logical_and.reduce(masks[plan]) & ~taken
-            if not mask.any():  # the pooled cells overlapped, the pixels do not
-                rejected[h] = True
+            inter = np.bitwise_and.reduce(bits[plans[h]], axis=0) & ~taken
+            size = float(np.bitwise_count(inter).sum())
+            score = float(np.mean(scores_n[plans[h]] * size / areas_n[plans[h]]))
+            if size == 0 or score <= min_score:  # pooled cells overlapped, the pixels do not
+                rejected[h], guess[h] = True, -np.inf
                 continue
-            union = np.logical_or(masks[plan], mask).sum(axis=(1, 2))
-            score = float(np.mean(scores[plan] * mask.sum() / union))
-            if score <= min_score:  # the pooled estimate was too kind
-                rejected[h] = True
-                continue
-            chosen_masks.append(mask)
-            chosen_scores.append(score)
-            chosen_members.append(tuple(int(j) for j in plan))
-            taken |= mask
-            accepted = True
+            checked += 1
+            if best is None or score > best[0]:
+                best = (score, int(h), inter)
+        stale = np.zeros(0, int)
+        if best is None:
+            if guess.max() > min_score:
+                continue  # all checked ones were rejected: try the next ones
             break
-        if not accepted:
-            break
-    out = np.stack(chosen_masks) if chosen_masks else np.zeros((0, *shape), bool)
+        score, h, inter = best
+        chosen_bits.append(inter)
+        chosen_scores.append(score)
+        chosen_members.append(tuple(int(j) for j in plans[h]))
+        taken |= inter
+        gained = pooled(inter[None])[0]
+        cells = np.flatnonzero(gained)
+        part = small[:, cells]
+        stale = np.flatnonzero(part.any(axis=1))
+        sub = part[stale]
+        overlap[np.ix_(stale, stale)] -= _gram(sub * gained[cells], sub)
+    if not chosen_bits:
+        return ConfidenceMasks(np.zeros((0, *shape), bool), np.zeros(0), ())
+    out = np.unpackbits(np.stack(chosen_bits), axis=2, count=shape[1])[:, :shape[0]].astype(bool)
     return ConfidenceMasks(out, np.array(chosen_scores), tuple(chosen_members))
 
 
@@ -137,8 +180,8 @@ def union_nms(samples: list[SampleSet], iou: float = 0.3, threshold: float = 0.1
         return Prediction(np.zeros((0, 0, 0), bool), np.zeros(0)), ()
     masks, scores, _ = _stack(samples)
     order = np.argsort(-scores, kind="stable")
-    small = pooled(masks)
-    inter = small @ small.T
+    small = pooled(packed(masks))
+    inter = _gram(small, small)
     areas = small.sum(axis=1)
     overlap = inter / np.maximum(areas[:, None] + areas[None, :] - inter, 1e-9)
     suppressed = np.zeros(len(masks), bool)
@@ -146,11 +189,22 @@ def union_nms(samples: list[SampleSet], iou: float = 0.3, threshold: float = 0.1
     for i in order:
         if suppressed[i]:
             continue
-        members = [int(i)] + [int(j) for j in order
-                              if j != i and not suppressed[j] and overlap[i, j] >= iou]
+        joins = order[~suppressed[order] & (overlap[i, order] >= iou) & (order != i)]
+        members = [int(i), *(int(j) for j in joins)]
         suppressed[members] = True
         clusters.append(tuple(members))
     # The top member is kept whole: with more than 1 / threshold members a pixel of it alone
     # would fall below the share, and Union-NMS must never return less than NMS keeps.
-    out = np.stack([(masks[list(c)].mean(axis=0) > threshold) | masks[c[0]] for c in clusters])
+    out = np.zeros((len(clusters), *shape), bool)
+    cells_per_row = math.ceil(shape[1] / POOL)
+    for c, members in enumerate(clusters):
+        # Only the rows and columns of 8 x 8 cells that some member touches.
+        cells = np.flatnonzero(small[list(members)].any(axis=0))
+        if not cells.size:  # members without a pixel (a mask can be empty)
+            continue
+        r0, r1 = cells.min() // cells_per_row * POOL, (cells.max() // cells_per_row + 1) * POOL
+        columns = cells % cells_per_row
+        c0, c1 = columns.min() * POOL, (columns.max() + 1) * POOL
+        window = masks[list(members), r0:r1, c0:c1]
+        out[c, r0:r1, c0:c1] = (window.sum(axis=0) > threshold * len(members)) | window[0]
     return Prediction(out, scores[[c[0] for c in clusters]]), tuple(clusters)

@@ -1,16 +1,32 @@
-"""A trained MaskRCNN as a segmenter: observation arrays in, a `Prediction` out."""
+"""Trained models as segmenters: observation arrays in, a `Prediction` out."""
 
 from __future__ import annotations
 
+import zlib
 from typing import Any
 
 import numpy as np
 import torch
 
 from segmentation.maskrcnn import image_tensor
-from segmentation.prediction import Prediction
+from segmentation.postprocess import confidence_masks, union_nms
+from segmentation.prediction import Prediction, SampleSet
 
 MASK_THRESHOLD = 0.5  # torchvision's eval masks are soft (N, 1, H, W)
+LATENT_MODES = ("confidence", "mean", "union")
+
+
+def observation_tensor(observation: Any) -> torch.Tensor:
+    """`observation` needs `color` (H, W, 3) uint8 and `height` (H, W) metres."""
+    return image_tensor(torch.from_numpy(np.ascontiguousarray(observation.color)),
+                        torch.from_numpy(np.ascontiguousarray(observation.height)))
+
+
+def detection_set(detections: dict[str, torch.Tensor], min_score: float) -> SampleSet:
+    """torchvision's detections of one image as hard masks above `min_score`."""
+    keep = detections["scores"] >= min_score
+    masks = (detections["masks"][keep, 0] > MASK_THRESHOLD).numpy()
+    return SampleSet(masks=masks.astype(bool), scores=detections["scores"][keep].numpy())
 
 
 class MaskRCNNSegmenter:
@@ -23,10 +39,56 @@ class MaskRCNNSegmenter:
 
     @torch.no_grad()
     def predict(self, observation: Any) -> Prediction:
-        """`observation` needs `color` (H, W, 3) uint8 and `height` (H, W) metres."""
-        x = image_tensor(torch.from_numpy(np.ascontiguousarray(observation.color)),
-                         torch.from_numpy(np.ascontiguousarray(observation.height)))
-        out = self.model([x])[0]
-        keep = out["scores"] >= self.min_score
-        masks = (out["masks"][keep, 0] > MASK_THRESHOLD).numpy()
-        return Prediction(masks=masks.astype(bool), scores=out["scores"][keep].numpy())
+        found = detection_set(self.model([observation_tensor(observation)])[0], self.min_score)
+        return Prediction(masks=found.masks, scores=found.scores)
+
+
+class LatentSegmenter:
+    """Latent-MaskRCNN as a segmenter: the prior mean, or K prior samples merged into
+    p-confidence masks (high precision) or by Union-NMS (high recall).
+
+    The samples of an observation are drawn from a generator seeded by (seed, the
+    observation's bytes), so a run's records do not depend on which worker, or in which
+    order, an observation was segmented.
+    """
+
+    name = "latent"
+
+    def __init__(self, model: torch.nn.Module, mode: str = "confidence", p: float = 0.9,
+                 samples: int = 16, seed: int = 0, min_score: float = 0.5) -> None:
+        if mode not in LATENT_MODES:
+            raise ValueError(f"unknown mode {mode!r}; choose from {', '.join(LATENT_MODES)}")
+        if not 0.0 < p <= 1.0:
+            raise ValueError(f"p must lie in (0, 1], got {p}")
+        self.model, self.mode, self.p, self.k = model.eval(), mode, p, samples
+        self.seed, self.min_score = seed, min_score
+
+    def generator(self, observation: Any) -> torch.Generator:
+        content = [zlib.crc32(np.ascontiguousarray(a).tobytes())
+                   for a in (observation.color, observation.height)]
+        state = np.random.SeedSequence([self.seed, *content]).generate_state(1, np.uint64)[0]
+        return torch.Generator().manual_seed(int(state) & (2**63 - 1))
+
+    @torch.no_grad()
+    def sample_sets(self, observation: Any) -> tuple[SampleSet, ...]:
+        found = self.model.sample([observation_tensor(observation)], self.k,
+                                  self.generator(observation))[0]
+        return tuple(detection_set(d, self.min_score) for d in found)
+
+    @torch.no_grad()
+    def predict(self, observation: Any) -> Prediction:
+        shape = observation.height.shape
+        if self.mode == "mean":
+            found = detection_set(self.model([observation_tensor(observation)])[0],
+                                  self.min_score)
+            return Prediction(masks=found.masks, scores=found.scores)
+        samples = self.sample_sets(observation)
+        if self.mode == "confidence":
+            merged = confidence_masks(list(samples), self.p)
+            masks, scores = merged.masks, merged.scores
+        else:
+            union, _ = union_nms(list(samples))
+            masks, scores = union.masks, union.scores
+        if not len(masks):
+            return Prediction(np.zeros((0, *shape), bool), np.zeros(0), samples)
+        return Prediction(masks=masks, scores=scores, samples=samples)

@@ -1,9 +1,16 @@
 """Training from a data set on disk, resumable at any checkpoint, seeded batch by batch.
 
-Batch t (its images, flips and torch's sampling) follows from (seed, t) alone, so a
-resumed run repeats exactly what an uninterrupted one would do. The output folder holds
-`train.jsonl` (one record per logged step), `last.pt` (model, optimiser and step, written every few
-minutes and at the end) and `model.pt` (the model checkpoint that `picksim run` loads).
+Batch t (its images, flips, transposition and torch's sampling) follows from (seed, t)
+alone, so a resumed run repeats exactly what an uninterrupted one would do. The output
+folder holds `train.jsonl` (one record per logged step, and one `val` record per latent
+check), `last.pt` (model, optimiser and step, written every few minutes and at the end)
+and `model.pt` (the model checkpoint that `picksim run` loads).
+
+Latent-MaskRCNN adds beta * KL(q || p) to the MaskRCNN loss. beta is 0 until `kl_start`,
+then ramps linearly to `kl_weight` over `kl_ramp` steps (0: the reference recipe's second
+stage, a small constant switched on at once). Because DESIGN's probe saw the latent
+collapse, every `val_every` steps the trainer draws samples on validation scenes and logs
+how much they differ.
 """
 
 from __future__ import annotations
@@ -13,14 +20,19 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
 from tqdm import tqdm
 
-from segmentation.checkpoint import CheckpointError, load, save
-from segmentation.data import ToteDataset
-from segmentation.maskrcnn import ModelConfig, build_maskrcnn
+from segmentation.checkpoint import KINDS, CheckpointError, read, save
+from segmentation.data import DataError, ToteDataset
+from segmentation.metrics import sample_diversity
+
+ACTIVE_NATS = 0.01  # a latent dimension whose mean KL exceeds this carries information
+MASK_THRESHOLD = 0.5
+VAL_MIN_SCORE = 0.5
 
 
 @dataclass(frozen=True)
@@ -33,14 +45,35 @@ class TrainConfig:
     threads: int | None = None  # torch threads; None leaves torch's default
     checkpoint_minutes: float = 5.0
     log_every: int = 10
+    # Latent-MaskRCNN only.
+    kl_weight: float = 1e-5  # the reference's constant for the learned prior on polybags
+    kl_start: int = 0  # steps with beta = 0 (the first stage)
+    kl_ramp: int = 0  # steps over which beta rises to kl_weight; 0 = at once
+    posterior_share: float = 0.5  # images decoded from a posterior sample, not the prior mean
+    val_every: int = 200  # steps between sample-diversity checks (0: never)
+    val_images: int = 8
+    val_samples: int = 8
 
 
-def batch_plan(seed: int, step: int, size: int, batch: int) -> list[tuple[int, bool, bool]]:
-    """(image index, horizontal flip, vertical flip) of every image of batch `step`."""
+def kl_beta(step: int, config: TrainConfig) -> float:
+    """The KL weight at `step` (0-based)."""
+    if step < config.kl_start:
+        return 0.0
+    if config.kl_ramp <= 0:
+        return config.kl_weight
+    return config.kl_weight * min(1.0, (step - config.kl_start + 1) / config.kl_ramp)
+
+
+def batch_plan(seed: int, step: int, size: int, batch: int
+               ) -> tuple[list[tuple[int, bool, bool]], bool]:
+    """(image index, horizontal flip, vertical flip) of every image of batch `step`, and
+    whether the batch is transposed (one choice per batch keeps its images one shape)."""
     rng = np.random.default_rng([seed, step])
     indices = rng.choice(size, size=min(batch, size), replace=False)
     flips = rng.random((len(indices), 2)) < 0.5
-    return [(int(i), bool(h), bool(v)) for i, (h, v) in zip(indices, flips, strict=True)]
+    transpose = bool(rng.random() < 0.5)
+    return ([(int(i), bool(h), bool(v)) for i, (h, v) in zip(indices, flips, strict=True)],
+            transpose)
 
 
 def _truncate_log(path: Path, step: int) -> None:
@@ -60,20 +93,65 @@ def _truncate_log(path: Path, step: int) -> None:
     tmp.replace(path)
 
 
+def initialise(model: torch.nn.Module, path: Path) -> dict[str, int]:
+    """Copy every weight of checkpoint `path` whose name and shape fit `model` (a MaskRCNN
+    starts a latent model's decoder; a probe of another size starts what it shares)."""
+    source = read(path)["state_dict"]
+    own = model.state_dict()
+    fitting = {n: t.float() if t.is_floating_point() else t for n, t in source.items()
+               if n in own and own[n].shape == t.shape}
+    if not fitting:
+        raise CheckpointError(f"{path} shares no weights with this model")
+    model.load_state_dict(fitting, strict=False)
+    return {"initialised": len(fitting), "left_new": len(own) - len(fitting),
+            "ignored": len(source) - len(fitting)}
+
+
+@torch.no_grad()
+def latent_check(model: torch.nn.Module, dataset: ToteDataset, config: TrainConfig,
+                 ) -> dict[str, Any]:
+    """How much the latent matters on validation scenes: diversity of k prior samples (mean
+    pairwise instance-set distance), spread of the instance count, prior sigma."""
+    model.eval()
+    generator = torch.Generator().manual_seed(config.seed)
+    diversities, count_std, sigmas = [], [], []
+    for index in range(min(config.val_images, len(dataset))):
+        image, _ = dataset.load(index)
+        samples = model.sample([image], config.val_samples, generator)[0]
+        sets = [(s["masks"][s["scores"] >= VAL_MIN_SCORE, 0] > MASK_THRESHOLD).numpy()
+                for s in samples]
+        diversities.append(sample_diversity(sets))
+        count_std.append(float(np.std([len(m) for m in sets])))
+        features = model.backbone(model.transform([image])[0].tensors)
+        sigmas.append(float((0.5 * model.prior(features)[1]).exp().mean()))
+    model.train()
+    return {"diversity": float(np.mean(diversities)), "count_std": float(np.mean(count_std)),
+            "prior_sigma": float(np.mean(sigmas))}
+
+
 def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
           init: Path | None = None, resume: bool = False, progress: bool = True) -> Path:
     """Train (or go on training) a model; returns the path of model.pt."""
-    if kind != "maskrcnn":
-        raise ValueError(f"training {kind} is not part of this version (issue 4)")
+    if kind not in KINDS:
+        raise ValueError(f"unknown model kind {kind!r}")
     if config.threads:
         torch.set_num_threads(config.threads)
     dataset = ToteDataset(data, "train")
+    latent = kind == "latent"
+    val = None
+    if latent and config.val_every > 0:
+        try:
+            val = ToteDataset(data, "val")
+        except DataError:
+            val = None  # no validation split: no diversity checks
     out.mkdir(parents=True, exist_ok=True)
-    model_config = ModelConfig()
+    config_class, builder = KINDS[kind]
+    model_config = config_class()
     torch.manual_seed(config.seed)
-    model = build_maskrcnn(model_config)
-    if init is not None:
-        model.load_state_dict(load(init, kind)[0].state_dict())
+    model = builder(model_config)
+    if latent:
+        model.posterior_share = config.posterior_share
+    started_from = initialise(model, init) if init is not None else None
     optimiser = torch.optim.AdamW(model.parameters(), lr=config.lr,
                                   weight_decay=config.weight_decay)
     start_step = 0
@@ -97,32 +175,48 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
                     "step": step, "config": dataclasses.asdict(config)}, tmp)
         tmp.replace(last)
 
+    def write(record: dict[str, Any]) -> None:
+        log.write(json.dumps(record) + "\n")
+        log.flush()
+
     begin = time.monotonic()
     with log, tqdm(total=config.iters, initial=start_step, unit="it", disable=not progress) as bar:
         for step in range(start_step, config.iters):
             # Mask R-CNN samples anchors and RoIs from torch's global generator: seed it per
             # step, so that a resumed run repeats an uninterrupted one exactly.
             torch.manual_seed(int(np.random.SeedSequence([config.seed, step]).generate_state(1)[0]))
-            images, targets = zip(*(dataset.load(i, (h, v)) for i, h, v in
-                                    batch_plan(config.seed, step, len(dataset), config.batch)),
+            plan, transpose = batch_plan(config.seed, step, len(dataset), config.batch)
+            images, targets = zip(*(dataset.load(i, (h, v), transpose) for i, h, v in plan),
                                   strict=True)
-            losses = model(list(images), list(targets))
+            outputs = model(list(images), list(targets))
+            losses = {k: v for k, v in outputs.items() if k.startswith("loss_")}
             loss = sum(losses.values())
+            beta = kl_beta(step, config) if latent else 0.0
+            if latent:
+                loss = loss + beta * outputs["kl"]
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
             bar.update()
             if (step + 1) % config.log_every == 0 or step + 1 == config.iters:
-                log.write(json.dumps({"step": step + 1, "loss": float(loss.detach()),
-                                      **{k: float(v.detach()) for k, v in losses.items()},
-                                      "lr": config.lr,
-                                      "seconds": time.monotonic() - begin}) + "\n")
-                log.flush()
+                record = {"step": step + 1, "loss": float(loss.detach()),
+                          **{k: float(v.detach()) for k, v in losses.items()},
+                          "lr": config.lr, "seconds": time.monotonic() - begin}
+                if latent:
+                    record.update(kl=float(outputs["kl"].detach()), beta=beta,
+                                  kl_dims_active=int((outputs["kl_per_dim"] > ACTIVE_NATS).sum()))
+                write(record)
+            if val is not None and ((step + 1) % config.val_every == 0 or step + 1 == config.iters):
+                write({"step": step + 1, "val": latent_check(model, val, config),
+                       "kl_per_dim": [round(float(v), 4) for v in outputs["kl_per_dim"]]})
             if time.monotonic() - saved_at > 60 * config.checkpoint_minutes:
                 checkpoint(step + 1)
                 saved_at = time.monotonic()
     checkpoint(config.iters)
     final = out / "model.pt"
-    save(final, kind, model_config, model, {"iterations": config.iters, "data": str(data),
-                                           "train_config": dataclasses.asdict(config)})
+    meta = {"iterations": config.iters, "data": str(data),
+            "train_config": dataclasses.asdict(config)}
+    if started_from is not None:
+        meta["init"] = {"checkpoint": str(init), **started_from}
+    save(final, kind, model_config, model, meta)
     return final

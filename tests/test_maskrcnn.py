@@ -6,35 +6,11 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 import torch
+from tiny import TINY, tiny_batch
 
 from segmentation.checkpoint import CheckpointError, load, save
 from segmentation.maskrcnn import ModelConfig, build_maskrcnn, image_tensor
 from segmentation.segmenter import MaskRCNNSegmenter
-
-TINY = ModelConfig(image_size=(64, 96), anchor_sizes=(8, 16, 32, 64, 128))
-
-
-def tiny_batch(n=4, seed=0):
-    rng = np.random.default_rng(seed)
-    images, targets = [], []
-    for _ in range(n):
-        masks, boxes = [], []
-        image = torch.zeros(4, 64, 96)
-        for _ in range(2):
-            r0, c0 = int(rng.integers(0, 30)), int(rng.integers(0, 50))
-            h, w = int(rng.integers(16, 30)), int(rng.integers(20, 40))
-            m = torch.zeros(64, 96, dtype=torch.uint8)
-            m[r0:r0 + h, c0:c0 + w] = 1
-            image[:3, r0:r0 + h, c0:c0 + w] = torch.tensor(rng.uniform(0.2, 1.0, 3),
-                                                          dtype=torch.float32)[:, None, None]
-            image[3, r0:r0 + h, c0:c0 + w] = 0.03
-            masks.append(m)
-            boxes.append([c0, r0, c0 + w, r0 + h])
-        images.append(image)
-        targets.append({"boxes": torch.tensor(boxes, dtype=torch.float32),
-                        "labels": torch.ones(len(boxes), dtype=torch.int64),
-                        "masks": torch.stack(masks)})
-    return images, targets
 
 
 def test_outputs_have_torchvisions_shapes():
@@ -83,7 +59,7 @@ def test_checkpoint_round_trip_and_errors(tmp_path):
     path = tmp_path / "m.pt"
     save(path, "maskrcnn", TINY, model, {"iterations": 0})
     loaded, config, meta = load(path, "maskrcnn")
-    assert config == TINY and meta == {"iterations": 0}
+    assert config == TINY and meta == {"iterations": 0, "stored_as": "fp32"}
     x = [tiny_batch(1)[0][0]]
     with torch.no_grad():
         assert torch.equal(model.backbone(x[0][None])["0"], loaded.backbone(x[0][None])["0"])

@@ -110,3 +110,13 @@ def test_union_nms_keeps_the_top_member_whole_among_many():
     assert len(clusters) == 1 and len(clusters[0]) == 16
     np.testing.assert_array_equal(prediction.masks[0], top | shifted)
     assert prediction.scores[0] == 0.95
+
+
+def test_empty_masks_among_the_samples_are_harmless():
+    a = box(0, 20, 0, 30)
+    samples = [sample(a, np.zeros((H, W), bool)), sample(a), sample(a, scores=[0.8])]
+    result = confidence_masks(samples, p=1.0)
+    assert len(result.masks) == 1 and np.array_equal(result.masks[0], a)
+    prediction, clusters = union_nms(samples)
+    assert any(np.array_equal(m, a) for m in prediction.masks)
+    assert len(prediction.masks) == len(clusters) == 2  # the empty mask is its own cluster

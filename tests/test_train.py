@@ -9,7 +9,7 @@ from picksim.config import SceneConfig
 from picksim.dataset import generate
 from segmentation.checkpoint import load
 from segmentation.data import DataError, ToteDataset
-from segmentation.train import TrainConfig, batch_plan, train
+from segmentation.train import TrainConfig, batch_plan, kl_beta, train
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +43,28 @@ def test_bad_data_sets_name_the_problem(tmp_path, data):
 def test_batches_follow_from_seed_and_step():
     assert batch_plan(0, 7, 10, 4) == batch_plan(0, 7, 10, 4)
     assert batch_plan(0, 7, 10, 4) != batch_plan(0, 8, 10, 4)
-    assert len({i for i, _, _ in batch_plan(3, 1, 10, 4)}) == 4
+    plan, _ = batch_plan(3, 1, 10, 4)
+    assert len({i for i, _, _ in plan}) == 4
+    assert {batch_plan(0, step, 10, 4)[1] for step in range(20)} == {False, True}
+
+
+def test_transposed_samples_are_the_transposed_scene(data):
+    dataset = ToteDataset(data, "train")
+    image, target = dataset.load(0)
+    turned, turned_target = dataset.load(0, (True, False), transpose=True)
+    assert turned.shape == (4, 240, 160)
+    assert torch.equal(turned, image.transpose(1, 2).flip(-1))
+    assert torch.equal(turned_target["masks"], target["masks"].transpose(1, 2).flip(-1))
+    box = target["boxes"][0]  # x0, y0, x1, y1 -> transposed, then flipped in x
+    assert turned_target["boxes"][0].tolist() == [160 - box[3], box[0], 160 - box[1], box[2]]
+
+
+def test_kl_schedule():
+    two_stage = TrainConfig(kl_weight=1e-5, kl_start=100)
+    assert kl_beta(99, two_stage) == 0.0 and kl_beta(100, two_stage) == 1e-5
+    ramp = TrainConfig(kl_weight=1e-3, kl_start=10, kl_ramp=10)
+    assert kl_beta(9, ramp) == 0.0 and kl_beta(14, ramp) == pytest.approx(5e-4)
+    assert kl_beta(19, ramp) == pytest.approx(1e-3) and kl_beta(500, ramp) == pytest.approx(1e-3)
 
 
 @pytest.mark.slow
@@ -65,11 +86,32 @@ def test_training_resumes_where_it_stopped(data, tmp_path):
         assert torch.allclose(x.float(), y.float(), atol=1e-5), name
 
 
-def test_train_command_errors(tmp_path):
+def test_train_command_errors(tmp_path, data):
     def run(*args):
         return subprocess.run([sys.executable, "-m", "picksim.cli", "train", *args],
                               capture_output=True, text=True)
     missing = run("--model", "maskrcnn", "--data", str(tmp_path / "none"))
     assert missing.returncode == 2 and "no annotations for split 'train'" in missing.stderr
-    latent = run("--model", "latent", "--data", str(tmp_path))
-    assert latent.returncode == 2 and "not part of this version" in latent.stderr
+    share = run("--model", "latent", "--data", str(tmp_path), "--posterior-share", "2")
+    assert share.returncode == 2 and "--posterior-share must lie in [0, 1]" in share.stderr
+    init = run("--model", "latent", "--data", str(data), "--init", str(tmp_path / "x.pt"),
+               "--out", str(tmp_path / "out"))
+    assert init.returncode == 2 and "x.pt does not exist" in init.stderr
+
+
+@pytest.mark.slow
+def test_latent_training_logs_kl_and_sample_diversity(data, tmp_path):
+    first = train("maskrcnn", data, tmp_path / "m", TrainConfig(iters=1, batch=2),
+                  progress=False)
+    config = TrainConfig(iters=2, batch=2, log_every=1, val_every=2, val_images=1,
+                         val_samples=2, kl_start=1)
+    path = train("latent", data, tmp_path / "l", config, init=first, progress=False)
+    log = [json.loads(line) for line in (tmp_path / "l" / "train.jsonl").read_text().splitlines()]
+    steps = [r for r in log if "loss" in r]
+    assert [r["beta"] for r in steps] == [0.0, config.kl_weight]
+    assert all(r["kl"] > 0 and 0 <= r["kl_dims_active"] <= 64 for r in steps)
+    checks = [r for r in log if "val" in r]
+    assert len(checks) == 1 and set(checks[0]["val"]) == {"diversity", "count_std",
+                                                          "prior_sigma"}
+    model, _, meta = load(path, "latent")
+    assert meta["init"]["initialised"] > 0 and meta["init"]["ignored"] == 0

@@ -1,0 +1,220 @@
+"""Latent-MaskRCNN (paper, section III-B and appendix): MaskRCNN plus three small modules.
+
+- `LatentPrior` p(z|x): convolutions over the FPN levels, spatial mean, MLP -> N(mu, var).
+- `LatentEncoder` q(z|x, y), training only: RoIAlign of each ground-truth box on the FPN
+  plus its ground-truth mask, a small CNN per instance, a fully connected graph network
+  over the instances, mean-pool, FC -> N(mu, var).
+- `LatentInjection`: z tiled over every FPN level, concatenated, and a 1 x 1 conv back to
+  the FPN width. Its feature part starts as the identity and its z part near zero, so a
+  trained MaskRCNN checkpoint initialises the decoder and starts out unchanged.
+
+`LatentMaskRCNN.forward` is MaskRCNN's with z put in before the RPN. In training it also
+returns `kl` (nats per image, summed over dimensions) and `kl_per_dim`; the trainer weights
+the KL with its beta schedule. `sample(images, k)` runs the backbone once and decodes k
+prior samples as one batch; eval-mode `forward` decodes the prior mean (section IV-D).
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor, nn
+from torchvision.models.detection import MaskRCNN
+from torchvision.models.detection.image_list import ImageList
+from torchvision.ops import MultiScaleRoIAlign, roi_align
+
+from segmentation.maskrcnn import ModelConfig, maskrcnn_parts
+
+LOGVAR_RANGE = (-10.0, 6.0)  # clamped: exp() of a runaway log-variance overflows
+
+
+@dataclass(frozen=True)
+class LatentConfig(ModelConfig):
+    latent_dim: int = 64
+    encoder_width: int = 64
+    graph_layers: int = 2
+    prior_width: int = 128
+    injection_init_std: float = 0.01  # of the z part of the injection's 1 x 1 conv
+    posterior_logvar_init: float = -4.0  # DESIGN: started at 0 the latent collapsed
+
+
+def gaussian_kl(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor) -> Tensor:
+    """KL(N(mu_q, var_q) || N(mu_p, var_p)) per dimension, in nats."""
+    return 0.5 * (logvar_p - logvar_q + (logvar_q.exp() + (mu_q - mu_p) ** 2) / logvar_p.exp()
+                  - 1.0)
+
+
+def _gaussian_head(width: int, latent_dim: int, logvar_init: float) -> nn.Linear:
+    """A linear layer to (mu, logvar), with the log-variance starting at `logvar_init`."""
+    head = nn.Linear(width, 2 * latent_dim)
+    nn.init.normal_(head.weight, std=0.01)
+    nn.init.zeros_(head.bias)
+    with torch.no_grad():
+        head.bias[latent_dim:] = logvar_init
+    return head
+
+
+def _split(out: Tensor) -> tuple[Tensor, Tensor]:
+    mu, logvar = out.chunk(2, dim=-1)
+    return mu, logvar.clamp(*LOGVAR_RANGE)
+
+
+class LatentPrior(nn.Module):
+    """p(z|x) from the FPN maps: a shared conv per level, spatial means concatenated, MLP."""
+
+    def __init__(self, channels: int, levels: int, config: LatentConfig) -> None:
+        super().__init__()
+        self.conv = nn.Sequential(
+            nn.Conv2d(channels, channels, 3, padding=1), nn.GroupNorm(config.groups, channels),
+            nn.ReLU(), nn.Conv2d(channels, channels, 3, padding=1), nn.ReLU())
+        self.mlp = nn.Sequential(nn.Linear(channels * levels, config.prior_width), nn.ReLU(),
+                                 _gaussian_head(config.prior_width, config.latent_dim, 0.0))
+
+    def forward(self, features: OrderedDict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        pooled = [self.conv(f).mean(dim=(2, 3)) for f in features.values()]
+        return _split(self.mlp(torch.cat(pooled, dim=1)))
+
+
+class GraphLayer(nn.Module):
+    """One message-passing step on the fully connected graph of an image's instances."""
+
+    def __init__(self, width: int) -> None:
+        super().__init__()
+        self.edge = nn.Sequential(nn.Linear(2 * width, width), nn.ReLU(), nn.Linear(width, width))
+        self.node = nn.Sequential(nn.Linear(2 * width, width), nn.ReLU(), nn.Linear(width, width))
+
+    def forward(self, nodes: Tensor) -> Tensor:
+        n = len(nodes)
+        pairs = torch.cat([nodes[:, None].expand(n, n, -1), nodes[None].expand(n, n, -1)], -1)
+        messages = self.edge(pairs) * (1.0 - torch.eye(n, device=nodes.device))[..., None]
+        incoming = messages.sum(dim=1) / max(n - 1, 1)
+        return nodes + self.node(torch.cat([nodes, incoming], dim=1))
+
+
+class LatentEncoder(nn.Module):
+    """q(z|x, y): a 'reverse mask head' per ground-truth instance, a graph net, mean-pool."""
+
+    ROI = 14
+
+    def __init__(self, channels: int, config: LatentConfig) -> None:
+        super().__init__()
+        w = config.encoder_width
+        self.roi_pool = MultiScaleRoIAlign(["0", "1", "2", "3"], self.ROI, sampling_ratio=2)
+        self.cnn = nn.Sequential(
+            nn.Conv2d(channels + 1, w, 3, stride=2, padding=1), nn.GroupNorm(config.groups, w),
+            nn.ReLU(), nn.Conv2d(w, w, 3, stride=2, padding=1), nn.GroupNorm(config.groups, w),
+            nn.ReLU())
+        self.place = nn.Linear(4, w)  # where the box lies, relative to the image
+        self.graph = nn.ModuleList(GraphLayer(w) for _ in range(config.graph_layers))
+        self.head = _gaussian_head(w, config.latent_dim, config.posterior_logvar_init)
+
+    def forward(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
+                image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
+        boxes = [t["boxes"] for t in targets]
+        crops = self.roi_pool(features, boxes, image_sizes)  # (sum N, C, 14, 14)
+        masks = [roi_align(t["masks"][:, None].float(),
+                           torch.cat([torch.arange(len(b), dtype=b.dtype)[:, None], b], 1),
+                           self.ROI, aligned=True) for t, b in zip(targets, boxes, strict=True)]
+        embedded = self.cnn(torch.cat([crops, torch.cat(masks)], dim=1)).mean(dim=(2, 3))
+        pooled = []
+        start = 0
+        for b, (h, w) in zip(boxes, image_sizes, strict=True):
+            nodes = embedded[start:start + len(b)]
+            start += len(b)
+            if not len(b):  # an empty tote: nothing to encode but the image itself
+                pooled.append(torch.zeros(embedded.shape[1], device=embedded.device))
+                continue
+            nodes = nodes + self.place(b / b.new_tensor([w, h, w, h]))
+            for layer in self.graph:
+                nodes = layer(nodes)
+            pooled.append(nodes.mean(dim=0))
+        return _split(self.head(torch.stack(pooled)))
+
+
+class LatentInjection(nn.Module):
+    """Tile z over every FPN level, concatenate, 1 x 1 conv back to the FPN width."""
+
+    def __init__(self, channels: int, config: LatentConfig) -> None:
+        super().__init__()
+        self.conv = nn.Conv2d(channels + config.latent_dim, channels, 1)
+        with torch.no_grad():
+            self.conv.weight.zero_()
+            self.conv.weight[:, :channels, 0, 0] = torch.eye(channels)
+            nn.init.normal_(self.conv.weight[:, channels:], std=config.injection_init_std)
+            self.conv.bias.zero_()
+
+    def forward(self, features: OrderedDict[str, Tensor], z: Tensor) -> OrderedDict[str, Tensor]:
+        out = OrderedDict()
+        for name, f in features.items():
+            tiled = z[:, :, None, None].expand(-1, -1, *f.shape[-2:])
+            out[name] = self.conv(torch.cat([f, tiled], dim=1))
+        return out
+
+
+class LatentMaskRCNN(MaskRCNN):
+    """MaskRCNN whose RPN and heads see FPN maps augmented with an image-wide latent z."""
+
+    def __init__(self, config: LatentConfig) -> None:
+        super().__init__(**maskrcnn_parts(config))
+        c, levels = config.fpn_channels, config.body_layers + 1
+        self.latent_dim = config.latent_dim
+        self.posterior_share = 0.5  # images per batch decoded from q; the rest the prior mean
+        self.prior = LatentPrior(c, levels, config)
+        self.encoder = LatentEncoder(c, config)
+        self.injection = LatentInjection(c, config)
+
+    def _decode(self, images: ImageList, features: OrderedDict[str, Tensor], z: Tensor,
+                targets: list[dict[str, Tensor]] | None = None):
+        features = self.injection(features, z)
+        proposals, proposal_losses = self.rpn(images, features, targets)
+        detections, detector_losses = self.roi_heads(features, proposals, images.image_sizes,
+                                                     targets)
+        return detections, {**detector_losses, **proposal_losses}
+
+    def forward(self, images: list[Tensor], targets: list[dict[str, Tensor]] | None = None):
+        """Training: losses plus `kl` and `kl_per_dim`. Eval: detections of the prior mean."""
+        if self.training and targets is None:
+            raise ValueError("in training mode targets are needed")
+        sizes = [tuple(im.shape[-2:]) for im in images]
+        images, targets = self.transform(images, targets)
+        features = self.backbone(images.tensors)
+        mu_p, logvar_p = self.prior(features)
+        if not self.training:
+            detections, _ = self._decode(images, features, mu_p)
+            return self.transform.postprocess(detections, images.image_sizes, sizes)
+        mu_q, logvar_q = self.encoder(features, targets, images.image_sizes)
+        posterior = mu_q + torch.randn_like(mu_q) * (0.5 * logvar_q).exp()
+        use_posterior = torch.rand(len(mu_q), 1) < self.posterior_share
+        z = torch.where(use_posterior, posterior, mu_p)
+        _, losses = self._decode(images, features, z, targets)
+        kl = gaussian_kl(mu_q, logvar_q, mu_p, logvar_p)  # (B, d)
+        return {**losses, "kl": kl.sum(dim=1).mean(), "kl_per_dim": kl.detach().mean(dim=0)}
+
+    @torch.no_grad()
+    def sample(self, images: list[Tensor], k: int, generator: torch.Generator | None = None
+               ) -> list[list[dict[str, Tensor]]]:
+        """k samples per image (torchvision's detection dicts): backbone and prior once per
+        batch, then each image's k latents decoded as one batch of k."""
+        if k < 1:
+            raise ValueError(f"k must be at least 1, got {k}")
+        sizes = [tuple(im.shape[-2:]) for im in images]
+        batch, _ = self.transform(images)
+        features = self.backbone(batch.tensors)
+        mu_p, logvar_p = self.prior(features)
+        out = []
+        for b in range(len(images)):
+            eps = torch.randn((k, self.latent_dim), generator=generator)
+            z = mu_p[b] + eps * (0.5 * logvar_p[b]).exp()
+            repeated = ImageList(batch.tensors[b:b + 1].expand(k, -1, -1, -1),
+                                 [batch.image_sizes[b]] * k)
+            feats = OrderedDict((n, f[b:b + 1].expand(k, -1, -1, -1)) for n, f in features.items())
+            detections, _ = self._decode(repeated, feats, z)
+            out.append(self.transform.postprocess(detections, repeated.image_sizes,
+                                                  [sizes[b]] * k))
+        return out
+
+
+def build_latent(config: LatentConfig = LatentConfig()) -> LatentMaskRCNN:
+    return LatentMaskRCNN(config)

@@ -1,0 +1,167 @@
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from tiny import TINY, TINY_LATENT, tiny_batch
+
+from segmentation.checkpoint import CheckpointError, load, save
+from segmentation.latent import build_latent, gaussian_kl
+from segmentation.maskrcnn import build_maskrcnn
+from segmentation.segmenter import LatentSegmenter
+from segmentation.train import initialise
+
+
+def latent_model(seed=0):
+    torch.manual_seed(seed)
+    return build_latent(TINY_LATENT)
+
+
+def test_training_outputs_losses_and_kl():
+    model = latent_model()
+    images, targets = tiny_batch(2)
+    targets[1] = {"boxes": torch.zeros(0, 4), "labels": torch.zeros(0, dtype=torch.int64),
+                  "masks": torch.zeros(0, 64, 96, dtype=torch.uint8)}  # an empty tote
+    out = model(images, targets)
+    assert {"loss_classifier", "loss_mask", "loss_objectness", "kl", "kl_per_dim"} <= set(out)
+    assert out["kl"].ndim == 0 and out["kl"] > 0
+    assert out["kl_per_dim"].shape == (TINY_LATENT.latent_dim,)
+    assert torch.allclose(out["kl_per_dim"].sum(), out["kl"].detach())
+
+
+def test_eval_and_samples_follow_torchvisions_convention():
+    model = latent_model().eval()
+    images, _ = tiny_batch(2)
+    with torch.no_grad():
+        mean = model(images)
+    samples = model.sample(images, 3, torch.Generator().manual_seed(0))
+    assert len(mean) == 2 and len(samples) == 2 and all(len(s) == 3 for s in samples)
+    for det in [*mean, *samples[0], *samples[1]]:
+        n = len(det["scores"])
+        assert det["boxes"].shape == (n, 4) and det["masks"].shape == (n, 1, 64, 96)
+        assert det["masks"].dtype == torch.float32 and det["labels"].dtype == torch.int64
+    again = model.sample(images, 3, torch.Generator().manual_seed(0))
+    assert torch.equal(again[1][2]["scores"], samples[1][2]["scores"])
+    with pytest.raises(ValueError, match="k must be at least 1"):
+        model.sample(images, 0)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(st.floats(-3, 3), min_size=4, max_size=4))
+def test_analytic_kl_equals_torch_distributions(values):
+    mu_q, lv_q, mu_p, lv_p = (torch.tensor([v]) for v in values)
+    ours = gaussian_kl(mu_q, lv_q, mu_p, lv_p)
+    q = torch.distributions.Normal(mu_q, (0.5 * lv_q).exp())
+    p = torch.distributions.Normal(mu_p, (0.5 * lv_p).exp())
+    assert torch.allclose(ours, torch.distributions.kl_divergence(q, p), rtol=1e-4, atol=1e-5)
+
+
+def test_gradient_reaches_encoder_prior_and_injection():
+    model = latent_model()
+    images, targets = tiny_batch(2)
+    out = model(images, targets)
+    loss = sum(v for k, v in out.items() if k.startswith("loss_")) + out["kl"]
+    loss.backward()
+    for part in (model.encoder, model.prior, model.injection):
+        grads = [p.grad for p in part.parameters()]
+        assert all(g is not None for g in grads)
+        assert sum(float(g.abs().sum()) for g in grads) > 0
+
+
+def test_a_maskrcnn_checkpoint_starts_the_decoder_unchanged(tmp_path):
+    torch.manual_seed(1)
+    baseline = build_maskrcnn(TINY).eval()
+    save(tmp_path / "m.pt", "maskrcnn", TINY, baseline)
+    model = latent_model()
+    counts = initialise(model, tmp_path / "m.pt")
+    assert counts["ignored"] == 0 and counts["left_new"] > 0
+    with torch.no_grad():
+        model.injection.conv.weight[:, TINY.fpn_channels:] = 0  # z switched off
+    model.eval()
+    images, _ = tiny_batch(1)
+    with torch.no_grad():
+        a, b = baseline(images)[0], model(images)[0]
+    assert torch.allclose(a["scores"], b["scores"], atol=1e-5)
+
+
+def overfit(model, steps, kl_weight=0.0):
+    images, targets = tiny_batch(4)
+    optimiser = torch.optim.AdamW(model.parameters(), lr=1e-3)
+    losses = []
+    for _ in range(steps):
+        out = model(images, targets)
+        loss = sum(v for k, v in out.items() if k.startswith("loss_")) + kl_weight * out["kl"]
+        optimiser.zero_grad()
+        loss.backward()
+        optimiser.step()
+        losses.append(float(loss.detach()))
+    return losses
+
+
+@pytest.mark.slow
+def test_a_short_overfit_lowers_the_loss_and_the_latent_is_used():
+    model = latent_model()
+    with torch.no_grad():  # start with z ignored: any use of z below was learned
+        model.injection.conv.weight[:, TINY.fpn_channels:] = 0
+    losses = overfit(model, 50)
+    assert np.mean(losses[-5:]) < 0.6 * np.mean(losses[:5])
+    model.eval()
+    images, _ = tiny_batch(1)
+    with torch.no_grad():
+        features = model.backbone(model.transform(images)[0].tensors)
+        z = torch.zeros(2, TINY_LATENT.latent_dim)
+        z[1] = 3.0
+        a, b = (model.injection(features, z[i:i + 1]) for i in range(2))
+    change = max(float((a[n] - b[n]).abs().mean() / a[n].abs().mean()) for n in a)
+    assert change > 0.01  # outputs move with z
+
+
+def test_latent_checkpoint_round_trip(tmp_path):
+    model = latent_model().eval()
+    save(tmp_path / "l.pt", "latent", TINY_LATENT, model, half=True)
+    loaded, config, meta = load(tmp_path / "l.pt", "latent")
+    assert config == TINY_LATENT and meta["stored_as"] == "fp16"
+    weight = model.prior.mlp[0].weight
+    assert torch.allclose(loaded.prior.mlp[0].weight, weight, atol=1e-3)
+    assert loaded.prior.mlp[0].weight.dtype == torch.float32
+    with pytest.raises(CheckpointError, match="holds a latent model, not maskrcnn"):
+        load(tmp_path / "l.pt", "maskrcnn")
+
+
+@pytest.mark.parametrize("mode", ["mean", "confidence", "union"])
+def test_latent_segmenter_is_deterministic_per_observation(mode):
+    segmenter = LatentSegmenter(latent_model(), mode=mode, p=0.5, samples=3, min_score=0.0)
+    rng = np.random.default_rng(0)
+    obs = SimpleNamespace(color=rng.integers(0, 255, (64, 96, 3), dtype=np.uint8),
+                          height=rng.uniform(0, 0.1, (64, 96)).astype(np.float32))
+    a, b = segmenter.predict(obs), segmenter.predict(obs)
+    assert a.masks.shape[1:] == (64, 96) and a.masks.dtype == bool
+    assert np.array_equal(a.masks, b.masks) and np.array_equal(a.scores, b.scores)
+    assert len(a.samples) == (0 if mode == "mean" else 3)
+
+
+def test_latent_segmenter_rejects_bad_settings():
+    with pytest.raises(ValueError, match="p must lie in"):
+        LatentSegmenter(latent_model(), p=1.5)
+    with pytest.raises(ValueError, match="unknown mode"):
+        LatentSegmenter(latent_model(), mode="vote")
+
+
+@pytest.mark.slow
+def test_picksim_run_takes_a_latent_checkpoint(tmp_path):
+    import json
+    import subprocess
+    import sys
+
+    from segmentation.latent import LatentConfig
+    torch.manual_seed(0)
+    save(tmp_path / "l.pt", "latent", LatentConfig(), build_latent(LatentConfig()), half=True)
+    result = subprocess.run([sys.executable, "-m", "picksim.cli", "run", "--model", "latent",
+                             "--p", "0.9", "--samples", "4", "--weights", str(tmp_path / "l.pt"),
+                             "--grasps", "2", "--workers", "1", "--out", str(tmp_path / "run")],
+                            capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["model"] == "latent" and summary["attempts"] >= 2

@@ -1,0 +1,33 @@
+"""Tiny synthetic totes: rectangles of colour and height, with their Mask R-CNN targets."""
+
+import numpy as np
+import torch
+
+from segmentation.latent import LatentConfig
+from segmentation.maskrcnn import ModelConfig
+
+TINY = ModelConfig(image_size=(64, 96), anchor_sizes=(8, 16, 32, 64))
+TINY_LATENT = LatentConfig(image_size=(64, 96), anchor_sizes=(8, 16, 32, 64), latent_dim=8)
+
+
+def tiny_batch(n=4, seed=0):
+    rng = np.random.default_rng(seed)
+    images, targets = [], []
+    for _ in range(n):
+        masks, boxes = [], []
+        image = torch.zeros(4, 64, 96)
+        for _ in range(2):
+            r0, c0 = int(rng.integers(0, 30)), int(rng.integers(0, 50))
+            h, w = int(rng.integers(16, 30)), int(rng.integers(20, 40))
+            m = torch.zeros(64, 96, dtype=torch.uint8)
+            m[r0:r0 + h, c0:c0 + w] = 1
+            image[:3, r0:r0 + h, c0:c0 + w] = torch.tensor(rng.uniform(0.2, 1.0, 3),
+                                                          dtype=torch.float32)[:, None, None]
+            image[3, r0:r0 + h, c0:c0 + w] = 0.03
+            masks.append(m)
+            boxes.append([c0, r0, c0 + w, r0 + h])
+        images.append(image)
+        targets.append({"boxes": torch.tensor(boxes, dtype=torch.float32),
+                        "labels": torch.ones(len(boxes), dtype=torch.int64),
+                        "masks": torch.stack(masks)})
+    return images, targets
