@@ -106,6 +106,51 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_eval(args: argparse.Namespace) -> int:
+    import torch
+
+    from picksim.harness import WEIGHTS_DIR
+    from segmentation.checkpoint import CheckpointError
+    from segmentation.data import DataError
+    from segmentation.eval_figures import calibration_plot, plots, tables
+    from segmentation.evaluate import evaluate
+
+    if not 0.0 < args.p <= 1.0:
+        raise UsageError(f"--p must lie in (0, 1], got {args.p}")
+    if args.samples < 1:
+        raise UsageError(f"--samples must be at least 1, got {args.samples}")
+    if args.mode and args.model != "latent":
+        raise UsageError("--mode applies to --model latent only")
+    if args.threads is not None:
+        if args.threads < 1:
+            raise UsageError(f"--threads must be at least 1, got {args.threads}")
+        torch.set_num_threads(args.threads)
+    weights = None
+    if args.model != "oracle":
+        weights = Path(args.weights) if args.weights else WEIGHTS_DIR / f"{args.model}.pt"
+        if not weights.is_file():
+            raise UsageError(f"no weights for --model {args.model}: {weights} does not exist")
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        if not os.access(out, os.W_OK):
+            raise UsageError(f"cannot write to {out}")
+        modes = (args.mode,) if args.mode else ("confidence", "union", "mean")
+        doc = evaluate(Path(args.data), args.split, args.model, out, weights, modes, args.p,
+                       args.samples, args.seed)
+    except (DataError, CheckpointError, ValueError) as exc:
+        raise UsageError(str(exc)) from None
+    except OSError as exc:
+        raise UsageError(f"cannot write {out}: {exc.strerror}") from None
+    text = tables(doc)
+    (out / "tables.md").write_text(text)
+    figures = [*plots(doc, out), calibration_plot(doc, out)]
+    print(text)
+    print(f"wrote {out / 'metrics.json'}, {out / 'tables.md'}, "
+          + ", ".join(str(f) for f in figures))
+    return 0
+
+
 def cmd_compare(args: argparse.Namespace) -> int:
     from picksim.harness import compare
 
@@ -198,6 +243,20 @@ def build_parser() -> argparse.ArgumentParser:
     latent.add_argument("--val-every", type=int, default=200,
                         help="steps between sample-diversity checks on the val split (0: never)")
     tr.set_defaults(func=cmd_train)
+
+    ev = sub.add_parser("eval", help="data-set metrics: Tables II and III, double-pick plots")
+    ev.add_argument("--data", required=True, help="data set folder from picksim generate")
+    ev.add_argument("--split", default="val")
+    ev.add_argument("--model", choices=["oracle", "maskrcnn", "latent"], required=True)
+    ev.add_argument("--mode", choices=["confidence", "mean", "union"],
+                    help="latent only; default: all three (and the p sweep)")
+    ev.add_argument("--p", type=float, default=0.9, help="confidence level of the table's row")
+    ev.add_argument("--samples", type=int, default=16, help="latent samples K")
+    ev.add_argument("--weights", help="checkpoint (default: the shipped weights)")
+    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
+    ev.add_argument("--out", default="runs/eval", help="evaluation folder, shared by models")
+    ev.set_defaults(func=cmd_eval)
 
     comp = sub.add_parser("compare", help="robot table of several runs, with significance")
     comp.add_argument("runs", nargs="+", help="run folders; the first is the baseline")

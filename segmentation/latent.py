@@ -114,9 +114,8 @@ class LatentEncoder(nn.Module):
                 image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
         boxes = [t["boxes"] for t in targets]
         crops = self.roi_pool(features, boxes, image_sizes)  # (sum N, C, 14, 14)
-        masks = [roi_align(t["masks"][:, None].float(),
-                           torch.cat([torch.arange(len(b), dtype=b.dtype)[:, None], b], 1),
-                           self.ROI, aligned=True) for t, b in zip(targets, boxes, strict=True)]
+        masks = [roi_align(t["masks"][:, None].float(), list(b[:, None]), self.ROI, aligned=True)
+                 for t, b in zip(targets, boxes, strict=True)]  # mask i cropped by box i
         embedded = self.cnn(torch.cat([crops, torch.cat(masks)], dim=1)).mean(dim=(2, 3))
         pooled = []
         start = 0
@@ -186,7 +185,7 @@ class LatentMaskRCNN(MaskRCNN):
             return self.transform.postprocess(detections, images.image_sizes, sizes)
         mu_q, logvar_q = self.encoder(features, targets, images.image_sizes)
         posterior = mu_q + torch.randn_like(mu_q) * (0.5 * logvar_q).exp()
-        use_posterior = torch.rand(len(mu_q), 1) < self.posterior_share
+        use_posterior = torch.rand(len(mu_q), 1, device=mu_q.device) < self.posterior_share
         z = torch.where(use_posterior, posterior, mu_p)
         _, losses = self._decode(images, features, z, targets)
         kl = gaussian_kl(mu_q, logvar_q, mu_p, logvar_p)  # (B, d)
@@ -205,7 +204,7 @@ class LatentMaskRCNN(MaskRCNN):
         mu_p, logvar_p = self.prior(features)
         out = []
         for b in range(len(images)):
-            eps = torch.randn((k, self.latent_dim), generator=generator)
+            eps = torch.randn((k, self.latent_dim), generator=generator, device=mu_p.device)
             z = mu_p[b] + eps * (0.5 * logvar_p[b]).exp()
             repeated = ImageList(batch.tensors[b:b + 1].expand(k, -1, -1, -1),
                                  [batch.image_sizes[b]] * k)

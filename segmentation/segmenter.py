@@ -16,17 +16,26 @@ MASK_THRESHOLD = 0.5  # torchvision's eval masks are soft (N, 1, H, W)
 LATENT_MODES = ("confidence", "mean", "union")
 
 
-def observation_tensor(observation: Any) -> torch.Tensor:
-    """`observation` needs `color` (H, W, 3) uint8 and `height` (H, W) metres."""
-    return image_tensor(torch.from_numpy(np.ascontiguousarray(observation.color)),
-                        torch.from_numpy(np.ascontiguousarray(observation.height)))
+def observation_tensor(observation: Any, model: torch.nn.Module) -> torch.Tensor:
+    """`observation` needs `color` (H, W, 3) uint8 and `height` (H, W) metres; the tensor
+    lands on the model's device."""
+    x = image_tensor(torch.from_numpy(np.ascontiguousarray(observation.color)),
+                     torch.from_numpy(np.ascontiguousarray(observation.height)))
+    return x.to(next(model.parameters()).device)
 
 
 def detection_set(detections: dict[str, torch.Tensor], min_score: float) -> SampleSet:
     """torchvision's detections of one image as hard masks above `min_score`."""
     keep = detections["scores"] >= min_score
-    masks = (detections["masks"][keep, 0] > MASK_THRESHOLD).numpy()
-    return SampleSet(masks=masks.astype(bool), scores=detections["scores"][keep].numpy())
+    masks = (detections["masks"][keep, 0] > MASK_THRESHOLD).cpu().numpy()
+    return SampleSet(masks=masks.astype(bool), scores=detections["scores"][keep].cpu().numpy())
+
+
+def keep_above(model: torch.nn.Module, min_score: float) -> torch.nn.Module:
+    """Make the box head drop detections below `min_score` itself, so the mask head never
+    runs on what a segmenter would throw away (for K samples, K times the saving)."""
+    model.roi_heads.score_thresh = max(model.roi_heads.score_thresh, min_score)
+    return model.eval()
 
 
 class MaskRCNNSegmenter:
@@ -35,11 +44,12 @@ class MaskRCNNSegmenter:
     name = "maskrcnn"
 
     def __init__(self, model: torch.nn.Module, min_score: float = 0.5) -> None:
-        self.model, self.min_score = model.eval(), min_score
+        self.model, self.min_score = keep_above(model, min_score), min_score
 
     @torch.no_grad()
     def predict(self, observation: Any) -> Prediction:
-        found = detection_set(self.model([observation_tensor(observation)])[0], self.min_score)
+        found = detection_set(self.model([observation_tensor(observation, self.model)])[0],
+                              self.min_score)
         return Prediction(masks=found.masks, scores=found.scores)
 
 
@@ -60,18 +70,19 @@ class LatentSegmenter:
             raise ValueError(f"unknown mode {mode!r}; choose from {', '.join(LATENT_MODES)}")
         if not 0.0 < p <= 1.0:
             raise ValueError(f"p must lie in (0, 1], got {p}")
-        self.model, self.mode, self.p, self.k = model.eval(), mode, p, samples
+        self.model, self.mode, self.p, self.k = keep_above(model, min_score), mode, p, samples
         self.seed, self.min_score = seed, min_score
 
     def generator(self, observation: Any) -> torch.Generator:
         content = [zlib.crc32(np.ascontiguousarray(a).tobytes())
                    for a in (observation.color, observation.height)]
         state = np.random.SeedSequence([self.seed, *content]).generate_state(1, np.uint64)[0]
-        return torch.Generator().manual_seed(int(state) & (2**63 - 1))
+        device = next(self.model.parameters()).device
+        return torch.Generator(device=device).manual_seed(int(state) & (2**63 - 1))
 
     @torch.no_grad()
     def sample_sets(self, observation: Any) -> tuple[SampleSet, ...]:
-        found = self.model.sample([observation_tensor(observation)], self.k,
+        found = self.model.sample([observation_tensor(observation, self.model)], self.k,
                                   self.generator(observation))[0]
         return tuple(detection_set(d, self.min_score) for d in found)
 
@@ -79,7 +90,7 @@ class LatentSegmenter:
     def predict(self, observation: Any) -> Prediction:
         shape = observation.height.shape
         if self.mode == "mean":
-            found = detection_set(self.model([observation_tensor(observation)])[0],
+            found = detection_set(self.model([observation_tensor(observation, self.model)])[0],
                                   self.min_score)
             return Prediction(masks=found.masks, scores=found.scores)
         samples = self.sample_sets(observation)

@@ -1,0 +1,298 @@
+"""Data-set evaluation of the paper (Table II, Table III, the double-pick and calibration
+figures) for the predictions the robot would get: masks above the segmenters' score
+(0.5), and for the latent model the confidence masks or Union-NMS of its K samples.
+
+Model outputs are cached per image (`cache/<model>.jsonl`, RLE masks, appended as they
+are made, so a run resumes and re-plotting never re-runs a model); every row's metrics go
+into `metrics.json`, which later calls extend (MaskRCNN one call, the latent model
+another), and tables and plots are redrawn from it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from pycocotools import mask as mask_utils
+from pycocotools.coco import COCO
+from scipy import ndimage
+from tqdm import tqdm
+
+from segmentation.checkpoint import load
+from segmentation.data import ToteDataset
+from segmentation.metrics import (
+    circle_double_pick_rate,
+    roc_auc,
+    sample_diversity,
+    summarize,
+)
+from segmentation.postprocess import confidence_masks, union_nms
+from segmentation.prediction import SampleSet
+from segmentation.segmenter import detection_set, keep_above
+
+MIN_SCORE = 0.5  # what the segmenters of `picksim run` keep
+CUP_RADIUS_PX = 0.012 / 0.0025  # circle DPR: a suction cup's radius at 2.5 mm per pixel
+CIRCLES_PER_IMAGE = 2000
+P_SWEEP = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
+EROSION_PX = (1, 2, 3, 4, 6)
+QUANTILES = (0.05, 0.25, 0.5)
+ROW_ORDER = ("Oracle", "MaskRCNN", "Latent Union NMS", "Latent Confidence Mask",
+             "Latent Prior Mean")
+
+
+@dataclass(frozen=True)
+class Cached:
+    """One image's model outputs: detections (MaskRCNN or the prior mean), and samples."""
+
+    image_id: int
+    detections: SampleSet
+    samples: tuple[SampleSet, ...]
+    seconds: float
+
+
+def _encode(found: SampleSet) -> list[list[Any]]:
+    if not len(found.masks):
+        return []
+    rles = mask_utils.encode(np.asfortranarray(found.masks.transpose(1, 2, 0).astype(np.uint8)))
+    return [[r["counts"].decode("ascii"), float(s)] for r, s in zip(rles, found.scores,
+                                                                       strict=True)]
+
+
+def _decode(items: list[list[Any]], shape: tuple[int, int]) -> SampleSet:
+    if not items:
+        return SampleSet(np.zeros((0, *shape), bool), np.zeros(0))
+    rles = [{"size": list(shape), "counts": c.encode("ascii")} for c, _ in items]
+    masks = mask_utils.decode(rles).transpose(2, 0, 1).astype(bool)
+    return SampleSet(masks, np.array([s for _, s in items]))
+
+
+def weights_key(path: Path) -> str:
+    """A short content hash: a cache belongs to one weight file."""
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:10]
+
+
+def _read_cache(path: Path, shape: tuple[int, int]) -> dict[int, Cached]:
+    found: dict[int, Cached] = {}
+    if not path.exists():
+        return found
+    for line in path.read_text().splitlines():
+        try:
+            r = json.loads(line)
+        except json.JSONDecodeError:
+            continue  # a torn last line: that image is done again
+        found[r["image_id"]] = Cached(r["image_id"], _decode(r["detections"], shape),
+                                      tuple(_decode(s, shape) for s in r["samples"]),
+                                      r["seconds"])
+    return found
+
+
+def predict_split(dataset: ToteDataset, model: str, weights: Path | None, samples: int,
+                  seed: int, cache: Path, progress: bool = True) -> list[Cached]:
+    """Every image's outputs, from the cache where present, else from the model."""
+    shape = tuple(dataset.load(0)[0].shape[1:])
+    done = _read_cache(cache, shape)
+    todo = [i for i, info in enumerate(dataset.images) if info["id"] not in done]
+    if todo and model != "oracle":
+        network, _, _ = load(weights, model)
+        keep_above(network, MIN_SCORE)
+    cache.parent.mkdir(parents=True, exist_ok=True)
+    with open(cache, "a") as out, torch.no_grad():
+        for index in tqdm(todo, desc=f"{model} on {len(todo)} images", unit="img",
+                          disable=not progress):
+            image_id = dataset.images[index]["id"]
+            image, target = dataset.load(index)
+            start = time.perf_counter()
+            draws: tuple[SampleSet, ...] = ()
+            if model == "oracle":
+                masks = target["masks"].numpy().astype(bool)
+                found = SampleSet(masks, np.ones(len(masks)))
+            else:
+                found = detection_set(network([image])[0], MIN_SCORE)
+                if model == "latent":
+                    generator = torch.Generator().manual_seed(
+                        int(np.random.SeedSequence([seed, image_id]).generate_state(1)[0]))
+                    draws = tuple(detection_set(d, MIN_SCORE)
+                                  for d in network.sample([image], samples, generator)[0])
+            seconds = time.perf_counter() - start
+            out.write(json.dumps({"image_id": image_id, "detections": _encode(found),
+                                  "samples": [_encode(s) for s in draws],
+                                  "seconds": seconds}) + "\n")
+            out.flush()
+            done[image_id] = Cached(image_id, found, draws, seconds)
+    return [done[info["id"]] for info in dataset.images]
+
+
+def _instances(masks: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    gt = np.zeros(shape, np.int32)
+    for k, m in enumerate(masks):
+        gt[m] = k + 1
+    return gt
+
+
+def row_metrics(coco: COCO, truths: list[np.ndarray], image_ids: list[int],
+                predictions: list[SampleSet], full: bool = True) -> dict[str, Any]:
+    """The metrics of one way of predicting, over the split. `full=False` skips the COCO
+    metrics (the p sweep and erosion curves need only the double-pick figures)."""
+    double = inside = 0
+    area_pred = area_gt = 0.0
+    best_iou, scores, best_iop = [], [], []
+    results = []
+    for index, (gt, found, image_id) in enumerate(zip(truths, predictions, image_ids,
+                                                      strict=True)):
+        shape = gt.shape[1:]
+        dpr = circle_double_pick_rate(found.masks, _instances(gt, shape), CUP_RADIUS_PX,
+                                      samples=CIRCLES_PER_IMAGE, seed=index)
+        double, inside = double + dpr.double, inside + dpr.inside_one
+        area_pred += float(found.masks.sum())
+        area_gt += float(gt.any(axis=0).sum())
+        n = len(found.masks)
+        iou = np.zeros(n)
+        if n and len(gt):
+            pred = found.masks.reshape(n, -1).astype(np.float32)
+            truth = gt.reshape(len(gt), -1).astype(np.float32)
+            inter = pred @ truth.T
+            size_p, size_g = pred.sum(axis=1)[:, None], truth.sum(axis=1)[None, :]
+            best_iop.extend((inter / np.maximum(size_p, 1)).max(axis=1).tolist())
+            iou = (inter / np.maximum(size_p + size_g - inter, 1)).max(axis=1)
+        else:
+            best_iop.extend([0.0] * n)
+        if full:
+            best_iou.extend(iou.tolist())
+            scores.extend(found.scores.tolist())
+            for rle, score in zip(_encode(found), found.scores, strict=True):
+                results.append({"image_id": image_id, "category_id": 1, "score": float(score),
+                                "segmentation": {"size": list(shape), "counts": rle[0]}})
+    row: dict[str, Any] = {
+        "circle_dpr": double / inside if inside else math.nan, "circles_inside_one": inside,
+        # Pooled over the split: sums of circles and of areas, not means of per-image rates.
+        "pickable_area": area_pred / area_gt if area_gt else math.nan,
+        "iop_quantiles": dict(zip((str(q) for q in QUANTILES),
+                                  np.quantile(best_iop, QUANTILES).tolist() if best_iop
+                                  else [math.nan] * len(QUANTILES), strict=True)),
+        "predictions": sum(len(p.masks) for p in predictions)}
+    if full:
+        row.update(AP=summarize(coco, results, "iou")["AP"] if results else 0.0,
+                   AR=summarize(coco, results, "iog")["AR"] if results else 0.0,
+                   MR_HP=summarize(coco, results, "iop")["MR@HP"] if results else 0.0,
+                   roc_auc=roc_auc(np.array(scores), np.array(best_iou) >= 0.5))
+        row["results"] = results
+        row["calibration"] = [[round(a, 4), round(b, 4)] for a, b in zip(scores, best_iou,
+                                                                         strict=True)]
+    return row
+
+
+def _erode(found: SampleSet, px: int) -> SampleSet:
+    disc = np.ones((2 * px + 1, 2 * px + 1), bool)
+    masks = np.stack([ndimage.binary_erosion(m, disc) for m in found.masks]) if len(
+        found.masks) else found.masks
+    return SampleSet(masks, found.scores)
+
+
+def _timed(work: Callable[[], Any]) -> tuple[Any, float]:
+    start = time.perf_counter()
+    out = work()
+    return out, time.perf_counter() - start
+
+
+def evaluate(data: Path, split: str, model: str, out: Path, weights: Path | None = None,
+             modes: tuple[str, ...] = ("confidence", "union", "mean"), p: float = 0.9,
+             samples: int = 16, seed: int = 0, progress: bool = True) -> dict[str, Any]:
+    """Run (or reuse) the model on the split, add its rows to OUT/metrics.json, write
+    predictions, tables and plots; returns the updated metrics document."""
+    dataset = ToteDataset(data, split)
+    coco = COCO(str(Path(data) / "annotations" / f"{split}.json"))
+    key = model if model == "oracle" else f"{model}-{weights_key(weights)}"
+    if model == "latent":
+        key += f"-K{samples}-seed{seed}"
+    cached, _ = _timed(lambda: predict_split(dataset, model, weights, samples, seed,
+                                             out / "cache" / f"{key}.jsonl", progress))
+    truths = [dataset.load(i)[1]["masks"].numpy().astype(bool) for i in range(len(dataset))]
+    ids = [c.image_id for c in cached]
+    rows: dict[str, dict[str, Any]] = {}
+    timing = {"images": len(cached), "model_s": sum(c.seconds for c in cached)}
+    start = time.perf_counter()
+    sweep: dict[str, Any] = {}
+    if model == "oracle":
+        rows["Oracle"] = row_metrics(coco, truths, ids, [c.detections for c in cached])
+    elif model == "maskrcnn":
+        found = [c.detections for c in cached]
+        rows["MaskRCNN"] = row_metrics(coco, truths, ids, found)
+        sweep["erosion"] = {str(px): row_metrics(coco, truths, ids, [_erode(f, px) for f in found],
+                                                 full=False) for px in EROSION_PX}
+    else:
+        draws = [list(c.samples) for c in cached]
+        post = 0.0
+        if "mean" in modes:
+            rows["Latent Prior Mean"] = row_metrics(coco, truths, ids,
+                                                    [c.detections for c in cached])
+        if "union" in modes:
+            merged, seconds = _timed(lambda: [union_nms(d)[0] for d in draws])
+            post += seconds
+            rows["Latent Union NMS"] = row_metrics(
+                coco, truths, ids, [SampleSet(m.masks, m.scores) for m in merged])
+        if "confidence" in modes:
+            for level in sorted({*P_SWEEP, p}):
+                merged, seconds = _timed(lambda level=level: [confidence_masks(d, level)
+                                                              for d in draws])
+                post += seconds
+                found = [SampleSet(m.masks, m.scores) if len(m.masks) else
+                         SampleSet(np.zeros((0, *t.shape[1:]), bool), np.zeros(0))
+                         for m, t in zip(merged, truths, strict=True)]
+                if level == p:
+                    rows["Latent Confidence Mask"] = {"p": p, **row_metrics(coco, truths, ids,
+                                                                            found)}
+                sweep.setdefault("confidence", {})[f"{level:g}"] = row_metrics(
+                    coco, truths, ids, found, full=False)
+        timing["postprocess_s"] = post
+        diversity = [sample_diversity([s.masks for s in d]) for d in draws]
+        rows_diversity = {"mean_sample_diversity": float(np.mean(diversity)),
+                          "count_std": float(np.mean([np.std([len(s.masks) for s in d])
+                                                      for d in draws]))}
+        sweep["samples"] = {"K": samples, **rows_diversity}
+    timing["metrics_s"] = time.perf_counter() - start - timing.get("postprocess_s", 0.0)
+    return _store(out, rows, sweep, timing, model, key, data, split)
+
+
+def _store(out: Path, rows: dict[str, dict[str, Any]], sweep: dict[str, Any],
+           timing: dict[str, Any], model: str, key: str, data: Path, split: str
+           ) -> dict[str, Any]:
+    """Merge into OUT/metrics.json (atomically), write each row's COCO results."""
+    path = out / "metrics.json"
+    doc = json.loads(path.read_text()) if path.exists() else {"rows": {}, "curves": {},
+                                                              "timing": {}, "models": {}}
+    if doc.get("data") not in (None, str(data)) or doc.get("split") not in (None, split):
+        raise ValueError(f"{path} holds another data set or split ({doc.get('data')}, "
+                         f"{doc.get('split')}); choose another --out")
+    doc.update(data=str(data), split=split)
+    for label, row in rows.items():
+        results, calibration = row.pop("results"), row.pop("calibration")
+        name = label.lower().replace(" ", "_")
+        _write(out / f"predictions_{name}.json", json.dumps(results))
+        _write(out / f"calibration_{name}.json", json.dumps(calibration))
+        doc["rows"][label] = {**row, "model": key, "predictions_file": f"predictions_{name}.json",
+                              "calibration_file": f"calibration_{name}.json"}
+    doc["curves"].update({f"{model}:{k}": v for k, v in sweep.items()})
+    doc["timing"][model] = timing
+    doc["models"][model] = key
+    _write(path, json.dumps(doc, indent=2, allow_nan=True))
+    return doc
+
+
+def _write(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(text + "\n")
+    tmp.replace(path)
+
+
+def ordered_rows(doc: dict[str, Any]) -> Iterator[tuple[str, dict[str, Any]]]:
+    for label in ROW_ORDER:
+        if label in doc["rows"]:
+            yield label, doc["rows"][label]

@@ -1,0 +1,71 @@
+import json
+import subprocess
+import sys
+
+import pytest
+import torch
+
+from picksim.config import SceneConfig
+from picksim.dataset import generate
+from segmentation.checkpoint import save
+from segmentation.eval_figures import calibration_plot, plots, tables
+from segmentation.evaluate import evaluate
+from segmentation.latent import LatentConfig, build_latent
+from segmentation.maskrcnn import ModelConfig, build_maskrcnn
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    out = tmp_path_factory.mktemp("data")
+    generate(out, 3, "train=1,val=2", seed=2, config=SceneConfig(bags_min=6, bags_max=8),
+             progress=False)
+    return out
+
+
+def test_the_oracle_scores_perfectly(data, tmp_path):
+    doc = evaluate(data, "val", "oracle", tmp_path, progress=False)
+    row = doc["rows"]["Oracle"]
+    assert row["AP"] == pytest.approx(1.0) and row["MR_HP"] == pytest.approx(1.0)
+    assert row["circle_dpr"] == 0.0 and row["pickable_area"] == pytest.approx(1.0)
+    assert row["iop_quantiles"]["0.05"] == pytest.approx(1.0)
+    assert "| Oracle | 100.0 | 100.0 | 100.0 |" in tables(doc)
+    results = json.loads((tmp_path / row["predictions_file"]).read_text())
+    assert {r["image_id"] for r in results} == {2, 3} and all(r["score"] == 1 for r in results)
+
+
+@pytest.mark.slow
+def test_models_are_cached_and_rows_accumulate(data, tmp_path):
+    torch.manual_seed(0)
+    save(tmp_path / "m.pt", "maskrcnn", ModelConfig(), build_maskrcnn(ModelConfig()))
+    save(tmp_path / "l.pt", "latent", LatentConfig(), build_latent(LatentConfig()))
+    out = tmp_path / "eval"
+    evaluate(data, "val", "maskrcnn", out, tmp_path / "m.pt", progress=False)
+    doc = evaluate(data, "val", "latent", out, tmp_path / "l.pt", samples=2, progress=False)
+    assert set(doc["rows"]) == {"MaskRCNN", "Latent Confidence Mask", "Latent Union NMS",
+                                "Latent Prior Mean"}
+    assert set(doc["curves"]["latent:confidence"]) >= {"0.1", "0.9", "1"}
+    assert set(doc["curves"]["maskrcnn:erosion"]) == {"1", "2", "3", "4", "6"}
+    cache = next((out / "cache").glob("latent-*.jsonl"))
+    lines = cache.read_text().splitlines()
+    assert len(lines) == 2 and len(json.loads(lines[0])["samples"]) == 2
+    again = evaluate(data, "val", "latent", out, tmp_path / "l.pt", samples=2, progress=False)
+    assert cache.read_text().splitlines() == lines  # the model did not run again
+    assert again["rows"]["Latent Union NMS"] == doc["rows"]["Latent Union NMS"]
+    written = [*plots(again, out), calibration_plot(again, out)]
+    assert all(p.stat().st_size > 1000 for p in written)
+    with pytest.raises(ValueError, match="another data set or split"):
+        evaluate(data, "train", "oracle", out, progress=False)
+
+
+def test_eval_command_errors(data, tmp_path):
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "picksim.cli", "eval", "--data", str(data),
+                               "--out", str(tmp_path / "e"), *args], capture_output=True,
+                              text=True)
+    for args, message in [(["--model", "latent", "--p", "0"], "--p must lie in (0, 1]"),
+                          (["--model", "maskrcnn", "--mode", "union"], "latent only"),
+                          (["--model", "latent", "--weights", "/no/l.pt"], "/no/l.pt does not"),
+                          (["--model", "oracle", "--split", "test"], "no annotations for split")]:
+        result = run(*args)
+        assert result.returncode == 2, args
+        assert message in result.stderr and "Traceback" not in result.stderr
