@@ -114,8 +114,10 @@ class LatentEncoder(nn.Module):
                 image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
         boxes = [t["boxes"] for t in targets]
         crops = self.roi_pool(features, boxes, image_sizes)  # (sum N, C, 14, 14)
-        masks = [roi_align(t["masks"][:, None].float(), list(b[:, None]), self.ROI, aligned=True)
-                 for t, b in zip(targets, boxes, strict=True)]  # mask i cropped by box i
+        masks = []
+        for t, b in zip(targets, boxes, strict=True):  # mask i cropped by box i
+            rois = torch.cat([torch.arange(len(b), dtype=b.dtype, device=b.device)[:, None], b], 1)
+            masks.append(roi_align(t["masks"][:, None].float(), rois, self.ROI, aligned=True))
         embedded = self.cnn(torch.cat([crops, torch.cat(masks)], dim=1)).mean(dim=(2, 3))
         pooled = []
         start = 0

@@ -1,0 +1,104 @@
+"""Ship a trained model: fp16 weights in assets/weights/<kind>.pt plus its JSON model card.
+
+    python experiments/ship_weights.py --train runs/train-latent --kind latent [--machine M]
+    python experiments/ship_weights.py --kind latent --eval runs/eval   # add the metrics
+
+The card records the data set (its generate.json: scene config, seed, splits), the
+iterations, training wall time (from train.jsonl), the init checkpoint, the machine, the
+commit and the file size. The second form adds the rows of an evaluation of the shipped
+file itself (`picksim eval` without --weights) to the card. Refuses files over 25 MB.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from provenance import ROOT, provenance  # noqa: E402
+
+from segmentation.checkpoint import load, save  # noqa: E402
+from segmentation.evaluate import weights_key  # noqa: E402
+
+LIMIT_BYTES = 25 * 10**6
+
+
+def training_seconds(log: Path) -> float:
+    """Wall time of the training: the `seconds` of each resumed segment, added up."""
+    total, last = 0.0, 0.0
+    for line in log.read_text().splitlines():
+        record = json.loads(line)
+        if "seconds" not in record:
+            continue
+        if record["seconds"] < last:  # a resumed run restarts its clock
+            total += last
+        last = record["seconds"]
+    return total + last
+
+
+def add_metrics(kind: str, folder: Path) -> None:
+    """Put the evaluation rows of the shipped file (matched by its content hash) in its card."""
+    weights = ROOT / "assets" / "weights" / f"{kind}.pt"
+    card_path = weights.with_suffix(".json")
+    card = json.loads(card_path.read_text())
+    metrics = json.loads((folder / "metrics.json").read_text())
+    key = weights_key(weights)
+    rows = {label: {k: v for k, v in row.items() if not k.endswith("_file")}
+            for label, row in metrics["rows"].items() if key in row["model"]}
+    if not rows:
+        sys.exit(f"ship_weights: {folder / 'metrics.json'} has no rows of {weights} ({key})")
+    card["metrics"] = {"eval_folder": str(folder), "data": metrics["data"],
+                       "split": metrics["split"], "rows": rows,
+                       "timing": metrics["timing"].get(kind), **provenance()}
+    card_path.write_text(json.dumps(card, indent=2) + "\n")
+    print(f"added {', '.join(rows)} to {card_path}")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--train", help="training folder with model.pt")
+    parser.add_argument("--kind", required=True, choices=["maskrcnn", "latent"])
+    parser.add_argument("--eval", help="evaluation folder (picksim eval --out)")
+    parser.add_argument("--machine", help="where it trained (default: this machine)")
+    args = parser.parse_args()
+    if args.eval:
+        add_metrics(args.kind, Path(args.eval))
+        return
+    if not args.train:
+        parser.error("--train or --eval is needed")
+    train = Path(args.train)
+    model, config, meta = load(train / "model.pt", args.kind)
+    out = ROOT / "assets" / "weights" / f"{args.kind}.pt"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    data = Path(meta["data"])
+    generated = json.loads((data / "generate.json").read_text())
+    log = [json.loads(line) for line in (train / "train.jsonl").read_text().splitlines()]
+    last = [r for r in log if "loss" in r][-1]
+    card = {"kind": args.kind, "file": f"assets/weights/{args.kind}.pt",
+            "data_set": {"path": str(data), "seed": generated["seed"],
+                         "splits": generated["splits"], "scene_config": generated["scene_config"]},
+            "iterations": meta["iterations"], "batch": meta["train_config"]["batch"],
+            "train_config": meta["train_config"], "init": meta.get("init"),
+            "train_wall_s": round(training_seconds(train / "train.jsonl"), 1),
+            "final_loss": last["loss"],
+            "latent_checks": [r for r in log if "val" in r][-3:],
+            "model_config": json.loads(json.dumps(config.__dict__)),
+            **provenance()}
+    if args.machine:
+        card["machine"] = args.machine
+    save(out, args.kind, config, model, {**meta, "card": f"{args.kind}.json"}, half=True)
+    size = out.stat().st_size
+    if size > LIMIT_BYTES:
+        out.unlink()
+        sys.exit(f"ship_weights: {out.name} would be {size / 1e6:.1f} MB, over the 25 MB limit")
+    card["bytes"] = size
+    (out.parent / f"{args.kind}.json").write_text(json.dumps(card, indent=2) + "\n")
+    print(f"wrote {out} ({size / 1e6:.1f} MB) and {out.parent / (args.kind + '.json')}")
+
+
+if __name__ == "__main__":
+    main()
