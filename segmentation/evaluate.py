@@ -79,7 +79,7 @@ def weights_key(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()[:10]
 
 
-def _read_cache(path: Path, shape: tuple[int, int]) -> dict[int, Cached]:
+def read_cache(path: Path, shape: tuple[int, int]) -> dict[int, Cached]:
     found: dict[int, Cached] = {}
     if not path.exists():
         return found
@@ -98,7 +98,7 @@ def predict_split(dataset: ToteDataset, model: str, weights: Path | None, sample
                   seed: int, cache: Path, progress: bool = True) -> list[Cached]:
     """Every image's outputs, from the cache where present, else from the model."""
     shape = tuple(dataset.load(0)[0].shape[1:])
-    done = _read_cache(cache, shape)
+    done = read_cache(cache, shape)
     todo = [i for i, info in enumerate(dataset.images) if info["id"] not in done]
     if todo and model != "oracle":
         network, _, _ = load(weights, model)
@@ -130,7 +130,8 @@ def predict_split(dataset: ToteDataset, model: str, weights: Path | None, sample
     return [done[info["id"]] for info in dataset.images]
 
 
-def _instances(masks: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+def instance_ids(masks: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    """(N, H, W) masks -> (H, W) map of instance ids 1..N, 0 background."""
     gt = np.zeros(shape, np.int32)
     for k, m in enumerate(masks):
         gt[m] = k + 1
@@ -148,7 +149,7 @@ def row_metrics(coco: COCO, truths: list[np.ndarray], image_ids: list[int],
     for index, (gt, found, image_id) in enumerate(zip(truths, predictions, image_ids,
                                                       strict=True)):
         shape = gt.shape[1:]
-        dpr = circle_double_pick_rate(found.masks, _instances(gt, shape), CUP_RADIUS_PX,
+        dpr = circle_double_pick_rate(found.masks, instance_ids(gt, shape), CUP_RADIUS_PX,
                                       samples=CIRCLES_PER_IMAGE, seed=index)
         double, inside = double + dpr.double, inside + dpr.inside_one
         area_pred += float(found.masks.sum())

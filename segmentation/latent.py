@@ -46,12 +46,21 @@ def gaussian_kl(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor) 
                   - 1.0)
 
 
-def _gaussian_head(width: int, latent_dim: int, logvar_init: float) -> nn.Linear:
-    """A linear layer to (mu, logvar), with the log-variance starting at `logvar_init`."""
+def _gaussian_head(width: int, latent_dim: int, logvar_init: float, spread_means: bool
+                   ) -> nn.Linear:
+    """A linear layer to (mu, logvar), the log-variance starting near `logvar_init`.
+
+    `spread_means` keeps torch's default init for the mean rows (the encoder: its means
+    differ between images from the start, so z carries information the decoder can learn
+    to use); otherwise they start near 0 (the prior). A first run with the encoder's
+    means started near 0 as well left z as noise: in 354 steps the injection's z weights
+    grew from std 0.010 to 0.017 and the KL stayed at its starting 97 nats.
+    """
     head = nn.Linear(width, 2 * latent_dim)
-    nn.init.normal_(head.weight, std=0.01)
-    nn.init.zeros_(head.bias)
     with torch.no_grad():
+        rows = slice(latent_dim, None) if spread_means else slice(None)
+        nn.init.normal_(head.weight[rows], std=0.01)
+        head.bias[rows] = 0.0
         head.bias[latent_dim:] = logvar_init
     return head
 
@@ -70,7 +79,8 @@ class LatentPrior(nn.Module):
             nn.Conv2d(channels, channels, 3, padding=1), nn.GroupNorm(config.groups, channels),
             nn.ReLU(), nn.Conv2d(channels, channels, 3, padding=1), nn.ReLU())
         self.mlp = nn.Sequential(nn.Linear(channels * levels, config.prior_width), nn.ReLU(),
-                                 _gaussian_head(config.prior_width, config.latent_dim, 0.0))
+                                 _gaussian_head(config.prior_width, config.latent_dim, 0.0,
+                                                spread_means=False))
 
     def forward(self, features: OrderedDict[str, Tensor]) -> tuple[Tensor, Tensor]:
         pooled = [self.conv(f).mean(dim=(2, 3)) for f in features.values()]
@@ -108,7 +118,8 @@ class LatentEncoder(nn.Module):
             nn.ReLU())
         self.place = nn.Linear(4, w)  # where the box lies, relative to the image
         self.graph = nn.ModuleList(GraphLayer(w) for _ in range(config.graph_layers))
-        self.head = _gaussian_head(w, config.latent_dim, config.posterior_logvar_init)
+        self.head = _gaussian_head(w, config.latent_dim, config.posterior_logvar_init,
+                                   spread_means=True)
 
     def forward(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
                 image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
