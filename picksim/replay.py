@@ -96,9 +96,18 @@ def _panel(image: np.ndarray, title: str) -> np.ndarray:
     return np.concatenate([header, big])
 
 
+def _labels(masks: np.ndarray) -> np.ndarray:
+    """Possibly overlapping masks as one id map; an earlier mask keeps its pixels."""
+    labels = np.zeros(masks.shape[1:], np.int32)
+    for k, mask in enumerate(masks):
+        labels[mask & (labels == 0)] = k + 1
+    return labels
+
+
 def attempt_picture(replayed: Replayed) -> np.ndarray:
     """Four panels in one RGB image: the grasp on the colour view, the ground truth, the
-    predicted masks (the chosen one outlined), and which bags came up."""
+    predicted masks (the chosen one outlined), and which bags came up; for a latent model
+    a second row shows the first four of the samples the masks were merged from."""
     obs = replayed.before
     record = replayed.record
     grasp_view = cv2.resize(obs.color, None, fx=SCALE, fy=SCALE, interpolation=cv2.INTER_NEAREST)
@@ -110,10 +119,7 @@ def attempt_picture(replayed: Replayed) -> np.ndarray:
                 cv2.FONT_HERSHEY_SIMPLEX, 0.55, (20, 20, 20), 1, cv2.LINE_AA)
     panels = [np.concatenate([header, grasp_view]),
               _panel(overlay_instances(obs.color, obs.instances), "ground truth")]
-    labels = np.zeros(obs.instances.shape, np.int32)
-    for k, mask in enumerate(replayed.prediction.masks):
-        labels[mask & (labels == 0)] = k + 1
-    predicted = overlay_instances(obs.color, labels)
+    predicted = overlay_instances(obs.color, _labels(replayed.prediction.masks))
     if replayed.grasp is not None and 0 <= replayed.grasp.mask < len(replayed.prediction.masks):
         chosen = replayed.prediction.masks[replayed.grasp.mask].astype(np.uint8)
         contours, _ = cv2.findContours(chosen, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
@@ -124,7 +130,15 @@ def attempt_picture(replayed: Replayed) -> np.ndarray:
     came_up[lifted] = (0.4 * came_up[lifted] + 0.6 * np.array([230, 30, 30])).astype(np.uint8)
     verdict = record["outcome"] + (f" ({record['failure']})" if record["failure"] else "")
     panels.append(_panel(came_up, f"lifted (red): {verdict}"))
-    return np.concatenate(panels, axis=1)
+    picture = np.concatenate(panels, axis=1)
+    samples = replayed.prediction.samples
+    if not samples:
+        return picture
+    row = [_panel(overlay_instances(obs.color, _labels(s.masks)),
+                  f"sample {i + 1} of {len(samples)}: {len(s.masks)} masks")
+           for i, s in enumerate(samples[:len(panels)])]
+    row += [np.full_like(panels[0], 255)] * (len(panels) - len(row))
+    return np.concatenate([picture, np.concatenate(row, axis=1)], axis=0)
 
 
 def write_png(path: Path, rgb: np.ndarray) -> None:

@@ -1,4 +1,5 @@
 import base64
+import dataclasses
 import re
 import subprocess
 import sys
@@ -9,8 +10,9 @@ import pytest
 
 from picksim.config import SceneConfig
 from picksim.harness import RunSpec, run
-from picksim.replay import replay
+from picksim.replay import attempt_picture, replay
 from picksim.report import build_report, gallery_indices
+from segmentation.prediction import Prediction, SampleSet
 
 SMALL = SceneConfig(bags_min=6, bags_max=6)
 
@@ -87,3 +89,15 @@ def test_replay_of_a_tampered_record_says_so_and_exits_1(small_run, tmp_path):
                              "--attempt", "0", "--out", str(tmp_path / "png")],
                             capture_output=True, text=True)
     assert result.returncode == 1 and "DIFFERS" in result.stdout and "sealed_cups" in result.stdout
+
+
+def test_a_latent_attempt_picture_shows_its_samples(small_run):
+    replayed = replay(small_run, 0)
+    plain = attempt_picture(replayed)
+    masks = replayed.prediction.masks
+    draws = tuple(SampleSet(masks[: k + 1], np.ones(k + 1)) for k in range(2))
+    latent = dataclasses.replace(replayed, prediction=Prediction(
+        masks, replayed.prediction.scores, samples=draws))
+    picture = attempt_picture(latent)
+    assert picture.shape == (2 * plain.shape[0], plain.shape[1], 3)
+    assert np.array_equal(picture[: plain.shape[0]], plain)
