@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from provenance import ROOT, provenance  # noqa: E402
 
-from segmentation.checkpoint import load, save  # noqa: E402
+from segmentation.checkpoint import load, read, save  # noqa: E402
 from segmentation.evaluate import weights_key  # noqa: E402
 
 LIMIT_BYTES = 25 * 10**6
@@ -90,6 +90,9 @@ def main() -> None:
             **provenance()}
     if args.machine:
         card["machine"] = args.machine
+    if card["init"]:  # what the starting checkpoint had been trained on
+        started = read(card["init"]["checkpoint"])["meta"]
+        card["init"].update(iterations=started.get("iterations"), data=started.get("data"))
     save(out, args.kind, config, model, {**meta, "card": f"{args.kind}.json"}, half=True)
     size = out.stat().st_size
     if size > LIMIT_BYTES:

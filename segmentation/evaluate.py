@@ -23,13 +23,13 @@ import numpy as np
 import torch
 from pycocotools import mask as mask_utils
 from pycocotools.coco import COCO
-from scipy import ndimage
 from tqdm import tqdm
 
 from segmentation.checkpoint import load
 from segmentation.data import ToteDataset
 from segmentation.metrics import (
     circle_double_pick_rate,
+    erode,
     roc_auc,
     sample_diversity,
     summarize,
@@ -139,15 +139,17 @@ def instance_ids(masks: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
 
 
 def row_metrics(coco: COCO, truths: list[np.ndarray], image_ids: list[int],
-                predictions: list[SampleSet], full: bool = True) -> dict[str, Any]:
+                predictions: list[SampleSet], full: bool = True, label: str = "",
+                progress: bool = False) -> dict[str, Any]:
     """The metrics of one way of predicting, over the split. `full=False` skips the COCO
     metrics (the p sweep and erosion curves need only the double-pick figures)."""
     double = inside = 0
     area_pred = area_gt = 0.0
     best_iou, scores, best_iop = [], [], []
     results = []
-    for index, (gt, found, image_id) in enumerate(zip(truths, predictions, image_ids,
-                                                      strict=True)):
+    images = tqdm(zip(truths, predictions, image_ids, strict=True), total=len(truths),
+                  desc=f"metrics: {label}", unit="img", disable=not progress, leave=False)
+    for index, (gt, found, image_id) in enumerate(images):
         shape = gt.shape[1:]
         dpr = circle_double_pick_rate(found.masks, instance_ids(gt, shape), CUP_RADIUS_PX,
                                       samples=CIRCLES_PER_IMAGE, seed=index)
@@ -191,10 +193,8 @@ def row_metrics(coco: COCO, truths: list[np.ndarray], image_ids: list[int],
 
 
 def _erode(found: SampleSet, px: int) -> SampleSet:
-    disc = np.ones((2 * px + 1, 2 * px + 1), bool)
-    masks = np.stack([ndimage.binary_erosion(m, disc) for m in found.masks]) if len(
-        found.masks) else found.masks
-    return SampleSet(masks, found.scores)
+    """The erosion baseline: every mask shrunk by a disc, as `picksim run --erode` does."""
+    return SampleSet(erode(found.masks, px), found.scores)
 
 
 def _timed(work: Callable[[], Any]) -> tuple[Any, float]:
@@ -221,24 +221,28 @@ def evaluate(data: Path, split: str, model: str, out: Path, weights: Path | None
     timing = {"images": len(cached), "model_s": sum(c.seconds for c in cached)}
     start = time.perf_counter()
     sweep: dict[str, Any] = {}
+
+    def score(label: str, found: list[SampleSet], full: bool = True) -> dict[str, Any]:
+        return row_metrics(coco, truths, ids, found, full, label, progress)
+
     if model == "oracle":
-        rows["Oracle"] = row_metrics(coco, truths, ids, [c.detections for c in cached])
+        rows["Oracle"] = score("oracle", [c.detections for c in cached])
     elif model == "maskrcnn":
         found = [c.detections for c in cached]
-        rows["MaskRCNN"] = row_metrics(coco, truths, ids, found)
-        sweep["erosion"] = {str(px): row_metrics(coco, truths, ids, [_erode(f, px) for f in found],
-                                                 full=False) for px in EROSION_PX}
+        rows["MaskRCNN"] = score("MaskRCNN", found)
+        sweep["erosion"] = {str(px): score(f"MaskRCNN eroded {px} px",
+                                           [_erode(f, px) for f in found], full=False)
+                            for px in EROSION_PX}
     else:
         draws = [list(c.samples) for c in cached]
         post = 0.0
         if "mean" in modes:
-            rows["Latent Prior Mean"] = row_metrics(coco, truths, ids,
-                                                    [c.detections for c in cached])
+            rows["Latent Prior Mean"] = score("prior mean", [c.detections for c in cached])
         if "union" in modes:
             merged, seconds = _timed(lambda: [union_nms(d)[0] for d in draws])
             post += seconds
-            rows["Latent Union NMS"] = row_metrics(
-                coco, truths, ids, [SampleSet(m.masks, m.scores) for m in merged])
+            rows["Latent Union NMS"] = score("Union-NMS", [SampleSet(m.masks, m.scores)
+                                                           for m in merged])
         if "confidence" in modes:
             for level in sorted({*P_SWEEP, p}):
                 merged, seconds = _timed(lambda level=level: [confidence_masks(d, level)
@@ -247,11 +251,11 @@ def evaluate(data: Path, split: str, model: str, out: Path, weights: Path | None
                 found = [SampleSet(m.masks, m.scores) if len(m.masks) else
                          SampleSet(np.zeros((0, *t.shape[1:]), bool), np.zeros(0))
                          for m, t in zip(merged, truths, strict=True)]
+                row = score(f"confidence p={level:g}", found, full=level == p)
                 if level == p:
-                    rows["Latent Confidence Mask"] = {"p": p, **row_metrics(coco, truths, ids,
-                                                                            found)}
-                sweep.setdefault("confidence", {})[f"{level:g}"] = row_metrics(
-                    coco, truths, ids, found, full=False)
+                    rows["Latent Confidence Mask"] = {"p": p, **row}
+                sweep.setdefault("confidence", {})[f"{level:g}"] = {
+                    k: v for k, v in row.items() if k not in ("results", "calibration")}
         timing["postprocess_s"] = post
         diversity = [sample_diversity([s.masks for s in d]) for d in draws]
         rows_diversity = {"mean_sample_diversity": float(np.mean(diversity)),

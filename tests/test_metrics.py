@@ -159,3 +159,18 @@ def test_set_distance_and_diversity():
     assert sample_diversity([same, a[None]]) == pytest.approx(0.5)
     assert generalized_energy_distance([same, same], [same]) == 0.0
     assert generalized_energy_distance([a[None]], [same]) == pytest.approx(1.0)
+
+
+def test_opencv_erosion_and_dilation_match_scipy():
+    from scipy import ndimage
+
+    from segmentation.metrics import dilate, disc, erode
+    rng = np.random.default_rng(3)
+    masks = ndimage.binary_opening(rng.random((4, 40, 50)) < 0.7, np.ones((1, 3, 3)))
+    for radius in (1, 2.5, 4.8):
+        expected = np.stack([ndimage.binary_erosion(m, disc(radius), border_value=0)
+                             for m in masks])
+        assert np.array_equal(erode(masks, radius), expected)
+        grown = np.stack([ndimage.binary_dilation(m, disc(radius)) for m in masks])
+        assert np.array_equal(dilate(masks, radius), grown)
+    assert erode(np.zeros((0, 5, 5), bool), 2).shape == (0, 5, 5)
