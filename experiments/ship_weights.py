@@ -64,6 +64,7 @@ def main() -> None:
     parser.add_argument("--kind", required=True, choices=["maskrcnn", "latent"])
     parser.add_argument("--eval", help="evaluation folder (picksim eval --out)")
     parser.add_argument("--machine", help="where it trained (default: this machine)")
+    parser.add_argument("--note", help="what the card should say that the files do not")
     args = parser.parse_args()
     if args.eval:
         add_metrics(args.kind, Path(args.eval))
@@ -90,6 +91,8 @@ def main() -> None:
             **provenance()}
     if args.machine:
         card["machine"] = args.machine
+    if args.note:
+        card["note"] = args.note
     if card["init"]:  # what the starting checkpoint had been trained on
         started = read(card["init"]["checkpoint"])["meta"]
         card["init"].update(iterations=started.get("iterations"), data=started.get("data"))
