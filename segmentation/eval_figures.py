@@ -16,6 +16,8 @@ import numpy as np  # noqa: E402
 
 from segmentation.evaluate import ordered_rows  # noqa: E402
 
+LABELLED_P = ("0.1", "0.5", "0.9", "1")  # the p sweep's points named in the plot
+
 
 def _pct(value: float | None) -> str:
     return "-" if value is None or math.isnan(value) else f"{100 * value:.1f}"
@@ -64,6 +66,8 @@ def plots(doc: dict[str, Any], out: Path) -> list[Path]:
         ax.plot([p["pickable_area"] for p in pts], [100 * p["circle_dpr"] for p in pts], "o-",
                 color="tab:blue", label="Latent confidence masks")
         for k, p in zip(levels, pts, strict=True):
+            if k not in LABELLED_P:
+                continue
             ax.annotate(f"p={k}", (p["pickable_area"], 100 * p["circle_dpr"]), fontsize=7,
                         xytext=(3, 3), textcoords="offset points")
     if "maskrcnn:erosion" in curves:
