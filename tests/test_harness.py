@@ -1,6 +1,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -84,6 +85,9 @@ def test_runs_of_two_protocol_versions_need_the_override(baseline, tmp_path):
                                                          allow_protocol_mismatch=True)
 
 
+SHIPPED_LATENT = Path(__file__).resolve().parents[1] / "assets" / "weights" / "latent.pt"
+
+
 def picksim(*args):
     return subprocess.run([sys.executable, "-m", "picksim.cli", *args], capture_output=True,
                           text=True)
@@ -93,7 +97,7 @@ def picksim(*args):
     (["--model", "latent", "--p", "0"], "--p must lie in (0, 1]"),
     (["--model", "latent", "--p", "1.5"], "--p must lie in (0, 1]"),
     (["--model", "mrcnn"], "invalid choice: 'mrcnn'"),
-    (["--model", "maskrcnn"], "no weights for --model maskrcnn"),
+    (["--model", "maskrcnn", "--weights", "LATENT"], "holds a latent model, not maskrcnn"),
     (["--model", "latent", "--weights", "/no/such.pt"], "/no/such.pt does not exist"),
     (["--model", "latent", "--weights", "CORRUPT"], "cannot load"),
     (["--model", "oracle", "--grasps", "-3"], "--grasps must be at least 1"),
@@ -106,7 +110,8 @@ def test_bad_run_arguments_are_one_line_and_exit_2(tmp_path, args, words):
     (tmp_path / "FILE").write_text("x")
     (tmp_path / "CORRUPT").write_bytes(b"not a checkpoint")
     args = [a.replace("OUT", str(tmp_path / "out")).replace("FILE", str(tmp_path / "FILE"))
-            .replace("CORRUPT", str(tmp_path / "CORRUPT")) for a in args]
+            .replace("CORRUPT", str(tmp_path / "CORRUPT")).replace("LATENT", str(SHIPPED_LATENT))
+            for a in args]
     result = picksim("run", *args)
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()
