@@ -17,7 +17,6 @@ import torch
 from segmentation.prediction import Prediction, SampleSet
 
 POOL = 8  # one packed byte is 8 pixels of a row; a cell is 8 such bytes stacked
-SMALL_PRODUCT = 2**20  # multiply-adds below which a product stays in numpy
 EVALUATED = 4  # candidates checked at full resolution per step, best pooled estimate first
 
 
@@ -42,12 +41,9 @@ def pooled(bits: np.ndarray) -> np.ndarray:
 
 
 def _gram(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a @ b.T. Large products go through torch, whose thread count the caller sets
-    (numpy's BLAS starts threads of its own, 6x slower on a machine already busy); small
-    ones, like the updates after each chosen mask, stay in numpy, where torch's dispatch
-    would cost more than the product."""
-    if a.shape[0] * b.shape[0] * a.shape[1] < SMALL_PRODUCT:
-        return a @ b.T
+    """a @ b.T through torch, whose thread count the caller configures. (numpy's BLAS
+    starts threads of its own, which fight torch's still-spinning ones: 2-6x slower;
+    keeping the small updates in numpy or einsum measured slower too.)"""
     return (torch.from_numpy(a) @ torch.from_numpy(b).T).numpy()
 
 
