@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from provenance import ROOT, provenance  # noqa: E402
 
-from segmentation.eval_figures import calibration_plot, plots, tables  # noqa: E402
+from segmentation.eval_figures import write_report  # noqa: E402
 from segmentation.evaluate import evaluate  # noqa: E402
 
 WEIGHTS = ROOT / "assets" / "weights"
@@ -45,9 +45,7 @@ def main() -> None:
     evaluate(data, args.split, "maskrcnn", out, WEIGHTS / "maskrcnn.pt")
     doc = evaluate(data, args.split, "latent", out, WEIGHTS / "latent.pt",
                    samples=args.samples)
-    text = tables(doc)
-    (out / "tables.md").write_text(text)
-    figures = [*plots(doc, out), calibration_plot(doc, out)]
+    text, figures = write_report(doc, out)
     info = provenance()
     results = ROOT / "experiments" / "results"
     (results / f"eval_{args.split}.json").write_text(

@@ -21,7 +21,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from picksim.figures import overlay_instances  # noqa: E402
+from picksim.figures import label_map, overlay_instances  # noqa: E402
 from segmentation.data import ToteDataset  # noqa: E402
 from segmentation.evaluate import CUP_RADIUS_PX, instance_ids, read_cache  # noqa: E402
 from segmentation.metrics import circle_double_pick_rate  # noqa: E402
@@ -29,15 +29,6 @@ from segmentation.postprocess import confidence_masks, union_nms  # noqa: E402
 from segmentation.prediction import SampleSet  # noqa: E402
 
 SHOWN_SAMPLES = 4
-
-
-def instance_map(found: SampleSet, shape: tuple[int, int]) -> np.ndarray:
-    """Overlapping masks as one map: the higher score is painted last, so it shows."""
-    out = np.zeros(shape, np.int32)
-    for rank, i in enumerate(np.argsort(found.scores)):
-        out[found.masks[i]] = rank + 1
-    return out
-
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
@@ -52,13 +43,12 @@ def main() -> None:
     folder = Path(args.eval)
     models = json.loads((folder / "metrics.json").read_text())["models"]
     dataset = ToteDataset(args.data, args.split)
-    image, _ = dataset.load(0)
-    shape = tuple(image.shape[1:])
+    shape = (dataset.images[0]["height"], dataset.images[0]["width"])
     plain = read_cache(folder / "cache" / f"{models['maskrcnn']}.jsonl", shape)
     latent = read_cache(folder / "cache" / f"{models['latent']}.jsonl", shape)
     doubles = []
     for index, info in enumerate(dataset.images):
-        truth = dataset.load(index)[1]["masks"].numpy().astype(bool)
+        truth = dataset.truth_masks(index).astype(bool)
         dpr = circle_double_pick_rate(plain[info["id"]].detections.masks,
                                       instance_ids(truth, shape), CUP_RADIUS_PX, 2000, seed=index)
         doubles.append(dpr.double)
@@ -77,12 +67,13 @@ def main() -> None:
         draws = list(latent[image_id].samples)
         merged = confidence_masks(draws, args.p)
         union, _ = union_nms(draws)
-        panels = [color, overlay_instances(color, instance_ids(truth, shape))]
+        panels = [color, overlay_instances(color, label_map(truth))]
         for found in (plain[image_id].detections, latent[image_id].detections,
-                      *draws[:SHOWN_SAMPLES], SampleSet(merged.masks, merged.scores)
-                      if len(merged.masks) else SampleSet(np.zeros((0, *shape), bool), np.zeros(0)),
+                      *draws[:SHOWN_SAMPLES], SampleSet(merged.masks, merged.scores),
                       SampleSet(union.masks, union.scores)):
-            panels.append(overlay_instances(color, instance_map(found, shape)))
+            # Highest score first, so where masks overlap the best one shows.
+            panels.append(overlay_instances(color, label_map(found.masks[np.argsort(-found.scores,
+                                                                               kind="stable")])))
         for col, panel in enumerate(panels):
             axes[row, col].imshow(panel)
             axes[row, col].set_xticks([])

@@ -112,7 +112,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from picksim.harness import WEIGHTS_DIR
     from segmentation.checkpoint import CheckpointError
     from segmentation.data import DataError
-    from segmentation.eval_figures import calibration_plot, plots, tables
+    from segmentation.eval_figures import write_report
     from segmentation.evaluate import evaluate
 
     if not 0.0 < args.p <= 1.0:
@@ -142,9 +142,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         raise UsageError(str(exc)) from None
     except OSError as exc:
         raise UsageError(f"cannot write {out}: {exc.strerror}") from None
-    text = tables(doc)
-    (out / "tables.md").write_text(text)
-    figures = [*plots(doc, out), calibration_plot(doc, out)]
+    text, figures = write_report(doc, out)
     print(text)
     print(f"wrote {out / 'metrics.json'}, {out / 'tables.md'}, "
           + ", ".join(str(f) for f in figures))

@@ -17,7 +17,7 @@ import numpy as np
 from picksim.config import SceneConfig
 from picksim.env import TotePickEnv
 from picksim.errors import UsageError
-from picksim.figures import draw_footprint, overlay_instances
+from picksim.figures import draw_footprint, label_map, overlay_instances
 from picksim.harness import RunSpec, episode_seed, grasp_action, make_segmenter, read_records
 from picksim.observation import Observation
 from picksim.planner import Grasp
@@ -96,14 +96,6 @@ def _panel(image: np.ndarray, title: str) -> np.ndarray:
     return np.concatenate([header, big])
 
 
-def _labels(masks: np.ndarray) -> np.ndarray:
-    """Possibly overlapping masks as one id map; an earlier mask keeps its pixels."""
-    labels = np.zeros(masks.shape[1:], np.int32)
-    for k, mask in enumerate(masks):
-        labels[mask & (labels == 0)] = k + 1
-    return labels
-
-
 def attempt_picture(replayed: Replayed) -> np.ndarray:
     """Four panels in one RGB image: the grasp on the colour view, the ground truth, the
     predicted masks (the chosen one outlined), and which bags came up; for a latent model
@@ -119,7 +111,7 @@ def attempt_picture(replayed: Replayed) -> np.ndarray:
                 cv2.FONT_HERSHEY_SIMPLEX, 0.55, (20, 20, 20), 1, cv2.LINE_AA)
     panels = [np.concatenate([header, grasp_view]),
               _panel(overlay_instances(obs.color, obs.instances), "ground truth")]
-    predicted = overlay_instances(obs.color, _labels(replayed.prediction.masks))
+    predicted = overlay_instances(obs.color, label_map(replayed.prediction.masks))
     if replayed.grasp is not None and 0 <= replayed.grasp.mask < len(replayed.prediction.masks):
         chosen = replayed.prediction.masks[replayed.grasp.mask].astype(np.uint8)
         contours, _ = cv2.findContours(chosen, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
@@ -134,7 +126,7 @@ def attempt_picture(replayed: Replayed) -> np.ndarray:
     samples = replayed.prediction.samples
     if not samples:
         return picture
-    row = [_panel(overlay_instances(obs.color, _labels(s.masks)),
+    row = [_panel(overlay_instances(obs.color, label_map(s.masks)),
                   f"sample {i + 1} of {len(samples)}: {len(s.masks)} masks")
            for i, s in enumerate(samples[:len(panels)])]
     row += [np.full_like(panels[0], 255)] * (len(panels) - len(row))

@@ -60,15 +60,23 @@ class ToteDataset(torch.utils.data.Dataset):
             raise DataError(f"cannot read image {self.root / 'images' / name}")
         return image
 
+    def truth_masks(self, index: int) -> np.ndarray:
+        """(N, H, W) uint8 ground-truth masks of image `index`, empty ones dropped, read from
+        the annotations alone (no image is decoded)."""
+        info = self.images[index]
+        anns = self.annotations.get(info["id"], [])
+        if not anns:
+            return np.zeros((0, info["height"], info["width"]), np.uint8)
+        masks = np.stack([mask_utils.decode(a["segmentation"]) for a in anns])
+        return masks[masks.reshape(len(masks), -1).any(axis=1)]
+
     def load(self, index: int, flips: tuple[bool, bool] = (False, False),
              transpose: bool = False) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
         info = self.images[index]
         color = cv2.cvtColor(self._read(info["file_name"], cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
         height = self._read(info["height_file"], cv2.IMREAD_UNCHANGED).astype(np.float32)
         height *= self.scale
-        anns = self.annotations.get(info["id"], [])
-        masks = (np.stack([mask_utils.decode(a["segmentation"]) for a in anns])
-                 if anns else np.zeros((0, *height.shape), np.uint8))
+        masks = self.truth_masks(index)
         if transpose:
             color, height = color.transpose(1, 0, 2), height.T
             masks = masks.transpose(0, 2, 1)
@@ -77,8 +85,6 @@ class ToteDataset(torch.utils.data.Dataset):
                 color, height = np.flip(color, axis), np.flip(height, axis)
                 masks = np.flip(masks, axis + 1)
         masks = np.ascontiguousarray(masks)
-        keep = masks.reshape(len(masks), -1).any(axis=1)
-        masks = masks[keep]
         boxes = []
         for m in masks:
             rows, cols = np.nonzero(m)

@@ -54,10 +54,21 @@ def tables(doc: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def plots(doc: dict[str, Any], out: Path) -> list[Path]:
-    """dpr_vs_area.png (confidence masks over p, MaskRCNN, its erosion baseline),
-    iop_quantiles.png (IoP quantiles of confidence masks over p)."""
-    written = []
+def _save(fig: plt.Figure, ax: plt.Axes, path: Path, xlabel: str, ylabel: str) -> Path:
+    """The finish every plot shares: labels, grid, legend, written at 120 dpi, closed."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def dpr_plot(doc: dict[str, Any], out: Path) -> Path:
+    """dpr_vs_area.png: confidence masks over p, MaskRCNN and its erosion baseline, the
+    prior mean, Union-NMS and the oracle."""
     curves, rows = doc["curves"], doc["rows"]
     fig, ax = plt.subplots(figsize=(6, 4.2))
     if "latent:confidence" in curves:
@@ -82,31 +93,23 @@ def plots(doc: dict[str, Any], out: Path) -> list[Path]:
         if label in rows:
             ax.plot(rows[label]["pickable_area"], 100 * rows[label]["circle_dpr"], marker,
                     color=color, markersize=10, label=label)
-    ax.set_xlabel("pickable area (predicted / ground-truth area)")
-    ax.set_ylabel("simulated double-pick rate (%)")
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    written.append(out / "dpr_vs_area.png")
-    fig.savefig(written[-1], dpi=120)
-    plt.close(fig)
-    if "latent:confidence" in curves:
-        levels = sorted(curves["latent:confidence"], key=float)
-        fig, ax = plt.subplots(figsize=(6, 4.2))
-        for q in curves["latent:confidence"][levels[0]]["iop_quantiles"]:
-            ax.plot([float(k) for k in levels],
-                    [curves["latent:confidence"][k]["iop_quantiles"][q] for k in levels], "o-",
-                    label=f"{100 * float(q):g} % quantile")
-        ax.set_xlabel("confidence level p")
-        ax.set_ylabel("IoP with the best ground truth")
-        ax.set_ylim(0, 1.02)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-        fig.tight_layout()
-        written.append(out / "iop_quantiles.png")
-        fig.savefig(written[-1], dpi=120)
-        plt.close(fig)
-    return written
+    return _save(fig, ax, out / "dpr_vs_area.png",
+                 "pickable area (predicted / ground-truth area)", "simulated double-pick rate (%)")
+
+
+def iop_plot(doc: dict[str, Any], out: Path) -> Path | None:
+    """iop_quantiles.png: IoP quantiles of the confidence masks over p (latent only)."""
+    sweep = doc["curves"].get("latent:confidence")
+    if not sweep:
+        return None
+    levels = sorted(sweep, key=float)
+    fig, ax = plt.subplots(figsize=(6, 4.2))
+    for q in sweep[levels[0]]["iop_quantiles"]:
+        ax.plot([float(k) for k in levels], [sweep[k]["iop_quantiles"][q] for k in levels],
+                "o-", label=f"{100 * float(q):g} % quantile")
+    ax.set_ylim(0, 1.02)
+    return _save(fig, ax, out / "iop_quantiles.png", "confidence level p",
+                 "IoP with the best ground truth")
 
 
 def calibration_plot(doc: dict[str, Any], out: Path) -> Path:
@@ -126,14 +129,15 @@ def calibration_plot(doc: dict[str, Any], out: Path) -> Path:
                 means.append(pairs[which == b, 1].mean())
         ax.plot(centres, means, "o-", label=f"{label} (AUC {_pct(row['roc_auc'])})")
     ax.plot([0, 1], [0, 1], ":", color="grey")
-    ax.set_xlabel("prediction score")
-    ax.set_ylabel("mean IoU with the best ground truth")
     ax.set_xlim(0, 1.02)
     ax.set_ylim(0, 1.02)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8)
-    fig.tight_layout()
-    path = out / "score_vs_iou.png"
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, ax, out / "score_vs_iou.png", "prediction score",
+                 "mean IoU with the best ground truth")
+
+
+def write_report(doc: dict[str, Any], out: Path) -> tuple[str, list[Path]]:
+    """OUT/tables.md and every plot, redrawn from the metrics document."""
+    text = tables(doc)
+    (out / "tables.md").write_text(text)
+    figures = [dpr_plot(doc, out), iop_plot(doc, out), calibration_plot(doc, out)]
+    return text, [f for f in figures if f is not None]

@@ -28,6 +28,7 @@ from tqdm import tqdm
 from segmentation.checkpoint import load
 from segmentation.data import ToteDataset
 from segmentation.metrics import (
+    best_overlaps,
     circle_double_pick_rate,
     erode,
     roc_auc,
@@ -97,7 +98,7 @@ def read_cache(path: Path, shape: tuple[int, int]) -> dict[int, Cached]:
 def predict_split(dataset: ToteDataset, model: str, weights: Path | None, samples: int,
                   seed: int, cache: Path, progress: bool = True) -> list[Cached]:
     """Every image's outputs, from the cache where present, else from the model."""
-    shape = tuple(dataset.load(0)[0].shape[1:])
+    shape = (dataset.images[0]["height"], dataset.images[0]["width"])
     done = read_cache(cache, shape)
     todo = [i for i, info in enumerate(dataset.images) if info["id"] not in done]
     if todo and model != "oracle":
@@ -156,17 +157,8 @@ def row_metrics(coco: COCO, truths: list[np.ndarray], image_ids: list[int],
         double, inside = double + dpr.double, inside + dpr.inside_one
         area_pred += float(found.masks.sum())
         area_gt += float(gt.any(axis=0).sum())
-        n = len(found.masks)
-        iou = np.zeros(n)
-        if n and len(gt):
-            pred = found.masks.reshape(n, -1).astype(np.float32)
-            truth = gt.reshape(len(gt), -1).astype(np.float32)
-            inter = pred @ truth.T
-            size_p, size_g = pred.sum(axis=1)[:, None], truth.sum(axis=1)[None, :]
-            best_iop.extend((inter / np.maximum(size_p, 1)).max(axis=1).tolist())
-            iou = (inter / np.maximum(size_p + size_g - inter, 1)).max(axis=1)
-        else:
-            best_iop.extend([0.0] * n)
+        iou, iop = best_overlaps(found.masks, gt)
+        best_iop.extend(iop.tolist())
         if full:
             best_iou.extend(iou.tolist())
             scores.extend(found.scores.tolist())
@@ -213,9 +205,9 @@ def evaluate(data: Path, split: str, model: str, out: Path, weights: Path | None
     key = model if model == "oracle" else f"{model}-{weights_key(weights)}"
     if model == "latent":
         key += f"-K{samples}-seed{seed}"
-    cached, _ = _timed(lambda: predict_split(dataset, model, weights, samples, seed,
-                                             out / "cache" / f"{key}.jsonl", progress))
-    truths = [dataset.load(i)[1]["masks"].numpy().astype(bool) for i in range(len(dataset))]
+    cached = predict_split(dataset, model, weights, samples, seed,
+                           out / "cache" / f"{key}.jsonl", progress)
+    truths = [dataset.truth_masks(i).astype(bool) for i in range(len(dataset))]
     ids = [c.image_id for c in cached]
     rows: dict[str, dict[str, Any]] = {}
     timing = {"images": len(cached), "model_s": sum(c.seconds for c in cached)}
@@ -248,9 +240,7 @@ def evaluate(data: Path, split: str, model: str, out: Path, weights: Path | None
                 merged, seconds = _timed(lambda level=level: [confidence_masks(d, level)
                                                               for d in draws])
                 post += seconds
-                found = [SampleSet(m.masks, m.scores) if len(m.masks) else
-                         SampleSet(np.zeros((0, *t.shape[1:]), bool), np.zeros(0))
-                         for m, t in zip(merged, truths, strict=True)]
+                found = [SampleSet(m.masks, m.scores) for m in merged]
                 row = score(f"confidence p={level:g}", found, full=level == p)
                 if level == p:
                     rows["Latent Confidence Mask"] = {"p": p, **row}

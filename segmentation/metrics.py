@@ -145,18 +145,38 @@ def pickable_area(pred_masks: np.ndarray, gt_instances: np.ndarray) -> float:
     return float(pred_masks.sum()) / gt if gt else math.nan
 
 
-def _overlap_matrix(pred: np.ndarray, gt: np.ndarray, kind: str) -> np.ndarray:
-    """(P, G) IoU, IoP or IoG between boolean mask stacks."""
+def _intersections(pred: np.ndarray, gt: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(P, G) pixel counts of |p n g|, with each prediction's and each truth's area."""
     p = pred.reshape(len(pred), -1).astype(np.float64)
     g = gt.reshape(len(gt), -1).astype(np.float64)
-    inter = p @ g.T
-    if kind == "iop":
-        denominator = p.sum(1)[:, None]
-    elif kind == "iog":
-        denominator = g.sum(1)[None, :]
-    else:
-        denominator = p.sum(1)[:, None] + g.sum(1)[None, :] - inter
+    return p @ g.T, p.sum(1), g.sum(1)
+
+
+def _ratio(inter: np.ndarray, denominator: np.ndarray) -> np.ndarray:
+    denominator = np.broadcast_to(denominator, inter.shape)
     return np.divide(inter, denominator, out=np.zeros_like(inter), where=denominator > 0)
+
+
+def _overlap_matrix(pred: np.ndarray, gt: np.ndarray, kind: str) -> np.ndarray:
+    """(P, G) IoU, IoP or IoG between boolean mask stacks."""
+    inter, size_p, size_g = _intersections(pred, gt)
+    if kind == "iop":
+        return _ratio(inter, size_p[:, None])
+    if kind == "iog":
+        return _ratio(inter, size_g[None, :])
+    return _ratio(inter, size_p[:, None] + size_g[None, :] - inter)
+
+
+def best_overlaps(pred_masks: np.ndarray, gt_masks: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Each prediction's IoU and IoP with the ground truth that maximises each, from one
+    intersection count (0 where there is no ground truth)."""
+    if len(pred_masks) == 0 or len(gt_masks) == 0:
+        return np.zeros(len(pred_masks)), np.zeros(len(pred_masks))
+    inter, size_p, size_g = _intersections(pred_masks, gt_masks)
+    iou = _ratio(inter, size_p[:, None] + size_g[None, :] - inter)
+    return iou.max(axis=1), _ratio(inter, size_p[:, None]).max(axis=1)
 
 
 def roc_auc(scores: np.ndarray, correct: np.ndarray) -> float:
@@ -176,7 +196,7 @@ def score_correctness(pred_masks: np.ndarray, gt_masks: np.ndarray, threshold: f
         return np.zeros(0, bool)
     if len(gt_masks) == 0:
         return np.zeros(len(pred_masks), bool)
-    return _overlap_matrix(pred_masks, gt_masks, "iou").max(axis=1) >= threshold
+    return best_overlaps(pred_masks, gt_masks)[0] >= threshold
 
 
 def iop_quantiles(pred_masks: np.ndarray, gt_masks: np.ndarray,
@@ -184,8 +204,7 @@ def iop_quantiles(pred_masks: np.ndarray, gt_masks: np.ndarray,
     """Quantiles of each prediction's IoP with the ground truth it lies most inside."""
     if len(pred_masks) == 0 or len(gt_masks) == 0:
         return [math.nan] * len(quantiles)
-    best = _overlap_matrix(pred_masks, gt_masks, "iop").max(axis=1)
-    return [float(q) for q in np.quantile(best, quantiles)]
+    return [float(q) for q in np.quantile(best_overlaps(pred_masks, gt_masks)[1], quantiles)]
 
 
 def set_distance(a: np.ndarray, b: np.ndarray) -> float:

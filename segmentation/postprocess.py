@@ -47,10 +47,16 @@ def _gram(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return (torch.from_numpy(a) @ torch.from_numpy(b).T).numpy()
 
 
+def _shape(samples: list[SampleSet]) -> tuple[int, ...]:
+    """The image size of a list of samples: a sample with masks tells it; failing that, an
+    empty (0, H, W) stack still carries it."""
+    fallback = tuple(samples[0].masks.shape[1:]) if samples else (0, 0)
+    return next((tuple(s.masks.shape[1:]) for s in samples if len(s.masks)), fallback)
+
+
 def _stack(samples: list[SampleSet]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """All masks of all samples in one stack, with their scores and sample index."""
-    shapes = [s.masks.shape[1:] for s in samples if len(s.masks)]
-    shape = shapes[0] if shapes else (0, 0)
+    shape = _shape(samples)
     masks = np.concatenate([s.masks.reshape(-1, *shape) for s in samples]).astype(bool, copy=False)
     scores = np.concatenate([s.scores for s in samples]).astype(np.float64)
     owner = np.concatenate([np.full(len(s.masks), k) for k, s in enumerate(samples)])
@@ -83,9 +89,9 @@ def confidence_masks(samples: list[SampleSet], p: float, min_score: float = 0.1
     if not 0.0 < p <= 1.0:
         raise ValueError(f"p must lie in (0, 1], got {p}")
     k = len(samples)
-    shape = next((s.masks.shape[1:] for s in samples if len(s.masks)), None)
-    if shape is None:
-        return ConfidenceMasks(np.zeros((0, 0, 0), bool), np.zeros(0), ())
+    shape = _shape(samples)
+    if not any(len(s.masks) for s in samples):
+        return ConfidenceMasks(np.zeros((0, *shape), bool), np.zeros(0), ())
     masks, scores, owner = _stack(samples)
     n, need = len(masks), math.ceil(k * p - 1e-9)
     bits = packed(masks)
@@ -176,9 +182,9 @@ def union_nms(samples: list[SampleSet], iou: float = 0.3, threshold: float = 0.1
     Returns the prediction and each cluster's members (indices into the stacked masks,
     top member first).
     """
-    shape = next((s.masks.shape[1:] for s in samples if len(s.masks)), None)
-    if shape is None:
-        return Prediction(np.zeros((0, 0, 0), bool), np.zeros(0)), ()
+    shape = _shape(samples)
+    if not any(len(s.masks) for s in samples):
+        return Prediction(np.zeros((0, *shape), bool), np.zeros(0)), ()
     masks, scores, _ = _stack(samples)
     order = np.argsort(-scores, kind="stable")
     small = pooled(packed(masks))

@@ -88,7 +88,6 @@ class LatentSegmenter:
 
     @torch.no_grad()
     def predict(self, observation: Any) -> Prediction:
-        shape = observation.height.shape
         if self.mode == "mean":
             found = detection_set(self.model([observation_tensor(observation, self.model)])[0],
                                   self.min_score)
@@ -100,6 +99,4 @@ class LatentSegmenter:
         else:
             union, _ = union_nms(list(samples))
             masks, scores = union.masks, union.scores
-        if not len(masks):
-            return Prediction(np.zeros((0, *shape), bool), np.zeros(0), samples)
         return Prediction(masks=masks, scores=scores, samples=samples)

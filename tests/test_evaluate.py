@@ -8,7 +8,7 @@ import torch
 from picksim.config import SceneConfig
 from picksim.dataset import generate
 from segmentation.checkpoint import save
-from segmentation.eval_figures import calibration_plot, plots, tables
+from segmentation.eval_figures import tables, write_report
 from segmentation.evaluate import evaluate
 from segmentation.latent import LatentConfig, build_latent
 from segmentation.maskrcnn import ModelConfig, build_maskrcnn
@@ -51,8 +51,8 @@ def test_models_are_cached_and_rows_accumulate(data, tmp_path):
     again = evaluate(data, "val", "latent", out, tmp_path / "l.pt", samples=2, progress=False)
     assert cache.read_text().splitlines() == lines  # the model did not run again
     assert again["rows"]["Latent Union NMS"] == doc["rows"]["Latent Union NMS"]
-    written = [*plots(again, out), calibration_plot(again, out)]
-    assert all(p.stat().st_size > 1000 for p in written)
+    _, written = write_report(again, out)
+    assert len(written) == 3 and all(p.stat().st_size > 1000 for p in written)
     with pytest.raises(ValueError, match="another data set or split"):
         evaluate(data, "train", "oracle", out, progress=False)
 

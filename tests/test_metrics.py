@@ -174,3 +174,14 @@ def test_opencv_erosion_and_dilation_match_scipy():
         grown = np.stack([ndimage.binary_dilation(m, disc(radius)) for m in masks])
         assert np.array_equal(dilate(masks, radius), grown)
     assert erode(np.zeros((0, 5, 5), bool), 2).shape == (0, 5, 5)
+
+
+def test_best_overlaps_from_one_intersection():
+    from segmentation.metrics import best_overlaps
+    left, right = box(0, 10, 0, 10), box(0, 10, 10, 20)
+    inside, both = box(2, 6, 2, 6), box(0, 10, 0, 20)
+    iou, iop = best_overlaps(np.stack([inside, both]), np.stack([left, right]))
+    np.testing.assert_allclose(iou, [16 / 100, 100 / 200])
+    np.testing.assert_allclose(iop, [1.0, 0.5])
+    none_iou, none_iop = best_overlaps(np.stack([inside]), np.zeros((0, *inside.shape), bool))
+    assert none_iou.tolist() == [0.0] and none_iop.tolist() == [0.0]

@@ -120,3 +120,10 @@ def test_empty_masks_among_the_samples_are_harmless():
     prediction, clusters = union_nms(samples)
     assert any(np.array_equal(m, a) for m in prediction.masks)
     assert len(prediction.masks) == len(clusters) == 2  # the empty mask is its own cluster
+
+
+def test_samples_without_masks_give_empty_outputs_of_the_image_size():
+    empty = [sample(), sample()]
+    assert confidence_masks(empty, p=0.5).masks.shape == (0, H, W)
+    prediction, clusters = union_nms(empty)
+    assert prediction.masks.shape == (0, H, W) and clusters == ()
