@@ -8,8 +8,10 @@ uses, observation in and masks out: MaskRCNN (`maskrcnn_ms`), the latent model's
 mean (`latent_mean_ms`), 16 prior samples plus confidence masks at p = 0.9
 (`latent_k16_ms`), and post-processing alone on those 16 samples (`confidence_ms`,
 `union_nms_ms`). Goals (issue 4): latent_k16_ms <= 3 x maskrcnn_ms,
-post-processing <= 15 ms. Weights default to assets/weights/*.pt, else random weights
-(said in the JSON). Imports only `segmentation`, so it runs where pybullet is missing.
+post-processing <= 15 ms. `maskrcnn_gflop` and `latent_k16_gflop` count the work of one
+run (torch's FLOP counter): their ratio is the time ratio at equal throughput, so it says
+how far batching alone can go. Weights default to assets/weights/*.pt, else random
+weights (said in the JSON). Imports only `segmentation`, so it runs where pybullet is missing.
 If a random model yields no masks, post-processing is timed on the data set's ground
 truth masks, jittered by -2..2 px per sample (also said in the JSON).
 """
@@ -28,6 +30,7 @@ from types import SimpleNamespace
 import cv2
 import numpy as np
 import torch
+from torch.utils.flop_counter import FlopCounterMode
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -65,6 +68,15 @@ def median_ms(work: Callable[[], object], repeats: int, device: str) -> float:
             torch.cuda.synchronize()
         times.append(time.perf_counter() - start)
     return 1000 * statistics.median(times)
+
+
+def gflop(work: Callable[[], object]) -> float:
+    """Floating-point operations of one run (convolutions and matrix products; torch's
+    counter leaves out RoIAlign and element-wise work), in units of 1e9."""
+    counter = FlopCounterMode(display=False)
+    with counter:
+        work()
+    return counter.get_total_flops() / 1e9
 
 
 def jittered_truth(masks: np.ndarray, seed: int = 0) -> list[SampleSet]:
@@ -107,6 +119,8 @@ def main() -> None:
                                           args.device),
               "latent_k16_ms": median_ms(lambda: confident.predict(observation), args.repeats,
                                          args.device)}
+    flops = {"maskrcnn_gflop": gflop(lambda: plain.predict(observation)),
+             "latent_k16_gflop": gflop(lambda: confident.predict(observation))}
     samples = list(confident.sample_sets(observation))
     post_input = "the latent model's 16 samples"
     if sum(len(s.masks) for s in samples) == 0:
@@ -116,7 +130,10 @@ def main() -> None:
     result["union_nms_ms"] = median_ms(lambda: union_nms(samples), args.repeats, "cpu")
     result = {k: round(v, 2) for k, v in result.items()}
     ratio = result["latent_k16_ms"] / result["maskrcnn_ms"]
-    out = {**provenance(), **result, "threads": args.threads, "device": args.device,
+    flops = {k: round(v, 2) for k, v in flops.items()}
+    out = {**provenance(), **result, **flops,
+           "k16_over_maskrcnn_flops": round(flops["latent_k16_gflop"] / flops["maskrcnn_gflop"], 2),
+           "threads": args.threads, "device": args.device,
            "gpu": torch.cuda.get_device_name() if args.device == "cuda" else None,
            "torch": torch.__version__, "repeats": args.repeats,
            "maskrcnn_weights": baseline_source, "latent_weights": latent_source,

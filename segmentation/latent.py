@@ -20,11 +20,13 @@ from collections import OrderedDict
 from dataclasses import dataclass
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor, nn
 from torchvision.models.detection import MaskRCNN
 from torchvision.models.detection.image_list import ImageList
 from torchvision.ops import MultiScaleRoIAlign, roi_align
 
+from segmentation.fast_heads import as_native
 from segmentation.maskrcnn import ModelConfig, maskrcnn_parts
 
 LOGVAR_RANGE = (-10.0, 6.0)  # clamped: exp() of a runaway log-variance overflows
@@ -158,11 +160,14 @@ class LatentInjection(nn.Module):
             self.conv.bias.zero_()
 
     def forward(self, features: OrderedDict[str, Tensor], z: Tensor) -> OrderedDict[str, Tensor]:
-        out = OrderedDict()
-        for name, f in features.items():
-            tiled = z[:, :, None, None].expand(-1, -1, *f.shape[-2:])
-            out[name] = self.conv(torch.cat([f, tiled], dim=1))
-        return out
+        """(B, d) latents on (B or 1, C, h, w) maps. A 1 x 1 conv of [f, tiled z] is the conv
+        of f plus a per-channel shift from z, so one image's maps are convolved once for
+        all of its k samples (`sample`) and z is never tiled."""
+        c = self.conv.in_channels - z.shape[1]
+        weight = self.conv.weight
+        shift = (z @ weight[:, c:, 0, 0].T + self.conv.bias)[:, :, None, None]
+        return OrderedDict((name, F.conv2d(f, weight[:, :c]) + shift)
+                           for name, f in features.items())
 
 
 class LatentMaskRCNN(MaskRCNN):
@@ -170,6 +175,7 @@ class LatentMaskRCNN(MaskRCNN):
 
     def __init__(self, config: LatentConfig) -> None:
         super().__init__(**maskrcnn_parts(config))
+        self.transform = as_native(self.transform)
         c, levels = config.fpn_channels, config.body_layers + 1
         self.latent_dim = config.latent_dim
         self.posterior_share = 0.5  # images per batch decoded from q; the rest the prior mean
@@ -221,7 +227,7 @@ class LatentMaskRCNN(MaskRCNN):
             z = mu_p[b] + eps * (0.5 * logvar_p[b]).exp()
             repeated = ImageList(batch.tensors[b:b + 1].expand(k, -1, -1, -1),
                                  [batch.image_sizes[b]] * k)
-            feats = OrderedDict((n, f[b:b + 1].expand(k, -1, -1, -1)) for n, f in features.items())
+            feats = OrderedDict((n, f[b:b + 1]) for n, f in features.items())
             detections, _ = self._decode(repeated, feats, z)
             out.append(self.transform.postprocess(detections, repeated.image_sizes,
                                                   [sizes[b]] * k))

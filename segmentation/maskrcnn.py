@@ -23,9 +23,11 @@ from torchvision.models.detection import MaskRCNN
 from torchvision.models.detection.anchor_utils import AnchorGenerator
 from torchvision.models.detection.backbone_utils import BackboneWithFPN
 from torchvision.models.detection.faster_rcnn import FastRCNNPredictor, TwoMLPHead
-from torchvision.models.detection.mask_rcnn import MaskRCNNHeads, MaskRCNNPredictor
+from torchvision.models.detection.mask_rcnn import MaskRCNNHeads
 from torchvision.models.detection.rpn import RPNHead
 from torchvision.ops.feature_pyramid_network import LastLevelMaxPool
+
+from segmentation.fast_heads import MaskPredictor, as_native
 
 # Input normalisation: colour in [0, 1], height in metres (tote floor 0, rim 0.3).
 CHANNEL_MEAN = (0.5, 0.5, 0.5, 0.10)
@@ -89,7 +91,7 @@ def maskrcnn_parts(config: ModelConfig) -> dict:
         box_head=TwoMLPHead(c * 7 * 7, config.box_head),
         box_predictor=FastRCNNPredictor(config.box_head, 2),
         mask_head=MaskRCNNHeads(c, [config.mask_head] * 4, 1),
-        mask_predictor=MaskRCNNPredictor(config.mask_head, config.mask_head, 2),
+        mask_predictor=MaskPredictor(config.mask_head, config.mask_head, 2),
         box_detections_per_img=config.detections, box_score_thresh=config.score_threshold,
         rpn_pre_nms_top_n_train=config.rpn_pre_nms_train,
         rpn_post_nms_top_n_train=config.rpn_post_nms_train,
@@ -100,7 +102,9 @@ def maskrcnn_parts(config: ModelConfig) -> dict:
 
 def build_maskrcnn(config: ModelConfig = ModelConfig()) -> MaskRCNN:
     """The baseline model, with one foreground class (polybag)."""
-    return MaskRCNN(**maskrcnn_parts(config))
+    model = MaskRCNN(**maskrcnn_parts(config))
+    model.transform = as_native(model.transform)
+    return model
 
 
 def image_tensor(color: torch.Tensor, height: torch.Tensor) -> torch.Tensor:

@@ -31,13 +31,14 @@ def packed(masks: np.ndarray) -> np.ndarray:
 
 
 def pooled(bits: np.ndarray) -> np.ndarray:
-    """Packed masks -> (N, cells): the share of each 8 x 8 cell that a mask covers."""
+    """Packed masks -> (N, cells): the share of each 8 x 8 cell that a mask covers. The
+    8 row counts of a cell are added as uint8 (at most 64): 3x faster than in float."""
     n, h, wb = bits.shape
     counts = np.bitwise_count(bits).reshape(n, h // POOL, POOL, wb)
-    total = counts[:, :, 0].astype(np.float32)
+    total = counts[:, :, 0].copy()
     for row in range(1, POOL):
         total += counts[:, :, row]
-    return total.reshape(n, -1) / (POOL * POOL)
+    return total.reshape(n, -1).astype(np.float32) / (POOL * POOL)
 
 
 def _gram(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -54,10 +55,13 @@ def _shape(samples: list[SampleSet]) -> tuple[int, ...]:
     return next((tuple(s.masks.shape[1:]) for s in samples if len(s.masks)), fallback)
 
 
-def _stack(samples: list[SampleSet]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """All masks of all samples in one stack, with their scores and sample index."""
+def _stack(samples: list[SampleSet], pack: bool = False
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """All masks of all samples in one stack (`pack`: packed per sample, which spares
+    copying the full-size masks), with their scores and sample index."""
     shape = _shape(samples)
-    masks = np.concatenate([s.masks.reshape(-1, *shape) for s in samples]).astype(bool, copy=False)
+    parts = [s.masks.reshape(-1, *shape).astype(bool, copy=False) for s in samples]
+    masks = np.concatenate([packed(m) for m in parts] if pack else parts)
     scores = np.concatenate([s.scores for s in samples]).astype(np.float64)
     owner = np.concatenate([np.full(len(s.masks), k) for k, s in enumerate(samples)])
     return masks, scores, owner
@@ -92,13 +96,12 @@ def confidence_masks(samples: list[SampleSet], p: float, min_score: float = 0.1
     shape = _shape(samples)
     if not any(len(s.masks) for s in samples):
         return ConfidenceMasks(np.zeros((0, *shape), bool), np.zeros(0), ())
-    masks, scores, owner = _stack(samples)
-    n, need = len(masks), math.ceil(k * p - 1e-9)
-    bits = packed(masks)
-    areas = np.bitwise_count(bits).sum(axis=(1, 2)).astype(np.float64)
+    bits, scores, owner = _stack(samples, pack=True)
+    n, need = len(bits), math.ceil(k * p - 1e-9)
+    small = pooled(bits)
+    areas = small.sum(axis=1, dtype=np.float64) * (POOL * POOL)  # exact: counts / 64 in float32
     # Entry n stands for "no mask" (a padded slot below): score 0, area 1.
     scores_n, areas_n = np.append(scores, 0.0), np.append(np.maximum(areas, 1.0), 1.0)
-    small = pooled(bits)
     # overlap[h, j] ~ |m_h n m_j \ M| in cells, kept up to date as M (the chosen masks)
     # grows; column n is -1, the value of a padded slot below.
     overlap = np.full((n, n + 1), -1.0, np.float32)
@@ -108,29 +111,37 @@ def confidence_masks(samples: list[SampleSet], p: float, min_score: float = 0.1
     index = np.full((k, max(len(g) for g in groups)), n)
     for g, members in enumerate(groups):
         index[g, :len(members)] = members
-    taken = np.zeros(bits.shape[1:], np.uint8)
+    samples_k = np.arange(k)
+    taken = np.zeros(bits.shape[1:], bits.dtype)
     rejected = np.zeros(n, bool)  # candidates whose intersection proved empty or too weak
     plans = np.zeros((n, need), int)
     guess = np.full(n, -np.inf)
+    weight = np.zeros(n)  # mean over a plan's masks of s_j / |m_j|: score = weight |c|
     stale = np.arange(n)  # candidates whose overlaps changed since their plan was made
+    # Exact (score, size, intersection) of checked candidates. A candidate whose mask misses
+    # the cells of a newly chosen mask keeps its plan, and its intersection (inside its
+    # mask) misses the chosen pixels, so its entry stays true until it turns stale.
+    exact: dict[int, tuple[float, float, np.ndarray]] = {}
 
     def replan(rows: np.ndarray) -> None:
         """For candidates `rows`: from each other sample the mask overlapping most, the
         need - 1 samples overlapping most, and the pooled estimate of the score."""
-        values = overlap[rows][:, index]  # (rows, k, widest sample)
-        arg = values.argmax(axis=2)
-        best_val = np.take_along_axis(values, arg[..., None], axis=2)[..., 0]
-        best_idx = index[np.arange(k), arg]
-        best_val[np.arange(len(rows)), owner[rows]] = -1.0  # its own sample is itself
+        r = np.arange(len(rows))[:, None]
+        # numpy's reductions over a short last axis are slow; torch's max takes a third of
+        # the time and, like argmax, returns the first of equal values.
+        values, arg = torch.from_numpy(overlap[rows][:, index]).max(dim=2)  # over (rows, k, w)
+        best_val, best_idx = values.numpy(), index[samples_k, arg.numpy()]
+        best_val[r[:, 0], owner[rows]] = -1.0  # its own sample is itself
         top = np.argsort(-best_val, axis=1, kind="stable")[:, : need - 1]
-        top_val = np.take_along_axis(best_val, top, axis=1)
+        top_val = best_val[r, top]
         free = overlap[rows, rows]
         estimate = np.minimum(free, top_val.min(axis=1)) if need > 1 else free
-        plans[rows] = np.concatenate([rows[:, None], np.take_along_axis(best_idx, top, 1)], 1)
+        plan = np.concatenate([rows[:, None], best_idx[r, top]], 1)
+        plans[rows] = plan
         valid = (top_val > 0).all(axis=1) & (free > 0) & ~rejected[rows]
         # The intersection lies inside every member, so IoU with m_j is |c| / |m_j|.
-        guess[rows] = np.where(valid, np.mean(scores_n[plans[rows]] * (estimate * POOL * POOL)
-                                              [:, None] / areas_n[plans[rows]], axis=1), -np.inf)
+        weight[rows] = (scores_n[plan] / areas_n[plan]).mean(axis=1)
+        guess[rows] = np.where(valid, weight[rows] * estimate * (POOL * POOL), -np.inf)
 
     chosen_bits, chosen_scores, chosen_members = [], [], []
     while True:
@@ -141,9 +152,11 @@ def confidence_masks(samples: list[SampleSet], p: float, min_score: float = 0.1
         for h in np.argsort(-guess, kind="stable"):  # best pooled estimate first
             if guess[h] <= min_score or checked == EVALUATED:
                 break
-            inter = np.bitwise_and.reduce(bits[plans[h]], axis=0) & ~taken
-            size = float(np.bitwise_count(inter).sum())
-            score = float(np.mean(scores_n[plans[h]] * size / areas_n[plans[h]]))
+            if h not in exact:
+                inter = np.bitwise_and.reduce(bits[plans[h]], axis=0) & ~taken
+                size = float(np.bitwise_count(inter).sum())
+                exact[h] = (float(weight[h] * size), size, inter)
+            score, size, inter = exact[h]
             if size == 0 or score <= min_score:  # pooled cells overlapped, the pixels do not
                 rejected[h], guess[h] = True, -np.inf
                 continue
@@ -164,8 +177,10 @@ def confidence_masks(samples: list[SampleSet], p: float, min_score: float = 0.1
         cells = np.flatnonzero(gained)
         part = small[:, cells]
         stale = np.flatnonzero(part.any(axis=1))
-        sub = part[stale]
-        overlap[np.ix_(stale, stale)] -= _gram(sub * gained[cells], sub)
+        for h in stale.tolist():
+            exact.pop(h, None)
+        # Whole rows (a mask missing the cells adds 0), cheaper than a stale x stale block.
+        overlap[stale, :n] -= _gram(part[stale] * gained[cells], part)
     if not chosen_bits:
         return ConfidenceMasks(np.zeros((0, *shape), bool), np.zeros(0), ())
     out = np.unpackbits(np.stack(chosen_bits), axis=2, count=shape[1])[:, :shape[0]].astype(bool)
