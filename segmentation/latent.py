@@ -211,12 +211,15 @@ class LatentMaskRCNN(MaskRCNN):
         return {**losses, "kl": kl.sum(dim=1).mean(), "kl_per_dim": kl.detach().mean(dim=0)}
 
     @torch.no_grad()
-    def sample(self, images: list[Tensor], k: int, generator: torch.Generator | None = None
-               ) -> list[list[dict[str, Tensor]]]:
+    def sample(self, images: list[Tensor], k: int, generator: torch.Generator | None = None,
+               temperature: float = 1.0) -> list[list[dict[str, Tensor]]]:
         """k samples per image (torchvision's detection dicts): backbone and prior once per
-        batch, then each image's k latents decoded as one batch of k."""
+        batch, then each image's k latents decoded as one batch of k. `temperature` scales
+        the prior's standard deviation (1: the model's prior; an ablation knob)."""
         if k < 1:
             raise ValueError(f"k must be at least 1, got {k}")
+        if temperature < 0:
+            raise ValueError(f"temperature must be non-negative, got {temperature}")
         sizes = [tuple(im.shape[-2:]) for im in images]
         batch, _ = self.transform(images)
         features = self.backbone(batch.tensors)
@@ -224,7 +227,7 @@ class LatentMaskRCNN(MaskRCNN):
         out = []
         for b in range(len(images)):
             eps = torch.randn((k, self.latent_dim), generator=generator, device=mu_p.device)
-            z = mu_p[b] + eps * (0.5 * logvar_p[b]).exp()
+            z = mu_p[b] + temperature * eps * (0.5 * logvar_p[b]).exp()
             repeated = ImageList(batch.tensors[b:b + 1].expand(k, -1, -1, -1),
                                  [batch.image_sizes[b]] * k)
             feats = OrderedDict((n, f[b:b + 1]) for n, f in features.items())

@@ -165,3 +165,15 @@ def test_picksim_run_takes_a_latent_checkpoint(tmp_path):
     assert result.returncode == 0, result.stderr
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["model"] == "latent confidence p=0.9 K=4" and summary["attempts"] >= 2
+
+
+def test_temperature_zero_samples_are_the_prior_mean_and_negative_is_refused():
+    model = latent_model().eval()
+    images, _ = tiny_batch(1)
+    with torch.no_grad():
+        mean = model(images)[0]
+    for found in model.sample(images, 2, torch.Generator().manual_seed(0), temperature=0.0)[0]:
+        assert torch.allclose(found["scores"], mean["scores"], atol=1e-5)
+        assert torch.allclose(found["boxes"], mean["boxes"], atol=1e-3)
+    with pytest.raises(ValueError, match="temperature"):
+        model.sample(images, 2, temperature=-1.0)
