@@ -10,7 +10,9 @@ intersection acts like a mild erosion. Here the prior's standard deviation is sc
 temperature T before sampling (T = 1 is the model; the same noise per image for every T,
 seeded as `picksim eval` seeds it, so T = 1 repeats its samples). For each T: sample
 diversity, and the circle double-pick rate against pickable area of the confidence masks
-over a p sweep; for reference MaskRCNN and MaskRCNN eroded by 1-6 px on the same images.
+over a p sweep; for reference MaskRCNN's masks and the latent model's prior-mean masks,
+plain and eroded by 1-6 px, on the same images (is a confidence mask more than an erosion
+of what the model finds anyway?).
 Writes JSON, a Markdown table and a DPR-vs-area plot next to the JSON.
 """
 
@@ -68,9 +70,12 @@ def summary(row: dict[str, Any]) -> dict[str, Any]:
 
 def plot(result: dict[str, Any], path: Path) -> None:
     fig, ax = plt.subplots(figsize=(6, 4.2))
-    erosion = [result["maskrcnn"], *result["maskrcnn_eroded"].values()]
-    ax.plot([r["pickable_area"] for r in erosion], [100 * r["circle_dpr"] for r in erosion],
-            "k--o", label="MaskRCNN, eroded 0-6 px")
+    for name, style, label in (("maskrcnn", "k--o", "MaskRCNN, eroded 0-6 px"),
+                               ("latent_prior_mean", ":s", "latent prior mean, eroded 0-6 px")):
+        erosion = [result[name], *result[f"{name}_eroded"].values()]
+        ax.plot([r["pickable_area"] for r in erosion],
+                [100 * r["circle_dpr"] for r in erosion], style, color="grey" if
+                name != "maskrcnn" else "k", label=label)
     for t, row in result["temperatures"].items():
         sweep = list(row["sweep"].values())
         ax.plot([r["pickable_area"] for r in sweep], [100 * r["circle_dpr"] for r in sweep],
@@ -98,9 +103,10 @@ def table(result: dict[str, Any]) -> str:
         cols += [f"{100 * r[k]:.1f}" if k in r else "" for k in ("AP", "AR", "MR_HP")]
         return " | ".join(cols)
 
-    lines.append(f"| MaskRCNN | | | | {cells(result['maskrcnn'])} |")
-    for px, r in result["maskrcnn_eroded"].items():
-        lines.append(f"| MaskRCNN eroded {px} px | | | | {cells(r)} |")
+    for name, label in (("maskrcnn", "MaskRCNN"), ("latent_prior_mean", "latent prior mean")):
+        lines.append(f"| {label} | | | | {cells(result[name])} |")
+        for px, r in result[f"{name}_eroded"].items():
+            lines.append(f"| {label} eroded {px} px | | | | {cells(r)} |")
     for t, row in result["temperatures"].items():
         for p, r in row["sweep"].items():
             lines.append(f"| T = {t} | {row['diversity']:.3f} | {row['count_std']:.2f} | {p} | "
@@ -131,11 +137,13 @@ def main() -> None:
     baseline = keep_above(load(Path(args.maskrcnn), "maskrcnn")[0], MIN_SCORE)
     latent = keep_above(load(Path(args.latent), "latent")[0], MIN_SCORE)
     plain: list[SampleSet] = []
+    mean: list[SampleSet] = []
     merged = {t: {p: [] for p in args.p} for t in args.temperatures}
     spread = {t: {"diversity": [], "count_std": []} for t in args.temperatures}
     for index in tqdm(range(count), desc="images", unit="img"):
         image, _ = dataset.load(index)
         plain.append(detection_set(baseline([image])[0], MIN_SCORE))
+        mean.append(detection_set(latent([image])[0], MIN_SCORE))
         seed = int(np.random.SeedSequence([args.seed, ids[index]]).generate_state(1)[0])
         for t in args.temperatures:
             draws = [detection_set(d, MIN_SCORE) for d in latent.sample(
@@ -149,12 +157,15 @@ def main() -> None:
     def score(found: list[SampleSet], full: bool) -> dict[str, Any]:
         return summary(row_metrics(coco, truths, ids, found, full=full))
 
+    def eroded(found: list[SampleSet]) -> dict[str, Any]:
+        return {str(px): score([SampleSet(erode(f.masks, px), f.scores) for f in found], False)
+                for px in EROSION_PX}
+
     result: dict[str, Any] = {
         **provenance(), "images": count, "K": K, "p": args.p, "seed": args.seed,
         "weights": {"maskrcnn": args.maskrcnn, "latent": args.latent},
-        "maskrcnn": score(plain, True),
-        "maskrcnn_eroded": {str(px): score([SampleSet(erode(f.masks, px), f.scores)
-                                            for f in plain], False) for px in EROSION_PX},
+        "maskrcnn": score(plain, True), "maskrcnn_eroded": eroded(plain),
+        "latent_prior_mean": score(mean, True), "latent_prior_mean_eroded": eroded(mean),
         "temperatures": {}}
     for t in tqdm(args.temperatures, desc="metrics", unit="T"):
         result["temperatures"][f"{t:g}"] = {
