@@ -121,10 +121,11 @@ class CircleDPR:
         return self.double / self.inside_one if self.inside_one else math.nan
 
 
-def circle_double_pick_rate(pred_masks: np.ndarray, gt_instances: np.ndarray,
-                            radius_px: float, samples: int = 5000, seed: int = 0
-                            ) -> CircleDPR:
-    """Simulated double picks by circle sampling (DESIGN, "Metrics, exactly").
+def double_pick_sites(pred_masks: np.ndarray, gt_instances: np.ndarray, radius_px: float
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """Per pixel, for a cup of `radius_px` centred there: (H, W) bool maps of "the cup lies
+    inside exactly one predicted mask" and "... and touches more than one ground-truth
+    instance" (a double pick).
 
     pred_masks: (N, H, W) bool; gt_instances: (H, W) int, 0 background.
     """
@@ -133,10 +134,22 @@ def circle_double_pick_rate(pred_masks: np.ndarray, gt_instances: np.ndarray,
     ids = [i for i in np.unique(gt_instances) if i != 0]
     touched = dilate(np.stack([gt_instances == i for i in ids]) if ids else
                      np.zeros((0, h, w), bool), radius_px).sum(axis=0)
+    one = inside == 1
+    return one, one & (touched > 1)
+
+
+def circle_double_pick_rate(pred_masks: np.ndarray, gt_instances: np.ndarray,
+                            radius_px: float, samples: int = 5000, seed: int = 0
+                            ) -> CircleDPR:
+    """Simulated double picks by circle sampling (DESIGN, "Metrics, exactly").
+
+    pred_masks: (N, H, W) bool; gt_instances: (H, W) int, 0 background.
+    """
+    h, w = gt_instances.shape
+    one, double = double_pick_sites(pred_masks, gt_instances, radius_px)
     rng = np.random.default_rng(seed)
     rows, cols = rng.integers(0, h, samples), rng.integers(0, w, samples)
-    one = inside[rows, cols] == 1
-    return CircleDPR(inside_one=int(one.sum()), double=int((one & (touched[rows, cols] > 1)).sum()))
+    return CircleDPR(inside_one=int(one[rows, cols].sum()), double=int(double[rows, cols].sum()))
 
 
 def pickable_area(pred_masks: np.ndarray, gt_instances: np.ndarray) -> float:

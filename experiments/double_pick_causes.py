@@ -1,0 +1,143 @@
+"""Where do the simulated double picks come from: merged bags, or masks bleeding over a
+neighbour's edge? And do the latent model's samples agree on them?
+
+    python experiments/double_pick_causes.py [--images 60] [--data data/main] [--threads T]
+        [--json experiments/results/double_pick_causes.json]
+
+A double-pick site is a pixel where a cup (12 mm radius) centred there lies inside exactly
+one predicted mask and touches two or more ground-truth bags (the circle DPR's event,
+`metrics.double_pick_sites`). Each site is blamed on the mask it lies in: a *merge* when
+that mask covers at least `MERGE_SHARE` of a second bag, else *bleed* (the mask spills
+over a neighbour's edge). For MaskRCNN, the latent prior mean, its 0.9-confidence masks
+and the prior mean eroded by 3 px (about the same area), this counts sites of each kind;
+and for the prior mean's sites, the share that are sites again in each of the 16
+samples (do samples agree?) and in the confidence masks (does intersecting remove them?).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from provenance import ROOT, provenance  # noqa: E402
+
+from segmentation.checkpoint import load  # noqa: E402
+from segmentation.data import ToteDataset  # noqa: E402
+from segmentation.evaluate import CUP_RADIUS_PX, MIN_SCORE, instance_ids  # noqa: E402
+from segmentation.metrics import double_pick_sites, erode  # noqa: E402
+from segmentation.postprocess import confidence_masks  # noqa: E402
+from segmentation.segmenter import detection_set, keep_above  # noqa: E402
+
+K, P, ERODE_PX = 16, 0.9, 3
+MERGE_SHARE = 0.3  # of a second bag's area inside one mask: that mask merged two bags
+
+
+def merged(masks: np.ndarray, truths: np.ndarray) -> np.ndarray:
+    """(N,) bool: does mask i cover MERGE_SHARE of at least two ground-truth bags?"""
+    if not len(masks) or not len(truths):
+        return np.zeros(len(masks), bool)
+    inter = masks.reshape(len(masks), -1).astype(np.float32) @ truths.reshape(
+        len(truths), -1).T.astype(np.float32)
+    share = inter / np.maximum(truths.reshape(len(truths), -1).sum(axis=1), 1)
+    return (share >= MERGE_SHARE).sum(axis=1) >= 2
+
+
+def sites(masks: np.ndarray, truths: np.ndarray, gt: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(double-pick sites, of them from merged masks, cup-inside-one sites) as (H, W) bool."""
+    one, double = double_pick_sites(masks, gt, CUP_RADIUS_PX)
+    flagged = merged(masks, truths)
+    if flagged.any():
+        from_merge = double & erode(masks[flagged], CUP_RADIUS_PX).any(axis=0)
+    else:
+        from_merge = np.zeros_like(double)
+    return double, from_merge, one
+
+
+@torch.no_grad()
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--data", default="data/main")
+    parser.add_argument("--images", type=int, default=60)
+    parser.add_argument("--maskrcnn", default=str(ROOT / "assets" / "weights" / "maskrcnn.pt"))
+    parser.add_argument("--latent", default=str(ROOT / "assets" / "weights" / "latent.pt"))
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--threads", type=int, default=torch.get_num_threads())
+    parser.add_argument("--json", default="experiments/results/double_pick_causes.json")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    dataset = ToteDataset(args.data, "val")
+    baseline = keep_above(load(Path(args.maskrcnn), "maskrcnn")[0], MIN_SCORE)
+    latent = keep_above(load(Path(args.latent), "latent")[0], MIN_SCORE)
+    ways = ("maskrcnn", "prior_mean", "confidence", f"prior_mean_eroded_{ERODE_PX}px")
+    totals = {w: {"double": 0, "from_merge": 0, "inside_one": 0, "merged_masks": 0,
+                  "masks": 0} for w in ways}
+    kept = {"in_samples": [], "in_confidence": 0, "prior_mean_sites": 0}
+    count = min(args.images, len(dataset))
+    for index in tqdm(range(count), desc="images", unit="img"):
+        image, _ = dataset.load(index)
+        truths = dataset.truth_masks(index).astype(bool)
+        gt = instance_ids(truths, truths.shape[1:])
+        image_id = dataset.images[index]["id"]
+        seed = int(np.random.SeedSequence([args.seed, image_id]).generate_state(1)[0])
+        draws = [detection_set(d, MIN_SCORE) for d in latent.sample(
+            [image], K, torch.Generator().manual_seed(seed))[0]]
+        mean = detection_set(latent([image])[0], MIN_SCORE).masks
+        found = {"maskrcnn": detection_set(baseline([image])[0], MIN_SCORE).masks,
+                 "prior_mean": mean, "confidence": confidence_masks(draws, P).masks,
+                 ways[3]: erode(mean, ERODE_PX)}
+        maps = {}
+        for way, masks in found.items():
+            double, from_merge, one = sites(masks, truths, gt)
+            maps[way] = double
+            t = totals[way]
+            t["double"] += int(double.sum())
+            t["from_merge"] += int(from_merge.sum())
+            t["inside_one"] += int(one.sum())
+            t["merged_masks"] += int(merged(masks, truths).sum())
+            t["masks"] += len(masks)
+        base = maps["prior_mean"]
+        kept["prior_mean_sites"] += int(base.sum())
+        kept["in_confidence"] += int((base & maps["confidence"]).sum())
+        kept["in_samples"].extend(
+            int((base & double_pick_sites(d.masks, gt, CUP_RADIUS_PX)[1]).sum()) for d in draws)
+    rows: dict[str, Any] = {}
+    for way, t in totals.items():
+        rows[way] = {**t, "site_rate": t["double"] / max(t["inside_one"], 1),
+                     "merge_share_of_sites": t["from_merge"] / max(t["double"], 1)}
+    sites_total = max(kept["prior_mean_sites"], 1)
+    result = {**provenance(), "images": count, "K": K, "p": P, "merge_share": MERGE_SHARE,
+              "ways": rows,
+              "prior_mean_sites_again_in_a_sample": sum(kept["in_samples"]) / (K * sites_total),
+              "prior_mean_sites_left_in_confidence_masks": kept["in_confidence"] / sites_total}
+    out = Path(args.json)
+    out.write_text(json.dumps(result, indent=2) + "\n")
+    lines = ["# Causes of simulated double picks", "",
+             f"`{result['command']}` at `{result['commit']}` ({result['machine']})", "",
+             f"{count} val images. Sites: pixels where a centred cup lies inside one mask and "
+             f"touches two bags; merge: the mask covers >= {MERGE_SHARE:.0%} of two bags.", "",
+             "| way | masks | merged masks | sites / inside-one sites | sites from merges |",
+             "|---|---|---|---|---|"]
+    for way, r in rows.items():
+        lines.append(f"| {way} | {r['masks']} | {r['merged_masks']} | "
+                     f"{100 * r['site_rate']:.2f} % | {100 * r['merge_share_of_sites']:.0f} % |")
+    lines += ["", "Of the prior mean's double-pick sites, "
+              f"{100 * result['prior_mean_sites_again_in_a_sample']:.0f} % are sites again in a "
+              "sample (mean over the 16), and "
+              f"{100 * result['prior_mean_sites_left_in_confidence_masks']:.0f} % are left in the "
+              f"p = {P} confidence masks."]
+    out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
