@@ -14,6 +14,7 @@ from pycocotools.cocoeval import COCOeval
 from segmentation.metrics import (
     _overlap_matrix,
     circle_double_pick_rate,
+    double_pick_sites,
     generalized_energy_distance,
     iop_quantiles,
     pickable_area,
@@ -185,3 +186,14 @@ def test_best_overlaps_from_one_intersection():
     np.testing.assert_allclose(iop, [1.0, 0.5])
     none_iou, none_iop = best_overlaps(np.stack([inside]), np.zeros((0, *inside.shape), bool))
     assert none_iou.tolist() == [0.0] and none_iop.tolist() == [0.0]
+
+
+def test_double_pick_sites_lie_along_the_seam_of_a_merge_only():
+    gt = np.zeros((40, 60), int)
+    gt[5:35, 5:30], gt[5:35, 30:55] = 1, 2
+    one, double = double_pick_sites((gt == 1)[None], gt, 4.8)
+    assert one.any() and not double.any()  # a perfect mask: cups touch one bag
+    one, double = double_pick_sites((gt > 0)[None], gt, 4.8)
+    cols = np.flatnonzero(double.any(axis=0))
+    assert double.any() and (double <= one).all()
+    assert cols.min() >= 30 - 5 and cols.max() <= 30 + 5  # within a cup radius of the seam
