@@ -12,24 +12,31 @@ over a neighbour's edge). For MaskRCNN, the latent prior mean, its 0.9-confidenc
 and the prior mean eroded by 3 px (about the same area), this counts sites of each kind;
 and for the prior mean's sites, the share that are sites again in each of the 16
 samples (do samples agree?) and in the confidence masks (does intersecting remove them?).
+A picture (`--figure`) shows the scenes where MaskRCNN has the most merge sites.
 """
 
 from __future__ import annotations
 
 import argparse
+import heapq
 import json
 import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-import torch
-from tqdm import tqdm
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import torch  # noqa: E402
+from tqdm import tqdm  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from provenance import ROOT, provenance  # noqa: E402
 
+from picksim.figures import label_map, overlay_instances  # noqa: E402
 from segmentation.checkpoint import load  # noqa: E402
 from segmentation.data import ToteDataset  # noqa: E402
 from segmentation.evaluate import CUP_RADIUS_PX, MIN_SCORE, instance_ids  # noqa: E402
@@ -38,6 +45,8 @@ from segmentation.postprocess import confidence_masks  # noqa: E402
 from segmentation.segmenter import detection_set, keep_above  # noqa: E402
 
 K, P, ERODE_PX = 16, 0.9, 3
+SHOWN_SCENES = 3
+MERGE_RGB, BLEED_RGB = (255, 0, 0), (255, 230, 0)
 MERGE_SHARE = 0.3  # of a second bag's area inside one mask: that mask merged two bags
 
 
@@ -62,6 +71,33 @@ def sites(masks: np.ndarray, truths: np.ndarray, gt: np.ndarray) -> tuple[np.nda
     return double, from_merge, one
 
 
+def with_sites(color: np.ndarray, masks: np.ndarray, double: np.ndarray,
+               from_merge: np.ndarray) -> np.ndarray:
+    """Masks tinted over the colour image, double-pick sites painted: merges red, bleed
+    yellow."""
+    out = overlay_instances(color, label_map(masks))
+    out[double & ~from_merge] = BLEED_RGB
+    out[from_merge] = MERGE_RGB
+    return out
+
+
+def figure(shown: list[tuple[int, int, dict[str, Any]]], path: Path) -> None:
+    rows = sorted(shown, reverse=True)
+    fig, axes = plt.subplots(len(rows), 3, figsize=(10, 2.5 * len(rows)), squeeze=False)
+    titles = ("colour, true bags", "MaskRCNN", f"latent, {P:g}-confidence masks")
+    for r, (merge_sites, _, panel) in enumerate(rows):
+        for c, image in enumerate(panel["panels"]):
+            axes[r, c].imshow(image)
+            axes[r, c].set_axis_off()
+            axes[r, c].set_title(f"{titles[c]}" + (f" (scene {panel['image_id']}, "
+                                 f"{merge_sites} merge sites)" if c == 1 else ""), fontsize=8)
+    fig.suptitle("double-pick sites: red = the mask merges two bags, yellow = it bleeds "
+                 "over an edge", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 @torch.no_grad()
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
@@ -73,6 +109,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     parser.add_argument("--json", default="experiments/results/double_pick_causes.json")
+    parser.add_argument("--figure", default="docs/img/double_pick_sites.png")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     dataset = ToteDataset(args.data, "val")
@@ -82,6 +119,7 @@ def main() -> None:
     totals = {w: {"double": 0, "from_merge": 0, "inside_one": 0, "merged_masks": 0,
                   "masks": 0} for w in ways}
     kept = {"in_samples": [], "in_confidence": 0, "prior_mean_sites": 0}
+    shown: list[tuple[int, int, dict[str, Any]]] = []  # a heap of the most merge sites
     count = min(args.images, len(dataset))
     for index in tqdm(range(count), desc="images", unit="img"):
         image, _ = dataset.load(index)
@@ -95,10 +133,10 @@ def main() -> None:
         found = {"maskrcnn": detection_set(baseline([image])[0], MIN_SCORE).masks,
                  "prior_mean": mean, "confidence": confidence_masks(draws, P).masks,
                  ways[3]: erode(mean, ERODE_PX)}
-        maps = {}
+        maps, blamed = {}, {}
         for way, masks in found.items():
             double, from_merge, one = sites(masks, truths, gt)
-            maps[way] = double
+            maps[way], blamed[way] = double, from_merge
             t = totals[way]
             t["double"] += int(double.sum())
             t["from_merge"] += int(from_merge.sum())
@@ -110,6 +148,11 @@ def main() -> None:
         kept["in_confidence"] += int((base & maps["confidence"]).sum())
         kept["in_samples"].extend(
             int((base & double_pick_sites(d.masks, gt, CUP_RADIUS_PX)[1]).sum()) for d in draws)
+        color = (image[:3] * 255).round().byte().permute(1, 2, 0).numpy()
+        panel = {"image_id": image_id, "panels": [overlay_instances(color, gt)] + [
+            with_sites(color, found[w], maps[w], blamed[w]) for w in ("maskrcnn", "confidence")]}
+        entry = (int(blamed["maskrcnn"].sum()), index, panel)
+        (heapq.heappush if len(shown) < SHOWN_SCENES else heapq.heappushpop)(shown, entry)
     rows: dict[str, Any] = {}
     for way, t in totals.items():
         rows[way] = {**t, "site_rate": t["double"] / max(t["inside_one"], 1),
@@ -135,7 +178,10 @@ def main() -> None:
               "sample (mean over the 16), and "
               f"{100 * result['prior_mean_sites_left_in_confidence_masks']:.0f} % are left in the "
               f"p = {P} confidence masks."]
+    lines += ["", f"![double-pick sites](../../{args.figure})"]
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")
+    Path(args.figure).parent.mkdir(parents=True, exist_ok=True)
+    figure(shown, Path(args.figure))
     print("\n".join(lines))
 
 
