@@ -39,7 +39,12 @@ from provenance import ROOT, provenance  # noqa: E402
 from picksim.figures import label_map, overlay_instances  # noqa: E402
 from segmentation.checkpoint import load  # noqa: E402
 from segmentation.data import ToteDataset  # noqa: E402
-from segmentation.evaluate import CUP_RADIUS_PX, MIN_SCORE, instance_ids  # noqa: E402
+from segmentation.evaluate import (  # noqa: E402
+    CUP_RADIUS_PX,
+    MIN_SCORE,
+    instance_ids,
+    sample_generator,
+)
 from segmentation.metrics import double_pick_sites, erode  # noqa: E402
 from segmentation.postprocess import confidence_masks  # noqa: E402
 from segmentation.segmenter import detection_set, keep_above  # noqa: E402
@@ -60,15 +65,14 @@ def merged(masks: np.ndarray, truths: np.ndarray) -> np.ndarray:
     return (share >= MERGE_SHARE).sum(axis=1) >= 2
 
 
-def sites(masks: np.ndarray, truths: np.ndarray, gt: np.ndarray) -> tuple[np.ndarray, ...]:
-    """(double-pick sites, of them from merged masks, cup-inside-one sites) as (H, W) bool."""
+def sites(masks: np.ndarray, truths: np.ndarray, gt: np.ndarray
+          ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """(double-pick sites, of them from merged masks, cup-inside-one sites) as (H, W) bool,
+    and how many masks merge two bags."""
     one, double = double_pick_sites(masks, gt, CUP_RADIUS_PX)
     flagged = merged(masks, truths)
-    if flagged.any():
-        from_merge = double & erode(masks[flagged], CUP_RADIUS_PX).any(axis=0)
-    else:
-        from_merge = np.zeros_like(double)
-    return double, from_merge, one
+    from_merge = double & erode(masks[flagged], CUP_RADIUS_PX).any(axis=0)
+    return double, from_merge, one, int(flagged.sum())
 
 
 def with_sites(color: np.ndarray, masks: np.ndarray, double: np.ndarray,
@@ -126,22 +130,21 @@ def main() -> None:
         truths = dataset.truth_masks(index).astype(bool)
         gt = instance_ids(truths, truths.shape[1:])
         image_id = dataset.images[index]["id"]
-        seed = int(np.random.SeedSequence([args.seed, image_id]).generate_state(1)[0])
         draws = [detection_set(d, MIN_SCORE) for d in latent.sample(
-            [image], K, torch.Generator().manual_seed(seed))[0]]
+            [image], K, sample_generator(args.seed, image_id))[0]]
         mean = detection_set(latent([image])[0], MIN_SCORE).masks
         found = {"maskrcnn": detection_set(baseline([image])[0], MIN_SCORE).masks,
                  "prior_mean": mean, "confidence": confidence_masks(draws, P).masks,
                  ways[3]: erode(mean, ERODE_PX)}
         maps, blamed = {}, {}
         for way, masks in found.items():
-            double, from_merge, one = sites(masks, truths, gt)
+            double, from_merge, one, merges = sites(masks, truths, gt)
             maps[way], blamed[way] = double, from_merge
             t = totals[way]
             t["double"] += int(double.sum())
             t["from_merge"] += int(from_merge.sum())
             t["inside_one"] += int(one.sum())
-            t["merged_masks"] += int(merged(masks, truths).sum())
+            t["merged_masks"] += merges
             t["masks"] += len(masks)
         base = maps["prior_mean"]
         kept["prior_mean_sites"] += int(base.sum())

@@ -39,7 +39,12 @@ from provenance import ROOT, provenance  # noqa: E402
 
 from segmentation.checkpoint import load  # noqa: E402
 from segmentation.data import ToteDataset  # noqa: E402
-from segmentation.evaluate import EROSION_PX, MIN_SCORE, row_metrics  # noqa: E402
+from segmentation.evaluate import (  # noqa: E402
+    EROSION_PX,
+    MIN_SCORE,
+    row_metrics,
+    sample_generator,
+)
 from segmentation.metrics import erode, sample_diversity  # noqa: E402
 from segmentation.postprocess import confidence_masks  # noqa: E402
 from segmentation.prediction import SampleSet  # noqa: E402
@@ -144,10 +149,9 @@ def main() -> None:
         image, _ = dataset.load(index)
         plain.append(detection_set(baseline([image])[0], MIN_SCORE))
         mean.append(detection_set(latent([image])[0], MIN_SCORE))
-        seed = int(np.random.SeedSequence([args.seed, ids[index]]).generate_state(1)[0])
         for t in args.temperatures:
             draws = [detection_set(d, MIN_SCORE) for d in latent.sample(
-                [image], K, torch.Generator().manual_seed(seed), temperature=t)[0]]
+                [image], K, sample_generator(args.seed, ids[index]), temperature=t)[0]]
             spread[t]["diversity"].append(sample_diversity([d.masks for d in draws]))
             spread[t]["count_std"].append(float(np.std([len(d.masks) for d in draws])))
             for p in args.p:

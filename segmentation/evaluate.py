@@ -95,6 +95,13 @@ def read_cache(path: Path, shape: tuple[int, int]) -> dict[int, Cached]:
     return found
 
 
+def sample_generator(seed: int, image_id: int) -> torch.Generator:
+    """The generator of an image's latent samples: `picksim eval` and the experiments that
+    repeat its samples draw them the same way."""
+    return torch.Generator().manual_seed(
+        int(np.random.SeedSequence([seed, image_id]).generate_state(1)[0]))
+
+
 def predict_split(dataset: ToteDataset, model: str, weights: Path | None, samples: int,
                   seed: int, cache: Path, progress: bool = True) -> list[Cached]:
     """Every image's outputs, from the cache where present, else from the model."""
@@ -118,10 +125,8 @@ def predict_split(dataset: ToteDataset, model: str, weights: Path | None, sample
             else:
                 found = detection_set(network([image])[0], MIN_SCORE)
                 if model == "latent":
-                    generator = torch.Generator().manual_seed(
-                        int(np.random.SeedSequence([seed, image_id]).generate_state(1)[0]))
-                    draws = tuple(detection_set(d, MIN_SCORE)
-                                  for d in network.sample([image], samples, generator)[0])
+                    draws = tuple(detection_set(d, MIN_SCORE) for d in network.sample(
+                        [image], samples, sample_generator(seed, image_id))[0])
             seconds = time.perf_counter() - start
             out.write(json.dumps({"image_id": image_id, "detections": _encode(found),
                                   "samples": [_encode(s) for s in draws],

@@ -5,7 +5,7 @@ experiments/bench_inference.py:
 - `MaskPredictor`: the mask predictor run on chunks of RoIs (120 ms -> 70 ms).
 - `NativeTransform`: torchvision's transform whose postprocess pastes the 28 x 28 masks
   into the image with one cv2.resize per mask instead of a torch interpolate call per mask
-  (106 ms -> a few ms). Same expanded box, same bilinear weights (half-pixel centres).
+  (106 -> 19 ms). Same expanded box, same bilinear weights (half-pixel centres).
 """
 
 from __future__ import annotations
