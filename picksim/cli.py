@@ -11,6 +11,7 @@ from typing import NoReturn
 
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
+from picksim.models import MODELS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -69,11 +70,37 @@ def cmd_run(args: argparse.Namespace) -> int:
     from picksim.harness import RunSpec, format_table, run
 
     spec = RunSpec(model=args.model, mode=args.mode, p=args.p, samples=args.samples,
-                   erode=args.erode, weights=args.weights, seed=args.seed, grasps=args.grasps)
+                   erode=args.erode, merge=args.merge, bleed=args.px, weights=args.weights,
+                   seed=args.seed, grasps=args.grasps)
     out = Path(args.out or f"runs/{args.model}")
     summary = run(spec, out, workers=args.workers, scene_config=_load_config(args.config))
     print(format_table([summary]))
     print(f"records: {out / 'records.jsonl'}  summary: {out / 'summary.json'}")
+    return 0
+
+
+def _numbers(text: str, kind: type, name: str) -> tuple:
+    try:
+        return tuple(kind(v) for v in text.split(",") if v.strip())
+    except ValueError:
+        raise UsageError(f"{name} needs comma-separated numbers, got {text!r}") from None
+
+
+def cmd_sensitivity(args: argparse.Namespace) -> int:
+    from picksim.sensitivity import format_sheet, sensitivity
+
+    merges = _numbers(args.merge, float, "--merge")
+    bleeds = _numbers(args.px, int, "--px")
+    if any(not 0.0 <= q <= 1.0 for q in merges):
+        raise UsageError(f"--merge values must lie in [0, 1], got {args.merge}")
+    if any(px < 1 for px in bleeds):
+        raise UsageError(f"--px values must be at least 1, got {args.px}")
+    out = Path(args.out)
+    doc = sensitivity(out, args.grasps, args.seed, args.workers, _load_config(args.config),
+                      merges, bleeds)
+    print(format_sheet(doc["rows"]))
+    print(f"wrote {out / 'sensitivity.json'}, {out / 'sensitivity.md'}, "
+          f"{out / 'sensitivity.png'}")
     return 0
 
 
@@ -208,11 +235,15 @@ def build_parser() -> argparse.ArgumentParser:
     gen.set_defaults(func=cmd_generate)
 
     run = sub.add_parser("run", help="the benchmark: pick with a model, print the robot table")
-    run.add_argument("--model", choices=["oracle", "maskrcnn", "latent"], required=True)
+    run.add_argument("--model", choices=list(MODELS), required=True,
+                     help="a segmentation model, the oracle, or a perturbed oracle")
     run.add_argument("--mode", choices=["confidence", "mean", "union"], default="confidence")
     run.add_argument("--p", type=float, default=0.9, help="confidence level of the masks")
     run.add_argument("--samples", type=int, default=16, help="latent samples K")
     run.add_argument("--erode", type=int, default=0, help="erode every mask by N pixels")
+    run.add_argument("--merge", type=float, default=1.0,
+                     help="oracle-merge: probability Q that a touching pair is merged")
+    run.add_argument("--px", type=int, default=2, help="oracle-bleed: pixels of bleed")
     run.add_argument("--weights", help="checkpoint (default: the shipped weights)")
     run.add_argument("--grasps", type=int, default=200, help="at least this many attempts")
     run.add_argument("--seed", type=int, default=0)
@@ -220,6 +251,16 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--config", help="JSON file of SceneConfig overrides")
     run.add_argument("--out", help="run folder (default runs/MODEL); a rerun resumes")
     run.set_defaults(func=cmd_run)
+
+    sen = sub.add_parser("sensitivity", help="the robot's response to perturbed oracles")
+    sen.add_argument("--grasps", type=int, default=500, help="attempts per cell")
+    sen.add_argument("--merge", default="0,0.1,0.25,0.5,1", help="merge probabilities Q")
+    sen.add_argument("--px", default="1,2,4", help="bleeds in pixels")
+    sen.add_argument("--seed", type=int, default=0)
+    sen.add_argument("--workers", type=int, default=2)
+    sen.add_argument("--config", help="JSON file of SceneConfig overrides")
+    sen.add_argument("--out", default="runs/sensitivity", help="sheet folder; a rerun resumes")
+    sen.set_defaults(func=cmd_sensitivity)
 
     tr = sub.add_parser("train", help="train a segmentation model on a generated data set")
     tr.add_argument("--model", choices=["maskrcnn", "latent"], required=True)

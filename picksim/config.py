@@ -41,12 +41,19 @@ class SceneConfig:
     hinge_limit_deg: float = 80.0
     friction: float = 0.6  # plastic on plastic
 
-    # Ambiguity knobs (see DESIGN, "Why the scenes must be ambiguous").
-    same_sku_share: float = 0.6  # share of bags of the main product; each other bag is unique
-    rim_contrast: float = 0.35  # 0: the rim looks like the bag; 1: a bright, clear rim
-    fold_contrast: float = 0.5  # 0: folds invisible; 1: folds as bright as a rim
+    # Ambiguity knobs (see DESIGN, "Why the scenes must be ambiguous"). The defaults are
+    # protocol 2.0's tote (docs/PROTOCOL.md): one product, laid flat in flush rows and
+    # layers, faint rims, folds as bright as rims: what a replenishment tote of apparel
+    # holds when a person or a conveyor fills it, and the case where a model must tell
+    # two flush bags of one look apart. Measured on protocol 1.0's mixed tote
+    # (assets/totes/mixed.json: 0.6 / 0.35 / 0.5 / 0.6), merged masks mostly spilled from
+    # a top bag onto a lower one, a height step no grasp lifts across, so even every
+    # touching pair merged gave 2 double picks in 154 attempts.
+    same_sku_share: float = 1.0  # share of bags of the main product; each other bag is unique
+    rim_contrast: float = 0.1  # 0: the rim looks like the bag; 1: a bright, clear rim
+    fold_contrast: float = 1.0  # 0: folds invisible; 1: folds as bright as a rim
     fold_crease: float = 0.5  # depth of a fold's crease as a share of the bag's thickness
-    packing_tightness: float = 0.6  # 0: random drop; 1: aligned rows laid flush
+    packing_tightness: float = 1.0  # 0: random drop; 1: aligned rows laid flush
     label_probability: float = 0.3  # share of products with a printed label
     color_noise: float = 3.0  # std of colour noise, 0-255 units, per camera pixel
     depth_noise: float = 0.001  # std of depth noise in metres, per camera pixel

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import multiprocessing
 import os
 import time
@@ -28,15 +29,17 @@ from picksim import __version__
 from picksim.config import SceneConfig
 from picksim.env import TotePickEnv
 from picksim.errors import UsageError
+from picksim.models import MODELS, MODES
 from picksim.observation import Observation
 from picksim.outdir import claim_folder, write_atomic
-from picksim.planner import Grasp, GraspPlanner, PlannerConfig
+from picksim.perturb import PerturbedOracle
+from picksim.planner import Grasp, GraspPlanner, PlannerConfig, disc
 from picksim.protocol import PROTOCOL_VERSION
+from picksim.robot import CUP_RADIUS, cup_offsets
 from picksim.segmenter import OracleSegmenter, Segmenter
 from picksim.stats import mean_interval, wilson_interval
+from segmentation.metrics import circle_double_pick_rate
 
-MODELS = ("oracle", "maskrcnn", "latent")
-MODES = ("confidence", "mean", "union")
 WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "assets" / "weights"
 
 
@@ -49,6 +52,8 @@ class RunSpec:
     p: float = 0.9
     samples: int = 16
     erode: int = 0
+    merge: float = 1.0  # oracle-merge: probability that a touching pair is merged
+    bleed: int = 2  # oracle-bleed: pixels every mask grows over its neighbours
     weights: str | None = None
     seed: int = 0
     grasps: int = 200
@@ -62,6 +67,10 @@ class RunSpec:
             raise UsageError(f"unknown mode {self.mode!r}; choose from {', '.join(MODES)}")
         if not 0.0 < self.p <= 1.0:
             raise UsageError(f"--p must lie in (0, 1], got {self.p}")
+        if not 0.0 <= self.merge <= 1.0:
+            raise UsageError(f"--merge must lie in [0, 1], got {self.merge}")
+        if self.bleed < 1:
+            raise UsageError(f"--px must be at least 1, got {self.bleed}")
         for name in ("samples", "grasps", "max_picks", "max_misses_in_a_row"):
             if getattr(self, name) < 1:
                 raise UsageError(f"--{name} must be at least 1, got {getattr(self, name)}")
@@ -76,6 +85,10 @@ class RunSpec:
         if self.model == "latent":
             text += f" {self.mode}" + (f" p={self.p:g}" if self.mode == "confidence" else "")
             text += f" K={self.samples}"
+        elif self.model == "oracle-merge":
+            text += f" q={self.merge:g}"
+        elif self.model == "oracle-bleed":
+            text += f" {self.bleed}px"
         if self.erode:
             text += f" erode={self.erode}px"
         return text
@@ -85,6 +98,9 @@ def make_segmenter(spec: RunSpec) -> Segmenter:
     """The segmenter a run asks for; models without trained weights are a usage error."""
     if spec.model == "oracle":
         return OracleSegmenter()
+    if spec.model.startswith("oracle-"):
+        return PerturbedOracle(spec.model.removeprefix("oracle-"), spec.merge, spec.bleed,
+                               spec.seed)
     from segmentation.checkpoint import CheckpointError, load
     from segmentation.segmenter import LatentSegmenter, MaskRCNNSegmenter
 
@@ -108,12 +124,47 @@ class SegmentationPolicy:
         self.segmenter, self.planner = segmenter, planner
 
     def __call__(self, observation: Observation, avoid: tuple[tuple[float, float], ...]
-                 ) -> tuple[Grasp | None, dict[str, float]]:
+                 ) -> tuple[Grasp | None, dict[str, float], dict[str, Any]]:
         t0 = time.perf_counter()
         prediction = self.segmenter.predict(observation)
         t1 = time.perf_counter()
         grasp = self.planner.plan(observation, prediction, avoid)
-        return grasp, {"segment": t1 - t0, "plan": time.perf_counter() - t1}
+        timings = {"segment": t1 - t0, "plan": time.perf_counter() - t1}
+        circle = circle_double_pick_rate(prediction.masks, observation.instances,
+                                         CUP_RADIUS / observation.grid.pixel_size,
+                                         CIRCLE_SAMPLES)
+        truth = {"circle": [circle.inside_one, circle.double]}
+        if grasp is not None:
+            truth.update(grasp_truth(observation, prediction.masks[grasp.mask], grasp))
+        return grasp, timings, truth
+
+
+CIRCLE_SAMPLES = 2000  # circles per observation for the data-set double-pick rate beside it
+
+
+MERGE_COVER = 0.3  # a mask covering this share of two bags' visible area is a merge
+
+
+def grasp_truth(observation: Observation, mask: np.ndarray, grasp: Grasp) -> dict[str, Any]:
+    """What the ground truth says of a planned grasp, for diagnosis: the bags whose visible
+    area its mask covers by at least MERGE_COVER (two or more: planned on a merge), and
+    the bag under each open cup's whole disc (0: closed or the floor, -1: a seam)."""
+    truth = observation.instances
+    ids, areas = np.unique(truth[truth > 0], return_counts=True)
+    inside = np.bincount(truth[mask], minlength=int(truth.max()) + 1)
+    mask_bags = [int(i) for i, a in zip(ids, areas, strict=True) if inside[i] >= MERGE_COVER * a]
+    grid = observation.grid
+    centres = np.array([grasp.x, grasp.y]) + cup_offsets(grasp.yaw)
+    stencil = np.argwhere(disc(CUP_RADIUS / grid.pixel_size)) - int(CUP_RADIUS / grid.pixel_size)
+    cup_bags = []
+    for (x, y), is_open in zip(centres, grasp.cups, strict=True):
+        r, c = grid.tote_to_pixel(np.array(x), np.array(y))
+        rows, cols = stencil[:, 0] + int(r), stencil[:, 1] + int(c)
+        ok = (rows >= 0) & (rows < grid.rows) & (cols >= 0) & (cols < grid.cols)
+        under = np.unique(truth[rows[ok], cols[ok]])
+        cup_bags.append(0 if not is_open or (under == 0).all() else
+                        int(under[0]) if len(under) == 1 else -1)
+    return {"mask_bags": mask_bags, "cup_bags": cup_bags}
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -139,7 +190,7 @@ def run_episode(env: TotePickEnv, policy: SegmentationPolicy, spec: RunSpec, epi
     records, failed, misses = [], [], 0
     for step in range(spec.max_picks):
         t0 = time.perf_counter()
-        grasp, timings = policy(env.observation, tuple(failed))
+        grasp, timings, truth = policy(env.observation, tuple(failed))
         _, reward, terminated, _, info = env.step(grasp_action(grasp))
         outcome = info["outcome"]
         missed = outcome["outcome"] == "miss"
@@ -151,6 +202,7 @@ def run_episode(env: TotePickEnv, policy: SegmentationPolicy, spec: RunSpec, epi
         records.append({
             "episode": episode, "step": step, "scene_seed": info["scene_seed"],
             "model": spec.label, "grasp": None if grasp is None else dataclasses.asdict(grasp),
+            "truth": truth,
             "outcome": outcome["outcome"], "lifted": outcome["lifted"],
             "sealed_cups": outcome["sealed_cups"], "failure": outcome["failure"],
             "cups": outcome["cups"], "reward": reward, "bags_left": info["bags_left"],
@@ -220,6 +272,21 @@ def _without_grasps(request: dict[str, Any]) -> dict[str, Any]:
     return {**request, "run": {k: v for k, v in request.get("run", {}).items() if k != "grasps"}}
 
 
+def conversion(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """How masks became double picks: grasps planned on a merged mask, how many of those
+    opened cups wholly on two bags, how many of those lifted both; and the circle
+    double-pick rate (D / N) of the same masks, observation by observation."""
+    truths = [r.get("truth") or {} for r in records]
+    merged = [(r, t) for r, t in zip(records, truths, strict=True)
+              if len(t.get("mask_bags", ())) >= 2]
+    on_two = [r for r, t in merged if len({b for b in t["cup_bags"] if b > 0}) >= 2]
+    inside, double = (sum(t["circle"][k] for t in truths if "circle" in t) for k in (0, 1))
+    return {"planned_on_merge": len(merged), "merge_cups_on_two_bags": len(on_two),
+            "merge_cups_on_two_bags_double": sum(r["outcome"] == "double" for r in on_two),
+            "circle_dpr": double / inside if inside else math.nan,
+            "circle_counts": [inside, double]}
+
+
 def summarize(records: list[dict[str, Any]], spec: RunSpec, config: dict[str, Any]
               ) -> dict[str, Any]:
     """The robot table's row for a run, with its intervals and where the time went."""
@@ -238,6 +305,7 @@ def summarize(records: list[dict[str, Any]], spec: RunSpec, config: dict[str, An
             "mean_sealed_cups": mean, "sealed_cups_ci95": [lo, hi],
             "miss_reasons": dict(Counter(r["failure"] for r in records
                                          if r["outcome"] == "miss")),
+            **conversion(records),
             "mean_phase_s": {k: v / max(attempts, 1) for k, v in sorted(phases.items())},
             "seed": spec.seed, "config": config}
 

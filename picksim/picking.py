@@ -32,11 +32,15 @@ class PickConfig:
     lifted_rise: float = 0.10  # DESIGN: lifted if it rose at least this much
     # Per sealed cup: a 12 mm cup at about 55 kPa of vacuum holds pi r^2 dP = 25 N.
     cup_force: float = 25.0
-    # Metres a bagged garment gives under the pressing tool, beyond the bellows' 8 mm: the
-    # bags here are rigid, real ones are soft. Calibrated on oracle runs of 8 default
-    # episodes: with 0, the top-most bags of a heap lie tilted (median 25 deg) and the oracle
-    # sealed 2.4 cups per lift; with 0.010 it sealed 4.85 (the paper's cell: 4.76-4.91).
-    item_compression: float = 0.010
+    # Share of its thickness a bagged garment gives under the pressing tool, beyond the
+    # bellows' 8 mm: the tool stops when the highest open cup has pressed its bellows and
+    # the bag under it this far. Folded garments are layers of fabric with air between
+    # them; textile compression tests (Kawabata KES-FB3, at about 5 kPa, the pressure of a
+    # suction plate pushed in with a few tens of newtons) find knits compressible by
+    # 30-60 %, and a folded stack sits at the upper end. Protocol 1.0 used a fixed 10 mm:
+    # a 50 mm bag then gave as little as a 15 mm one, and on tilted top bags (oracle,
+    # one-product flush totes) the low cups missed their reach by 1-3 mm.
+    give_share: float = 0.5
     hold_steps: int = 12  # steps at the top before counting, so loose passengers can drop
     resettle_steps: int = 360  # cap on letting the tote settle after a pick
     descent_checks: tuple[float, ...] = (0.0, 0.08, 0.2)  # metres above the grasp: arm checks
@@ -88,6 +92,14 @@ def _cast_cups(scene: Scene, grasp: Grasp) -> tuple[np.ndarray, np.ndarray, np.n
     return points.reshape(*shape, 3), bodies.reshape(shape), links.reshape(shape)
 
 
+def _thickness_under_top(scene: Scene, bodies: np.ndarray, tops: np.ndarray,
+                         open_cups: np.ndarray) -> float:
+    """Thickness of the bag under the open cup that touches first (0 for the tote)."""
+    first = int(np.flatnonzero(open_cups)[np.argmax(tops[open_cups])])
+    plans = {bag.body: bag.plan for bag in scene.bags}
+    return max((plans[b].shape.thickness for b in bodies[first] if b in plans), default=0.0)
+
+
 def _com_frame(scene: Scene, body: int, link: int) -> tuple[np.ndarray, np.ndarray]:
     c = scene.sim.client
     if link < 0:
@@ -121,7 +133,8 @@ def execute(scene: Scene, arm: Arm, grasp: Grasp, config: PickConfig = PickConfi
         return _miss(grasp, "no_open_cup", 0.0, timings, start)
     if not np.isfinite(tops[open_cups]).any():
         return _miss(grasp, "no_surface", 0.0, timings, start)
-    lip = float(tops[open_cups].max() - BELLOWS_COMPLIANCE - config.item_compression)
+    lip = float(tops[open_cups].max() - BELLOWS_COMPLIANCE
+                - config.give_share * _thickness_under_top(scene, bodies, tops, open_cups))
     results = []
     for k in range(9):
         if not open_cups[k]:

@@ -1,3 +1,3 @@
 """The version of the benchmark's rules (docs/PROTOCOL.md); raise it when a rule changes."""
 
-PROTOCOL_VERSION = "1.0"
+PROTOCOL_VERSION = "2.0"

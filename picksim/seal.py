@@ -21,7 +21,12 @@ INTERIOR_RAYS = 9  # the centre and a ring at half the radius
 class SealLimits:
     """The calibrated thresholds (DESIGN, "Seal test per open cup")."""
 
-    rim_spread: float = 0.008  # metres of height difference the bellows can take up
+    # Metres the rim may depart from its best-fit plane: the bellows takes up a tilt (up
+    # to tilt_deg) by bending its folds, which is what bellows cups are for, and 8 mm of
+    # warp on top of it. Protocol 1.0 measured the spread of the raw rim heights, so a flat
+    # bag tilted 30 deg (13.9 mm across a 24 mm cup) failed as "rim_spread" although its
+    # tilt was allowed: on one-product flush totes that was the oracle's main reason to miss.
+    rim_spread: float = 0.008
     bump: float = 0.005  # metres an interior point may stand above the rim plane
     tilt_deg: float = 30.0  # surface tilt from the approach axis
 
@@ -56,8 +61,8 @@ def seal_test(rim: np.ndarray, rim_bodies: np.ndarray, interior: np.ndarray,
 
     rim: (16, 3) hit points under the rim, rim_bodies: (16,) body ids (-1: no hit),
     interior: (M, 3) hit points inside the rim. A cup seals when every rim ray hits the
-    same body, the whole rim is within reach, the rim's height spread and tilt are within
-    the limits and nothing inside the rim stands proud of the rim plane.
+    same body, the whole rim is within reach, the rim's departure from its plane and the
+    plane's tilt are within the limits and nothing inside the rim stands proud of the rim plane.
     """
     if np.any(rim_bodies < 0):
         return SealResult(False, -1, "no_surface")
@@ -66,9 +71,10 @@ def seal_test(rim: np.ndarray, rim_bodies: np.ndarray, interior: np.ndarray,
     body = int(rim_bodies[0])
     if rim[:, 2].min() < lip_height:
         return SealResult(False, body, "out_of_reach")
-    if rim[:, 2].max() - rim[:, 2].min() > limits.rim_spread:
-        return SealResult(False, body, "rim_spread")
     a, b, c = fit_plane(rim)
+    warp = rim[:, 2] - (a * rim[:, 0] + b * rim[:, 1] + c)
+    if warp.max() - warp.min() > limits.rim_spread:
+        return SealResult(False, body, "rim_spread")
     if math.degrees(math.atan(math.hypot(a, b))) > limits.tilt_deg:
         return SealResult(False, body, "tilt")
     above = interior[:, 2] - (a * interior[:, 0] + b * interior[:, 1] + c)

@@ -16,6 +16,16 @@ MASK_THRESHOLD = 0.5  # torchvision's eval masks are soft (N, 1, H, W)
 LATENT_MODES = ("confidence", "mean", "union")
 
 
+def observation_seed(seed: int, observation: Any) -> int:
+    """One 63-bit seed from (run seed, the observation's colour and height bytes): the one
+    seeding rule of every segmenter that draws at random, so a record does not depend on
+    which worker, or in which order, the observation was segmented."""
+    content = [zlib.crc32(np.ascontiguousarray(a).tobytes())
+               for a in (observation.color, observation.height)]
+    state = np.random.SeedSequence([seed, *content]).generate_state(1, np.uint64)[0]
+    return int(state) & (2**63 - 1)
+
+
 def observation_tensor(observation: Any, model: torch.nn.Module) -> torch.Tensor:
     """`observation` needs `color` (H, W, 3) uint8 and `height` (H, W) metres; the tensor
     lands on the model's device."""
@@ -74,11 +84,8 @@ class LatentSegmenter:
         self.seed, self.min_score = seed, min_score
 
     def generator(self, observation: Any) -> torch.Generator:
-        content = [zlib.crc32(np.ascontiguousarray(a).tobytes())
-                   for a in (observation.color, observation.height)]
-        state = np.random.SeedSequence([self.seed, *content]).generate_state(1, np.uint64)[0]
         device = next(self.model.parameters()).device
-        return torch.Generator(device=device).manual_seed(int(state) & (2**63 - 1))
+        return torch.Generator(device=device).manual_seed(observation_seed(self.seed, observation))
 
     @torch.no_grad()
     def sample_sets(self, observation: Any) -> tuple[SampleSet, ...]:

@@ -76,7 +76,7 @@ def test_plate_stays_off_the_walls_and_erosion_shrinks():
                                 Prediction(masks=m, scores=np.ones(1)))
     half = 0.06 * (abs(math.cos(grasp.yaw)) + abs(math.sin(grasp.yaw)))
     assert grasp.x - half >= -0.3 and grasp.y + half <= 0.2
-    small = masks((50, 92, 90, 132))  # 42 px: nine cups fit only without erosion
+    small = masks((50, 96, 90, 136))  # 46 px: nine cups fit only without erosion
     plain = GraspPlanner().plan(observation(np.zeros((GRID.rows, GRID.cols))),
                                 Prediction(masks=small, scores=np.ones(1)))
     eroded = GraspPlanner(PlannerConfig(erode_px=3)).plan(

@@ -62,8 +62,17 @@ def test_plane_fit_recovers_a_plane(a, b, c):
     np.testing.assert_allclose(fit_plane(rim), [a, b, c], atol=1e-9)
 
 
-@pytest.mark.parametrize("deg, sealed", [(10, True), (25, False)])
-def test_rim_spread_bounds_the_tilt_a_cup_takes(deg, sealed):
+@pytest.mark.parametrize("deg, sealed", [(10, True), (25, True), (35, False)])
+def test_the_bellows_takes_a_plane_tilted_up_to_the_tilt_limit(deg, sealed):
     slope = math.tan(math.radians(deg))
     rim, ids, interior = surface(lambda x, y: 0.1 + slope * x)
-    assert seal_test(rim, ids, interior, lip_height=0.0).sealed is sealed
+    result = seal_test(rim, ids, interior, lip_height=0.0)
+    assert result.sealed is sealed and result.reason == ("sealed" if sealed else "tilt")
+
+
+def test_a_rim_warped_beyond_the_limit_does_not_seal_even_when_level():
+    # A saddle: +-5 mm around the rim, flat on average (10 mm departure from its plane).
+    rim, ids, interior = surface(lambda x, y: 0.1 + 0.005 * math.cos(2 * math.atan2(y, x)))
+    assert seal_test(rim, ids, interior, lip_height=0.0).reason == "rim_spread"
+    rim, ids, interior = surface(lambda x, y: 0.1 + 0.003 * math.cos(2 * math.atan2(y, x)))
+    assert seal_test(rim, ids, interior, lip_height=0.0).sealed
