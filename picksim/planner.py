@@ -36,14 +36,16 @@ class PlannerConfig:
     min_cups: int = 1
     height_tolerance: float = 0.03  # metres: masks this close to the highest count as top-most
     wall_clearance: float = 0.005  # metres between the cup plate and the tote's inner walls
-    # Metres below the highest open cup's surface (mean height under its disc, from the
-    # height map) that another cup's surface may lie and still be opened; None: open every
-    # cup inside the mask. A real planner reads depth: the highest cup touches first and
-    # stops the plate, and a cup whose surface lies further down than its bellows' 8 mm
-    # stroke cannot reach it. Measured on protocol 1.0 (oracle, 164 attempts on one-product
-    # flush totes): 35 misses, nearly all with one cup on the high side of a tilted bag and
-    # every other cup out of reach. The band is 10 mm, not the cell's 18 mm reach (bellows
-    # plus the bag's give), because a disc's mean lies above its rim's low side on a slope.
+    # Metres below the highest open cup's top (the highest surface under its disc, in the
+    # height map) that the lowest surface under another open cup's disc may lie; None: open
+    # every cup inside the mask. A real planner reads depth: the highest cup touches first and
+    # stops the plate, and a cup whose surface lies further down than the cell reaches
+    # cannot seal. 18 mm is that reach for a thin bag: the bellows' 8 mm plus the 10 mm a
+    # 20 mm bag gives (PickConfig.give_share); the planner cannot see a bag's thickness.
+    # Measured on one-product flush totes (oracle): protocol 1.0 missed 36 of 164, nearly
+    # all with a cup on the high side of a tilted bag leaving every other cup out of
+    # reach; with the 2.0 seal, give and lip clearance, a 10 mm band missed 12 of 150 and
+    # 18 mm 5 of 163 (and merge Q = 1 double-picked 3.2 % against 6.5 %).
     height_band: float | None = 0.018
 
 
@@ -133,11 +135,13 @@ def _best_in(mask: np.ndarray, cx: np.ndarray, cy: np.ndarray, grid: TopDownGrid
         return None
     depth = np.minimum(ndimage.distance_transform_edt(mask), 50.0)
     fit, margin = allowed.astype(np.float64), np.where(allowed, depth, 0.0)
-    cup_height = None
+    cup_top = cup_low = None
     if height is not None and config.height_band is not None:
-        kernel = stencil / stencil.sum()
-        cup_height = cv2.filter2D(height.astype(np.float32), -1, kernel.astype(np.float32),
-                                  borderType=cv2.BORDER_REPLICATE)
+        # The highest and lowest surface under each cup's disc, after a 3 x 3 median that
+        # takes out the height map's per-pixel noise.
+        smooth = cv2.medianBlur(np.ascontiguousarray(height, dtype=np.float32), 3)
+        cup_top = cv2.dilate(smooth, stencil.astype(np.uint8), borderType=cv2.BORDER_REPLICATE)
+        cup_low = cv2.erode(smooth, stencil.astype(np.uint8), borderType=cv2.BORDER_REPLICATE)
     best = None
     for k in range(config.yaws):
         yaw = k * (math.pi / 2) / config.yaws
@@ -145,11 +149,12 @@ def _best_in(mask: np.ndarray, cx: np.ndarray, cy: np.ndarray, grid: TopDownGrid
         fits = [shifted(fit, dr, dc) for dr, dc in offsets]
         margins = [shifted(margin, dr, dc) for dr, dc in offsets]
         anchor = None
-        if cup_height is None:
+        if cup_top is None:
             score = sum(fits) + MARGIN_WEIGHT * sum(margins)
         else:
-            score, anchor = _best_anchor(fits, margins, [shifted(cup_height, dr, dc)
-                                                         for dr, dc in offsets],
+            score, anchor = _best_anchor(fits, margins,
+                                         [shifted(cup_top, dr, dc) for dr, dc in offsets],
+                                         [shifted(cup_low, dr, dc) for dr, dc in offsets],
                                          config.height_band)
         score = np.where(plate_inside(cx, cy, yaw, grid, config.wall_clearance), score, -1.0)
         flat = int(np.argmax(score))
@@ -164,28 +169,29 @@ def _best_in(mask: np.ndarray, cx: np.ndarray, cy: np.ndarray, grid: TopDownGrid
     inside = [0 <= row + dr < h and 0 <= col + dc < w for dr, dc in offsets]
     cups = np.array([ok and allowed[row + dr, col + dc]  # read 9 pixels, not 9 shifted copies
                      for ok, (dr, dc) in zip(inside, offsets, strict=True)], dtype=bool)
-    if cup_height is not None:
-        heights = np.array([cup_height[row + dr, col + dc] if ok else -np.inf
-                            for ok, (dr, dc) in zip(inside, offsets, strict=True)])
-        cups &= (heights <= heights[top_cup]) & (heights >= heights[top_cup] - config.height_band)
+    if cup_top is not None:
+        tops, lows = (np.array([m[row + dr, col + dc] if ok else -np.inf
+                                for ok, (dr, dc) in zip(inside, offsets, strict=True)])
+                      for m in (cup_top, cup_low))
+        cups &= (tops <= tops[top_cup]) & (lows >= tops[top_cup] - config.height_band)
     return int(cups.sum()), row, col, yaw, cups
 
 
-def _best_anchor(fits: list[np.ndarray], margins: list[np.ndarray], heights: list[np.ndarray],
-                 band: float) -> tuple[np.ndarray, np.ndarray]:
-    """Per placement, the best score over the choice of the highest open cup (the anchor):
-    cups that fit and whose height lies in [anchor - band, anchor], plus the margin
-    tie-break; and the anchor's index. Every cup is tried as the anchor, because opening a
-    cup on a bump can cost the others their reach."""
+def _best_anchor(fits: list[np.ndarray], margins: list[np.ndarray], tops: list[np.ndarray],
+                 lows: list[np.ndarray], band: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per placement, the best score over the choice of the cup that touches first (the
+    anchor, the highest top): the cups that fit, rise no higher than the anchor's top and
+    reach no lower than the band below it, plus the margin tie-break; and the anchor's
+    index. Every cup is tried as the anchor, because opening a cup on a bump can cost the
+    others their reach; a cup over a step deeper than the band never qualifies."""
     best = np.full(fits[0].shape, -np.inf)
     anchor = np.zeros(fits[0].shape, dtype=np.int64)
     for a in range(len(fits)):
-        top = heights[a]
+        top = tops[a]
         score = np.zeros_like(best)
-        for fit, margin, h in zip(fits, margins, heights, strict=True):
-            ok = (fit > 0) & (h <= top) & (h >= top - band)
+        for fit, margin, high, low in zip(fits, margins, tops, lows, strict=True):
+            ok = (fit > 0) & (high <= top) & (low >= top - band)
             score += ok * (1.0 + MARGIN_WEIGHT * margin)
-        score = np.where(fits[a] > 0, score, 0.0)
         better = score > best
         best, anchor = np.where(better, score, best), np.where(better, a, anchor)
     return best, anchor

@@ -91,3 +91,20 @@ def test_tool_over_the_wall_is_an_arm_collision(sim):
     # Turned 45 deg, the cups stay inside the tote but the plate's corner reaches the wall.
     outcome = execute(scene, Arm(sim), Grasp(x=0.23, y=0.0, yaw=math.pi / 4, cups=ALL))
     assert outcome.outcome == "miss" and outcome.failure == "arm_collision"
+
+
+@pytest.mark.parametrize("give_share, expected", [(0.5, "double"), (0.0, "single")])
+def test_a_thick_soft_bag_lets_the_cups_reach_a_thinner_flush_neighbour(sim, give_share,
+                                                                        expected):
+    """The plate stops when the first cup has pressed its bellows and the bag under it by
+    half the bag's thickness: 8 + 15 mm here, enough for a neighbour 14 mm lower; with a
+    rigid bag (no give) only the bellows' 8 mm."""
+    thick, thin = flat_bag(0.25, 0.20, 0.030), flat_bag(0.25, 0.20, 0.016)
+    scene = scripted_scene(sim, CONFIG, [(thick, 0.3, on_floor(-0.126, 0.0, thick)),
+                                         (thin, 0.3, on_floor(0.126, 0.0, thin))])
+    outer = tuple(k // 3 != 1 for k in range(9))  # the columns 40 mm each side of the seam
+    outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=outer),
+                      PickConfig(give_share=give_share))
+    assert outcome.outcome == expected
+    reasons = {c.reason for c in outcome.cups if c.open and c.instance == 2}
+    assert reasons == ({"sealed"} if expected == "double" else {"out_of_reach"})

@@ -6,6 +6,7 @@ from picksim.config import SceneConfig
 from picksim.fusion import TopDownGrid
 from picksim.observation import Observation
 from picksim.planner import GraspPlanner, PlannerConfig, disc, pixel_offsets
+from picksim.robot import cup_offsets
 from segmentation.prediction import Prediction
 
 GRID = TopDownGrid.from_config(SceneConfig())
@@ -87,3 +88,17 @@ def test_plate_stays_off_the_walls_and_erosion_shrinks():
 def test_no_mask_no_grasp():
     empty = Prediction.empty((GRID.rows, GRID.cols))
     assert GraspPlanner().plan(observation(np.zeros((GRID.rows, GRID.cols))), empty) is None
+
+
+def test_cups_open_on_one_side_of_a_step_deeper_than_the_band():
+    m = masks((50, 110, 90, 150))  # 60 x 60 px: nine cups fit
+    height = np.zeros((GRID.rows, GRID.cols))
+    height[:, 120:] = 0.03  # the right half of the mask 30 mm higher (a bag on a bag)
+    obs = observation(height)
+    grasp = GraspPlanner().plan(obs, Prediction(masks=m, scores=np.ones(1)))
+    rows, cols = GRID.tote_to_pixel(*(np.array([grasp.x, grasp.y]) + cup_offsets(grasp.yaw)).T)
+    opened = [height[r, c] for r, c, o in zip(rows, cols, grasp.cups, strict=True) if o]
+    assert len(opened) == 6 and len(set(opened)) == 1  # two columns, all on one side
+    blind = GraspPlanner(PlannerConfig(height_band=None)).plan(
+        obs, Prediction(masks=m, scores=np.ones(1)))
+    assert blind.open_cups == 9
