@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+from pathlib import Path
 
 import matplotlib
 
@@ -37,7 +38,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=2)
     parser.add_argument("--out", default="docs/img/knobs.png")
     args = parser.parse_args()
-    base = SceneConfig()
+    # One knob moves at a time from the mixed tote (protocol 1.0's defaults), where each
+    # knob's effect is visible on its own.
+    base = SceneConfig.load(Path(__file__).resolve().parents[1] / "assets/totes/mixed.json")
     rows = [(f"{k} = {lo}", f"{k} = {hi}", {k: lo}, {k: hi}) for k, lo, hi in KNOBS]
     rows.append(("all knobs easy", "all knobs hard", EASY, HARD))
     fig, axes = plt.subplots(len(rows), 3, figsize=(11, 2.45 * len(rows)),

@@ -19,6 +19,12 @@ def picksim(*args: str, cwd=None) -> subprocess.CompletedProcess:
     (["generate", "--scenes", "2", "--out", "FILE/sub"], "cannot create data set folder"),
     (["generate", "--out", "OUT"], "the following arguments are required: --scenes"),
     (["fly"], "invalid choice"),
+    (["run", "--model", "oracle-merge", "--merge", "1.5"], "--merge must lie in [0, 1]"),
+    (["run", "--model", "oracle-bleed", "--px", "0"], "--px must be at least 1"),
+    (["run", "--model", "mystery"], "invalid choice"),
+    (["sensitivity", "--merge", "0,-0.1"], "--merge values must lie in [0, 1]"),
+    (["sensitivity", "--px", "2,0"], "--px values must be at least 1"),
+    (["sensitivity", "--px", "two"], "--px needs comma-separated numbers"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, words):
     (tmp_path / "FILE").write_text("x")
