@@ -1,0 +1,58 @@
+"""The instrument's calibration sheet, written down: `picksim sensitivity` on the protocol.
+
+    python experiments/sensitivity_sheet.py [--grasps 500] [--workers 2] [--out runs/sensitivity]
+
+Runs (or resumes) the sheet through the same code as `picksim sensitivity`, then writes
+experiments/results/sensitivity.{json,md} (with the command, commit and machine) and the
+figure docs/img/sensitivity.png that README and docs/PROTOCOL.md show.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from provenance import ROOT, provenance  # noqa: E402
+
+from picksim.sensitivity import format_sheet, sensitivity  # noqa: E402
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--grasps", type=int, default=500)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default="runs/sensitivity")
+    args = parser.parse_args()
+    out = Path(args.out)
+    doc = sensitivity(out, args.grasps, args.seed, args.workers)
+    for row in doc["rows"]:  # wall time of each cell: its records' last write since it began
+        folder = out / row["run"]
+        row["wall_s"] = round((folder / "records.jsonl").stat().st_mtime
+                              - (folder / "run.json").stat().st_mtime, 1)
+    result = {**provenance(), **doc}
+    results = ROOT / "experiments" / "results"
+    (results / "sensitivity.json").write_text(json.dumps(result, indent=2) + "\n")
+    shutil.copyfile(out / "sensitivity.png", ROOT / "docs" / "img" / "sensitivity.png")
+    walls = ", ".join(f"{r['run']} {r['wall_s'] / 60:.1f} min" for r in doc["rows"])
+    md = ["# Sensitivity: the robot's response to perturbed oracles", "",
+          f"`{result['command']}` at `{result['commit']}` ({result['machine']}); protocol "
+          f"{doc['protocol']}, default `SceneConfig`, seed {doc['seed']}, at least "
+          f"{doc['grasps']} attempts per cell.", "", format_sheet(doc["rows"]), "",
+          "Circle DPR: the data-set double-pick rate (DESIGN, 'Metrics') of the masks each "
+          "attempt was planned on, 2000 circles of the cup's radius per observation. "
+          "'Grasps on a merge': planned on a mask covering >= 30 % of two bags; 'cups on two "
+          "bags': of those, open cups wholly on two different bags.", "",
+          f"Wall time with {args.workers} workers: {walls}.", "",
+          "![sensitivity](../../docs/img/sensitivity.png)"]
+    (results / "sensitivity.md").write_text("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
+if __name__ == "__main__":
+    main()
