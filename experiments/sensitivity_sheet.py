@@ -19,6 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from provenance import ROOT, provenance  # noqa: E402
 
+from picksim.harness import read_records  # noqa: E402
 from picksim.sensitivity import format_sheet, sensitivity  # noqa: E402
 
 
@@ -31,15 +32,14 @@ def main() -> None:
     args = parser.parse_args()
     out = Path(args.out)
     doc = sensitivity(out, args.grasps, args.seed, args.workers)
-    for row in doc["rows"]:  # wall time of each cell: its records' last write since it began
-        folder = out / row["run"]
-        row["wall_s"] = round((folder / "records.jsonl").stat().st_mtime
-                              - (folder / "run.json").stat().st_mtime, 1)
+    for row in doc["rows"]:  # time of each cell's attempts, summed over workers
+        records, _ = read_records(out / row["run"] / "records.jsonl")
+        row["attempt_s"] = round(sum(r["timings"]["attempt"] for r in records), 1)
     result = {**provenance(), **doc}
     results = ROOT / "experiments" / "results"
     (results / "sensitivity.json").write_text(json.dumps(result, indent=2) + "\n")
     shutil.copyfile(out / "sensitivity.png", ROOT / "docs" / "img" / "sensitivity.png")
-    walls = ", ".join(f"{r['run']} {r['wall_s'] / 60:.1f} min" for r in doc["rows"])
+    times = ", ".join(f"{r['run']} {r['attempt_s'] / 60:.1f} min" for r in doc["rows"])
     md = ["# Sensitivity: the robot's response to perturbed oracles", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); protocol "
           f"{doc['protocol']}, default `SceneConfig`, seed {doc['seed']}, at least "
@@ -48,7 +48,8 @@ def main() -> None:
           "attempt was planned on, 2000 circles of the cup's radius per observation. "
           "'Grasps on a merge': planned on a mask covering >= 30 % of two bags; 'cups on two "
           "bags': of those, open cups wholly on two different bags.", "",
-          f"Wall time with {args.workers} workers: {walls}.", "",
+          "Time in attempts, summed over workers (building each episode's tote, about "
+          f"0.6 s, comes on top): {times}.", "",
           "![sensitivity](../../docs/img/sensitivity.png)"]
     (results / "sensitivity.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
