@@ -121,3 +121,41 @@ def test_bad_run_arguments_are_one_line_and_exit_2(tmp_path, args, words):
 def test_compare_of_a_folder_that_is_no_run(tmp_path):
     result = picksim("compare", str(tmp_path))
     assert result.returncode == 2 and "no readable summary.json" in result.stderr
+
+
+def test_grasp_truth_names_the_bags_under_a_merged_mask_and_its_cups():
+    import numpy as np
+
+    from picksim.fusion import TopDownGrid
+    from picksim.harness import grasp_truth
+    from picksim.observation import Observation
+    from picksim.planner import Grasp
+
+    grid = TopDownGrid.from_config(SceneConfig())
+    ids = np.zeros((grid.rows, grid.cols), np.int32)
+    ids[40:120, 40:120], ids[40:120, 120:200] = 1, 2  # flush along column 120
+    obs = Observation(color=np.zeros((*ids.shape, 3), np.uint8),
+                      height=np.zeros(ids.shape, np.float32), instances=ids,
+                      observed=np.ones(ids.shape, bool), cameras=(), grid=grid)
+    x, y = grid.pixel_to_tote(np.array(80.0), np.array(120.0))  # centred on the seam
+    grasp = Grasp(x=float(x), y=float(y), yaw=0.0, cups=(True,) * 9)
+    truth = grasp_truth(obs, ids > 0, grasp)
+    assert truth["mask_bags"] == [1, 2]
+    assert truth["cup_bags"] == [1, 1, 1, -1, -1, -1, 2, 2, 2]  # columns left, seam, right
+    assert grasp_truth(obs, ids == 1, grasp)["mask_bags"] == [1]
+
+
+def test_conversion_counts_merged_grasps_that_became_double_picks():
+    from picksim.harness import conversion
+
+    def record(mask_bags, cup_bags, outcome, circle):
+        return {"outcome": outcome, "truth": {"circle": circle, "mask_bags": mask_bags,
+                                              "cup_bags": cup_bags}}
+    records = [record([1, 2], [1, 1, 0, 2, 2, 0, 0, 0, 0], "double", [100, 10]),
+               record([1, 2], [1, 1, 0, 0, 0, 0, 0, 0, 0], "single", [100, 0]),
+               record([3], [3] * 9, "double", [200, 0]),
+               {"outcome": "miss", "truth": {"circle": [0, 0]}}]
+    found = conversion(records)
+    assert found["planned_on_merge"] == 2 and found["merge_cups_on_two_bags"] == 1
+    assert found["merge_cups_on_two_bags_double"] == 1
+    assert found["circle_dpr"] == 10 / 400 and found["circle_counts"] == [400, 10]
