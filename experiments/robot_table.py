@@ -1,0 +1,72 @@
+"""The paper's robot table on the protocol's scenes, written down.
+
+    python experiments/robot_table.py [--grasps 500] [--workers 2] [--out runs/robot]
+        [--runs maskrcnn latent-p0.9 ...] [--name robot_table]
+
+Runs (or resumes) each run through `picksim run`'s code on the shipped weights, the same
+seed and starting totes for all, then writes experiments/results/<name>.{json,md}: the
+table with Fisher's exact test against the first run, and for each run how its double
+picks came about (grasps planned on a merged mask, cups on two bags) beside the circle
+double-pick rate of the same masks.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from provenance import ROOT, provenance  # noqa: E402
+
+from picksim.harness import RunSpec, compare, run  # noqa: E402
+
+RUNS = {
+    "oracle": dict(model="oracle"),
+    "maskrcnn": dict(model="maskrcnn"),
+    "maskrcnn-erode3": dict(model="maskrcnn", erode=3),
+    "latent-p0.9": dict(model="latent", mode="confidence", p=0.9),
+    "latent-mean": dict(model="latent", mode="mean"),
+}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--grasps", type=int, default=500)
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default="runs/robot")
+    parser.add_argument("--runs", nargs="+", default=["maskrcnn", "latent-p0.9"],
+                        choices=sorted(RUNS))
+    parser.add_argument("--name", default="robot_table")
+    args = parser.parse_args()
+    folders, rows = [], []
+    for name in args.runs:
+        folder = Path(args.out) / name
+        summary = run(RunSpec(grasps=args.grasps, seed=args.seed, **RUNS[name]), folder,
+                      workers=args.workers)
+        folders.append(folder)
+        rows.append({"run": name, **{k: v for k, v in summary.items() if k != "config"}})
+    table = compare(folders)
+    result = {**provenance(), "rows": rows, "table": table}
+    results = ROOT / "experiments" / "results"
+    (results / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
+    how = ["| run | circle DPR | grasps on a merge | of those, cups on two bags | of those, "
+           "double | misses by reason |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        how.append(f"| {r['model']} | {100 * r['circle_dpr']:.2f} % | {r['planned_on_merge']} "
+                   f"| {r['merge_cups_on_two_bags']} | {r['merge_cups_on_two_bags_double']} "
+                   f"| {r['miss_reasons']} |")
+    md = [f"# Robot table, protocol {rows[0]['protocol']}", "",
+          f"`{result['command']}` at `{result['commit']}` ({result['machine']}); default "
+          f"`SceneConfig`, seed {args.seed}, shipped weights.", "", table, "",
+          "How the double picks came about:", "", *how]
+    (results / f"{args.name}.md").write_text("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
+if __name__ == "__main__":
+    main()
