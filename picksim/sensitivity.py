@@ -30,25 +30,29 @@ BLEED_GRID = (1, 2, 4)
 class Cell:
     """One run of the sheet: which oracle, and how large its error."""
 
-    kind: str  # "oracle", "merge" or "bleed"
-    amount: float  # merge probability Q, or bleed in pixels; 0 for the oracle
+    kind: str  # "oracle", "merge", "bleed" or "split"
+    amount: float  # merge probability Q, or bleed in pixels; 0 for the oracle and split
 
     @property
     def folder(self) -> str:
-        return "oracle" if self.kind == "oracle" else f"{self.kind}-{self.amount:g}"
+        return self.kind if self.kind in ("oracle", "split") else f"{self.kind}-{self.amount:g}"
 
     def spec(self, grasps: int, seed: int) -> RunSpec:
         if self.kind == "oracle":
             return RunSpec(model="oracle", grasps=grasps, seed=seed)
         if self.kind == "merge":
             return RunSpec(model="oracle-merge", merge=self.amount, grasps=grasps, seed=seed)
+        if self.kind == "split":
+            return RunSpec(model="oracle-split", grasps=grasps, seed=seed)
         return RunSpec(model="oracle-bleed", bleed=int(self.amount), grasps=grasps, seed=seed)
 
 
 def cells(merges: tuple[float, ...] = MERGE_GRID, bleeds: tuple[int, ...] = BLEED_GRID
           ) -> list[Cell]:
+    """The oracle, each merge and bleed, and the split (which costs cups, not double picks:
+    the sheet's check that sealed cups respond)."""
     return ([Cell("oracle", 0.0)] + [Cell("merge", q) for q in merges]
-            + [Cell("bleed", float(px)) for px in bleeds])
+            + [Cell("bleed", float(px)) for px in bleeds] + [Cell("split", 0.0)])
 
 
 def row(cell: Cell, summary: dict[str, Any]) -> dict[str, Any]:
@@ -92,7 +96,7 @@ def format_sheet(rows: list[dict[str, Any]]) -> str:
              "of those, double |", "|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         name = {"oracle": "oracle", "merge": f"merge Q = {r['amount']:g}",
-                "bleed": f"bleed {r['amount']:g} px"}[r["kind"]]
+                "bleed": f"bleed {r['amount']:g} px", "split": "split at the middle"}[r["kind"]]
         lo, hi = r["dpr_ci95"]
         lines.append(f"| {name} | {r['attempts']} | {r['double_picks']} ({_pct(r['dpr'])}, "
                      f"{_pct(lo)}-{_pct(hi)}) | {_pct(r['circle_dpr'])} | {r['misses']} | "
