@@ -1,12 +1,13 @@
 """The data-set evaluation of the shipped weights, written down as a result.
 
     python experiments/eval_models.py [--data data/main] [--split val] [--out runs/eval]
-        [--samples 16] [--threads T]
+        [--samples 16] [--threads T] [--name eval_val]
 
 Runs `picksim eval` for the oracle, MaskRCNN and Latent-MaskRCNN (all three modes and the
 p sweep) into one folder (cached model outputs are reused), then writes
-experiments/results/eval_<split>.json (metrics.json with the command, commit and machine)
-and eval_<split>.md (the tables), and copies the plots to docs/img/eval_*.png.
+experiments/results/<name>.json (metrics.json with the command, commit and machine) and
+<name>.md (the tables), and copies the plots to docs/img/<name>_*.png (the default name
+eval_<split> writes docs/img/eval_*.png).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ def main() -> None:
     parser.add_argument("--out", default="runs/eval")
     parser.add_argument("--samples", type=int, default=16)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
+    parser.add_argument("--name", help="result file name (default eval_<split>)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     out, data = Path(args.out), Path(args.data)
@@ -48,15 +50,17 @@ def main() -> None:
     text, figures = write_report(doc, out)
     info = provenance()
     results = ROOT / "experiments" / "results"
-    (results / f"eval_{args.split}.json").write_text(
+    name = args.name or f"eval_{args.split}"
+    (results / f"{name}.json").write_text(
         json.dumps({**info, "threads": args.threads, **doc}, indent=2) + "\n")
     images = doc["timing"]["oracle"]["images"]
-    (results / f"eval_{args.split}.md").write_text(
+    (results / f"{name}.md").write_text(
         f"# Data-set evaluation of the shipped weights ({args.split}, {images} images)\n\n"
         f"`{info['command']}` at `{info['commit']}` ({info['machine']}, "
         f"{args.threads} torch threads)\n\n{text}")
     for figure in figures:
-        shutil.copy(figure, ROOT / "docs" / "img" / f"eval_{figure.name}")
+        prefix = "eval" if args.name is None else name
+        shutil.copy(figure, ROOT / "docs" / "img" / f"{prefix}_{figure.name}")
     print(text)
 
 
