@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 import multiprocessing
 import os
 import time
@@ -27,18 +26,17 @@ from tqdm import tqdm
 
 from picksim import __version__
 from picksim.config import SceneConfig
+from picksim.diagnosis import attempt_truth, conversion
 from picksim.env import TotePickEnv
 from picksim.errors import UsageError
 from picksim.models import MODELS, MODES
 from picksim.observation import Observation
 from picksim.outdir import claim_folder, write_atomic
 from picksim.perturb import PerturbedOracle
-from picksim.planner import Grasp, GraspPlanner, PlannerConfig, disc
+from picksim.planner import Grasp, GraspPlanner, PlannerConfig
 from picksim.protocol import PROTOCOL_VERSION
-from picksim.robot import CUP_RADIUS, cup_offsets
 from picksim.segmenter import OracleSegmenter, Segmenter
 from picksim.stats import mean_interval, wilson_interval
-from segmentation.metrics import circle_double_pick_rate
 
 WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "assets" / "weights"
 
@@ -130,41 +128,7 @@ class SegmentationPolicy:
         t1 = time.perf_counter()
         grasp = self.planner.plan(observation, prediction, avoid)
         timings = {"segment": t1 - t0, "plan": time.perf_counter() - t1}
-        circle = circle_double_pick_rate(prediction.masks, observation.instances,
-                                         CUP_RADIUS / observation.grid.pixel_size,
-                                         CIRCLE_SAMPLES)
-        truth = {"circle": [circle.inside_one, circle.double]}
-        if grasp is not None:
-            truth.update(grasp_truth(observation, prediction.masks[grasp.mask], grasp))
-        return grasp, timings, truth
-
-
-CIRCLE_SAMPLES = 2000  # circles per observation for the data-set double-pick rate beside it
-
-
-MERGE_COVER = 0.3  # a mask covering this share of two bags' visible area is a merge
-
-
-def grasp_truth(observation: Observation, mask: np.ndarray, grasp: Grasp) -> dict[str, Any]:
-    """What the ground truth says of a planned grasp, for diagnosis: the bags whose visible
-    area its mask covers by at least MERGE_COVER (two or more: planned on a merge), and
-    the bag under each open cup's whole disc (0: closed or the floor, -1: a seam)."""
-    truth = observation.instances
-    ids, areas = np.unique(truth[truth > 0], return_counts=True)
-    inside = np.bincount(truth[mask], minlength=int(truth.max()) + 1)
-    mask_bags = [int(i) for i, a in zip(ids, areas, strict=True) if inside[i] >= MERGE_COVER * a]
-    grid = observation.grid
-    centres = np.array([grasp.x, grasp.y]) + cup_offsets(grasp.yaw)
-    stencil = np.argwhere(disc(CUP_RADIUS / grid.pixel_size)) - int(CUP_RADIUS / grid.pixel_size)
-    cup_bags = []
-    for (x, y), is_open in zip(centres, grasp.cups, strict=True):
-        r, c = grid.tote_to_pixel(np.array(x), np.array(y))
-        rows, cols = stencil[:, 0] + int(r), stencil[:, 1] + int(c)
-        ok = (rows >= 0) & (rows < grid.rows) & (cols >= 0) & (cols < grid.cols)
-        under = np.unique(truth[rows[ok], cols[ok]])
-        cup_bags.append(0 if not is_open or (under == 0).all() else
-                        int(under[0]) if len(under) == 1 else -1)
-    return {"mask_bags": mask_bags, "cup_bags": cup_bags}
+        return grasp, timings, attempt_truth(observation, prediction, grasp)
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -270,21 +234,6 @@ def read_records(path: Path) -> tuple[list[dict[str, Any]], bool]:
 def _without_grasps(request: dict[str, Any]) -> dict[str, Any]:
     """A run's settings less its length: a rerun may ask for more grasps and go on."""
     return {**request, "run": {k: v for k, v in request.get("run", {}).items() if k != "grasps"}}
-
-
-def conversion(records: list[dict[str, Any]]) -> dict[str, Any]:
-    """How masks became double picks: grasps planned on a merged mask, how many of those
-    opened cups wholly on two bags, how many of those lifted both; and the circle
-    double-pick rate (D / N) of the same masks, observation by observation."""
-    truths = [r.get("truth") or {} for r in records]
-    merged = [(r, t) for r, t in zip(records, truths, strict=True)
-              if len(t.get("mask_bags", ())) >= 2]
-    on_two = [r for r, t in merged if len({b for b in t["cup_bags"] if b > 0}) >= 2]
-    inside, double = (sum(t["circle"][k] for t in truths if "circle" in t) for k in (0, 1))
-    return {"planned_on_merge": len(merged), "merge_cups_on_two_bags": len(on_two),
-            "merge_cups_on_two_bags_double": sum(r["outcome"] == "double" for r in on_two),
-            "circle_dpr": double / inside if inside else math.nan,
-            "circle_counts": [inside, double]}
 
 
 def summarize(records: list[dict[str, Any]], spec: RunSpec, config: dict[str, Any]

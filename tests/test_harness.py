@@ -126,8 +126,8 @@ def test_compare_of_a_folder_that_is_no_run(tmp_path):
 def test_grasp_truth_names_the_bags_under_a_merged_mask_and_its_cups():
     import numpy as np
 
+    from picksim.diagnosis import grasp_truth
     from picksim.fusion import TopDownGrid
-    from picksim.harness import grasp_truth
     from picksim.observation import Observation
     from picksim.planner import Grasp
 
@@ -146,7 +146,7 @@ def test_grasp_truth_names_the_bags_under_a_merged_mask_and_its_cups():
 
 
 def test_conversion_counts_merged_grasps_that_became_double_picks():
-    from picksim.harness import conversion
+    from picksim.diagnosis import conversion
 
     def record(mask_bags, cup_bags, outcome, circle):
         return {"outcome": outcome, "truth": {"circle": circle, "mask_bags": mask_bags,
