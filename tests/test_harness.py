@@ -77,7 +77,8 @@ def test_runs_of_two_protocol_versions_need_the_override(baseline, tmp_path):
     older = tmp_path / "older"
     older.mkdir()
     summary = json.loads((out / "summary.json").read_text())
-    (older / "summary.json").write_text(json.dumps({**summary, "protocol": "0.9"}))
+    assert summary["protocol"] == "2.0"
+    (older / "summary.json").write_text(json.dumps({**summary, "protocol": "1.0"}))
     (older / "records.jsonl").write_text((out / "records.jsonl").read_text())
     with pytest.raises(UsageError, match="different protocol versions"):
         compare([out, older])
