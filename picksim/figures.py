@@ -4,14 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+from matplotlib.colors import hsv_to_rgb
+from matplotlib.figure import Figure
+from scipy import ndimage
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from scipy import ndimage  # noqa: E402
-
-from picksim.observation import Observation  # noqa: E402
+from picksim.observation import Observation
 
 
 def instance_colors(n: int, seed: int = 0) -> np.ndarray:
@@ -19,7 +17,7 @@ def instance_colors(n: int, seed: int = 0) -> np.ndarray:
     rng = np.random.default_rng(seed)
     hues = (np.arange(n) * 0.618034 + rng.uniform()) % 1.0
     hsv = np.stack([hues, np.full(n, 0.75), np.full(n, 0.95)], axis=1)
-    rgb = matplotlib.colors.hsv_to_rgb(hsv)
+    rgb = hsv_to_rgb(hsv)
     return np.concatenate([np.zeros((1, 3)), rgb]).__mul__(255).astype(np.uint8)
 
 
@@ -65,7 +63,8 @@ def draw_footprint(image: np.ndarray, grid, grasp, cups, scale: int) -> None:
 
 def scene_figure(observation: Observation, title: str, path: str | Path) -> None:
     """Both camera views, fused colour, fused height and the ground truth, in one PNG."""
-    fig, axes = plt.subplots(2, 3, figsize=(13.5, 6.6), constrained_layout=True)
+    fig = Figure(figsize=(13.5, 6.6), layout="constrained")  # no pyplot: no backend switched
+    axes = fig.subplots(2, 3)
     panels = [
         (observation.cameras[0].color, "camera 1 (colour)", None),
         (observation.cameras[1].color, "camera 2 (colour)", None),
@@ -84,4 +83,3 @@ def scene_figure(observation: Observation, title: str, path: str | Path) -> None
         ax.set_yticks([])
     fig.suptitle(title, fontsize=11)
     fig.savefig(path, dpi=90)
-    plt.close(fig)

@@ -67,3 +67,14 @@ def test_async_vector_env_has_one_client_per_worker():
     _, rewards, _, _, _ = envs.step(actions)
     assert rewards[0] == rewards[1]
     envs.close()
+
+
+def test_importing_the_env_leaves_a_users_plotting_backend_alone():
+    import subprocess
+    import sys
+
+    code = ("import sys, gymnasium as gym, picksim; gym.make('picksim/TotePick-v0'); "
+            "print('matplotlib.pyplot' in sys.modules)")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "False"
