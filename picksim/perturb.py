@@ -74,6 +74,8 @@ def merged_masks(instances: np.ndarray, q: float, rng: np.random.Generator) -> n
     for group in _groups(ids, joined):
         mask = np.isin(instances, group)
         if len(group) > 1:
+            # A closing (dilate, then erode as the complement's dilation) in which the
+            # image's outside counts as mask, so a seam that runs to the border closes too.
             closed = ~dilate((~dilate(mask[None], SEAM_CLOSING_PX)[0])[None], SEAM_CLOSING_PX)[0]
             mask = mask | (closed & (instances == 0))  # fill the gap, never take a third bag
         masks.append(mask)

@@ -184,14 +184,13 @@ def _best_anchor(fits: list[np.ndarray], margins: list[np.ndarray], tops: list[n
     reach no lower than the band below it, plus the margin tie-break; and the anchor's
     index. Every cup is tried as the anchor, because opening a cup on a bump can cost the
     others their reach; a cup over a step deeper than the band never qualifies."""
+    high, low = np.stack(tops), np.stack(lows)  # (9, H, W): every cup at once
+    weight = np.stack([(fit > 0) * (1.0 + MARGIN_WEIGHT * margin)
+                       for fit, margin in zip(fits, margins, strict=True)])
     best = np.full(fits[0].shape, -np.inf)
     anchor = np.zeros(fits[0].shape, dtype=np.int64)
-    for a in range(len(fits)):
-        top = tops[a]
-        score = np.zeros_like(best)
-        for fit, margin, high, low in zip(fits, margins, tops, lows, strict=True):
-            ok = (fit > 0) & (high <= top) & (low >= top - band)
-            score += ok * (1.0 + MARGIN_WEIGHT * margin)
+    for a, top in enumerate(high):
+        score = (weight * ((high <= top) & (low >= top - band))).sum(axis=0)  # cups in order
         better = score > best
         best, anchor = np.where(better, score, best), np.where(better, a, anchor)
     return best, anchor

@@ -86,7 +86,7 @@ def sensitivity(out: Path, grasps: int = 500, seed: int = 0, workers: int = 2,
 
 
 def _pct(x: float) -> str:
-    return "-" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{100 * x:.2f} %"
+    return "-" if math.isnan(x) else f"{100 * x:.2f} %"  # nan: no circle fit any mask
 
 
 def format_sheet(rows: list[dict[str, Any]]) -> str:
