@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -32,15 +31,12 @@ import numpy as np
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from provenance import ROOT, provenance  # noqa: E402
-
-from segmentation.checkpoint import KINDS, load  # noqa: E402
-from segmentation.data import ToteDataset  # noqa: E402
-from segmentation.postprocess import confidence_masks, union_nms  # noqa: E402
-from segmentation.prediction import SampleSet  # noqa: E402
-from segmentation.segmenter import LatentSegmenter, MaskRCNNSegmenter  # noqa: E402
+from picksim.provenance import ROOT, provenance
+from segmentation.checkpoint import KINDS, load
+from segmentation.data import ToteDataset
+from segmentation.postprocess import confidence_masks, union_nms
+from segmentation.prediction import SampleSet
+from segmentation.segmenter import LatentSegmenter, MaskRCNNSegmenter
 
 K, P, MIN_SCORE = 16, 0.9, 0.5
 GOAL_RATIO, GOAL_POST_MS = 3.0, 15.0

@@ -10,16 +10,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from provenance import provenance  # noqa: E402
-
-from picksim.harness import RunSpec, run  # noqa: E402
+from picksim.harness import RunSpec, run
+from picksim.provenance import provenance
 
 GOAL_PER_CORE = 2.0
 

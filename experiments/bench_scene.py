@@ -12,22 +12,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from provenance import provenance  # noqa: E402
-
-from picksim.bullet import BulletSim  # noqa: E402
-from picksim.camera import camera_rig  # noqa: E402
-from picksim.config import SceneConfig  # noqa: E402
-from picksim.dataset import encode_png, generate, height_to_png, instance_annotations, scene_seed  # noqa: E402
-from picksim.fusion import TopDownGrid  # noqa: E402
-from picksim.observation import observe  # noqa: E402
-from picksim.scene import build_scene  # noqa: E402
+from picksim.bullet import BulletSim
+from picksim.camera import camera_rig
+from picksim.config import SceneConfig
+from picksim.dataset import encode_png, generate, height_to_png, instance_annotations, scene_seed
+from picksim.fusion import TopDownGrid
+from picksim.observation import observe
+from picksim.provenance import provenance
+from picksim.scene import build_scene
 
 GOAL_SCENES, GOAL_MINUTES = 5000, 20.0
 

@@ -12,19 +12,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from provenance import provenance  # noqa: E402
-
-from segmentation.checkpoint import KINDS  # noqa: E402
-from segmentation.data import ToteDataset  # noqa: E402
-from segmentation.train import TrainConfig, batch_plan, kl_beta  # noqa: E402
+from picksim.provenance import provenance
+from segmentation.checkpoint import KINDS
+from segmentation.data import ToteDataset
+from segmentation.train import TrainConfig, batch_plan, kl_beta
 
 WARM_UP = 2
 

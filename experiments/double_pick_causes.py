@@ -20,34 +20,30 @@ from __future__ import annotations
 import argparse
 import heapq
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from tqdm import tqdm  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+from tqdm import tqdm
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from provenance import ROOT, provenance  # noqa: E402
-
-from picksim.figures import label_map, overlay_instances  # noqa: E402
-from segmentation.checkpoint import load  # noqa: E402
-from segmentation.data import ToteDataset  # noqa: E402
-from segmentation.evaluate import (  # noqa: E402
+from picksim.figures import label_map, overlay_instances
+from picksim.provenance import ROOT, provenance
+from segmentation.checkpoint import load
+from segmentation.data import ToteDataset
+from segmentation.evaluate import (
     CUP_RADIUS_PX,
     MIN_SCORE,
     instance_ids,
     sample_generator,
 )
-from segmentation.metrics import double_pick_sites, erode  # noqa: E402
-from segmentation.postprocess import confidence_masks  # noqa: E402
-from segmentation.segmenter import detection_set, keep_above  # noqa: E402
+from segmentation.metrics import double_pick_sites, erode
+from segmentation.postprocess import confidence_masks
+from segmentation.segmenter import detection_set, keep_above
 
 K, P, ERODE_PX = 16, 0.9, 3
 SHOWN_SCENES = 3

@@ -15,17 +15,13 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
-import sys
 from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from provenance import ROOT, provenance  # noqa: E402
-
-from segmentation.eval_figures import write_report  # noqa: E402
-from segmentation.evaluate import evaluate  # noqa: E402
+from picksim.provenance import ROOT, provenance
+from segmentation.eval_figures import write_report
+from segmentation.evaluate import evaluate
 
 WEIGHTS = ROOT / "assets" / "weights"
 

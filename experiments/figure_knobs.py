@@ -12,12 +12,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
-from picksim.bullet import BulletSim  # noqa: E402
-from picksim.config import SceneConfig  # noqa: E402
-from picksim.dataset import render_scene  # noqa: E402
-from picksim.figures import overlay_instances  # noqa: E402
+from picksim.bullet import BulletSim
+from picksim.config import SceneConfig
+from picksim.dataset import render_scene
+from picksim.figures import overlay_instances
 
 # (knob, low, high): high is always the more ambiguous end.
 KNOBS = [

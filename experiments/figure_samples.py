@@ -18,15 +18,15 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from picksim.figures import label_map, overlay_instances  # noqa: E402
-from segmentation.data import ToteDataset  # noqa: E402
-from segmentation.evaluate import CUP_RADIUS_PX, instance_ids, read_cache  # noqa: E402
-from segmentation.metrics import circle_double_pick_rate  # noqa: E402
-from segmentation.postprocess import confidence_masks, union_nms  # noqa: E402
-from segmentation.prediction import SampleSet  # noqa: E402
+from picksim.figures import label_map, overlay_instances
+from segmentation.data import ToteDataset
+from segmentation.evaluate import CUP_RADIUS_PX, instance_ids, read_cache
+from segmentation.metrics import circle_double_pick_rate
+from segmentation.postprocess import confidence_masks, union_nms
+from segmentation.prediction import SampleSet
 
 SHOWN_SAMPLES = 4
 

@@ -20,35 +20,31 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from pycocotools.coco import COCO  # noqa: E402
-from tqdm import tqdm  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+from pycocotools.coco import COCO
+from tqdm import tqdm
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from provenance import ROOT, provenance  # noqa: E402
-
-from segmentation.checkpoint import load  # noqa: E402
-from segmentation.data import ToteDataset  # noqa: E402
-from segmentation.evaluate import (  # noqa: E402
+from picksim.provenance import ROOT, provenance
+from segmentation.checkpoint import load
+from segmentation.data import ToteDataset
+from segmentation.evaluate import (
     EROSION_PX,
     MIN_SCORE,
     row_metrics,
     sample_generator,
 )
-from segmentation.metrics import erode, sample_diversity  # noqa: E402
-from segmentation.postprocess import confidence_masks  # noqa: E402
-from segmentation.prediction import SampleSet  # noqa: E402
-from segmentation.segmenter import detection_set, keep_above  # noqa: E402
+from segmentation.metrics import erode, sample_diversity
+from segmentation.postprocess import confidence_masks
+from segmentation.prediction import SampleSet
+from segmentation.segmenter import detection_set, keep_above
 
 K, MAIN_P = 16, 0.9
 SHOWN = ("circle_dpr", "pickable_area", "AP", "AR", "MR_HP", "predictions")

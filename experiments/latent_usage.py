@@ -14,19 +14,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from provenance import ROOT, provenance  # noqa: E402
-
-from segmentation.checkpoint import load  # noqa: E402
-from segmentation.data import ToteDataset  # noqa: E402
-from segmentation.latent import gaussian_kl  # noqa: E402
+from picksim.provenance import ROOT, provenance
+from segmentation.checkpoint import load
+from segmentation.data import ToteDataset
+from segmentation.latent import gaussian_kl
 
 
 @torch.no_grad()

@@ -11,16 +11,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from collections import Counter
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from provenance import provenance  # noqa: E402
-
-from picksim.harness import RunSpec, format_table, read_records, run  # noqa: E402
+from picksim.harness import RunSpec, format_table, read_records, run
+from picksim.provenance import provenance
 
 
 def main() -> None:

@@ -14,14 +14,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from provenance import ROOT, provenance  # noqa: E402
-
-from picksim.harness import RunSpec, compare, run  # noqa: E402
+from picksim.harness import RunSpec, compare, run
+from picksim.provenance import ROOT, provenance
 
 RUNS = {
     "oracle": dict(model="oracle"),

@@ -12,15 +12,11 @@ from __future__ import annotations
 import argparse
 import json
 import shutil
-import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from provenance import ROOT, provenance  # noqa: E402
-
-from picksim.harness import read_records  # noqa: E402
-from picksim.sensitivity import format_sheet, sensitivity  # noqa: E402
+from picksim.harness import read_records
+from picksim.provenance import ROOT, provenance
+from picksim.sensitivity import format_sheet, sensitivity
 
 
 def main() -> None:

@@ -16,12 +16,9 @@ import json
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from provenance import ROOT, provenance  # noqa: E402
-
-from segmentation.checkpoint import load, read, save  # noqa: E402
-from segmentation.evaluate import weights_key  # noqa: E402
+from picksim.provenance import ROOT, provenance
+from segmentation.checkpoint import load, read, save
+from segmentation.evaluate import weights_key
 
 LIMIT_BYTES = 25 * 10**6
 

@@ -11,7 +11,7 @@ from typing import NoReturn
 
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
-from picksim.models import MODELS
+from picksim.registry import BUILTINS, MODES, builtin_help
 
 
 class _Parser(argparse.ArgumentParser):
@@ -104,6 +104,26 @@ def cmd_sensitivity(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_regress(args: argparse.Namespace) -> int:
+    from picksim.regress import DEFAULT_BASELINE, format_verdicts, regress
+
+    baseline = Path(args.baseline) if args.baseline else DEFAULT_BASELINE
+    if args.workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    names = lambda text: [n for n in text.split(",") if n] if text else None  # noqa: E731
+    verdicts, _ = regress(baseline, Path(args.out), names(args.only),
+                            args.update, names(args.models), args.workers, args.resume)
+    if verdicts:
+        print(format_verdicts(verdicts))
+    print(f"wrote {Path(args.out) / 'regress.json'}"
+          + (f" and the baseline {baseline}" if args.update else ""))
+    if args.update:
+        return 0
+    failed = [v.name for v in verdicts if v.failed]
+    print(f"regression in {', '.join(failed)}" if failed else "no regression")
+    return 1 if failed else 0
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     from segmentation.checkpoint import CheckpointError
     from segmentation.data import DataError
@@ -136,7 +156,6 @@ def cmd_train(args: argparse.Namespace) -> int:
 def cmd_eval(args: argparse.Namespace) -> int:
     import torch
 
-    from picksim.harness import WEIGHTS_DIR
     from segmentation.checkpoint import CheckpointError
     from segmentation.data import DataError
     from segmentation.eval_figures import write_report
@@ -152,11 +171,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
         if args.threads < 1:
             raise UsageError(f"--threads must be at least 1, got {args.threads}")
         torch.set_num_threads(args.threads)
-    weights = None
-    if args.model != "oracle":
-        weights = Path(args.weights) if args.weights else WEIGHTS_DIR / f"{args.model}.pt"
-        if not weights.is_file():
-            raise UsageError(f"no weights for --model {args.model}: {weights} does not exist")
+    entry = BUILTINS[args.model]
+    weights = entry.weights_path(args.weights) if entry.weights else None
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -235,9 +251,8 @@ def build_parser() -> argparse.ArgumentParser:
     gen.set_defaults(func=cmd_generate)
 
     run = sub.add_parser("run", help="the benchmark: pick with a model, print the robot table")
-    run.add_argument("--model", choices=list(MODELS), required=True,
-                     help="a segmentation model, the oracle, or a perturbed oracle")
-    run.add_argument("--mode", choices=["confidence", "mean", "union"], default="confidence")
+    run.add_argument("--model", required=True, help=builtin_help())
+    run.add_argument("--mode", choices=list(MODES), default="confidence")
     run.add_argument("--p", type=float, default=0.9, help="confidence level of the masks")
     run.add_argument("--samples", type=int, default=16, help="latent samples K")
     run.add_argument("--erode", type=int, default=0, help="erode every mask by N pixels")
@@ -261,6 +276,21 @@ def build_parser() -> argparse.ArgumentParser:
     sen.add_argument("--config", help="JSON file of SceneConfig overrides")
     sen.add_argument("--out", default="runs/sensitivity", help="sheet folder; a rerun resumes")
     sen.set_defaults(func=cmd_sensitivity)
+
+    reg = sub.add_parser("regress", help="CI check: double-pick rate and sealed cups against a "
+                         "baseline; exit 1 on a regression")
+    reg.add_argument("--baseline", help="baseline file (default: the shipped "
+                     "experiments/baselines/dpr.json)")
+    reg.add_argument("--update", action="store_true",
+                     help="rewrite the baseline from this run (atomically)")
+    reg.add_argument("--only", help="comma-separated baseline models to check")
+    reg.add_argument("--models", help="with --update: the models a new baseline holds, "
+                     "e.g. oracle,maskrcnn,latent-p0.9,pkg.module:factory")
+    reg.add_argument("--workers", type=int, default=2)
+    reg.add_argument("--out", default="runs/regress", help="run folders and regress.json")
+    reg.add_argument("--resume", action="store_true",
+                     help="go on from the runs in --out (default: start them over)")
+    reg.set_defaults(func=cmd_regress)
 
     tr = sub.add_parser("train", help="train a segmentation model on a generated data set")
     tr.add_argument("--model", choices=["maskrcnn", "latent"], required=True)
@@ -286,8 +316,9 @@ def build_parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("eval", help="data-set metrics: Tables II and III, double-pick plots")
     ev.add_argument("--data", required=True, help="data set folder from picksim generate")
     ev.add_argument("--split", default="val")
-    ev.add_argument("--model", choices=["oracle", "maskrcnn", "latent"], required=True)
-    ev.add_argument("--mode", choices=["confidence", "mean", "union"],
+    ev.add_argument("--model", choices=[e.name for e in BUILTINS.values() if e.evaluates],
+                    required=True)
+    ev.add_argument("--mode", choices=list(MODES),
                     help="latent only; default: all three (and the p sweep)")
     ev.add_argument("--p", type=float, default=0.9, help="confidence level of the table's row")
     ev.add_argument("--samples", type=int, default=16, help="latent samples K")

@@ -29,16 +29,13 @@ from picksim.config import SceneConfig
 from picksim.diagnosis import attempt_truth, conversion
 from picksim.env import TotePickEnv
 from picksim.errors import UsageError
-from picksim.models import MODELS, MODES
 from picksim.observation import Observation
 from picksim.outdir import claim_folder, write_atomic
-from picksim.perturb import PerturbedOracle
 from picksim.planner import Grasp, GraspPlanner, PlannerConfig
 from picksim.protocol import PROTOCOL_VERSION
-from picksim.segmenter import OracleSegmenter, Segmenter
+from picksim.registry import MODES, resolve
+from picksim.segmenter import Segmenter
 from picksim.stats import mean_interval, wilson_interval
-
-WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "assets" / "weights"
 
 
 @dataclass(frozen=True)
@@ -59,8 +56,7 @@ class RunSpec:
     max_misses_in_a_row: int = 3
 
     def validate(self) -> None:
-        if self.model not in MODELS:
-            raise UsageError(f"unknown model {self.model!r}; choose from {', '.join(MODELS)}")
+        resolve(self.model)  # an unknown name or a broken plug-in is a usage error
         if self.mode not in MODES:
             raise UsageError(f"unknown mode {self.mode!r}; choose from {', '.join(MODES)}")
         if not 0.0 < self.p <= 1.0:
@@ -79,40 +75,14 @@ class RunSpec:
     @property
     def label(self) -> str:
         """How the run appears in tables: 'oracle', 'latent confidence p=0.9 K=16', ..."""
-        text = self.model
-        if self.model == "latent":
-            text += f" {self.mode}" + (f" p={self.p:g}" if self.mode == "confidence" else "")
-            text += f" K={self.samples}"
-        elif self.model == "oracle-merge":
-            text += f" q={self.merge:g}"
-        elif self.model == "oracle-bleed":
-            text += f" {self.bleed}px"
-        if self.erode:
-            text += f" erode={self.erode}px"
-        return text
+        text = resolve(self.model).label(self)
+        return text + (f" erode={self.erode}px" if self.erode else "")
 
 
 def make_segmenter(spec: RunSpec) -> Segmenter:
-    """The segmenter a run asks for; models without trained weights are a usage error."""
-    if spec.model == "oracle":
-        return OracleSegmenter()
-    if spec.model.startswith("oracle-"):
-        return PerturbedOracle(spec.model.removeprefix("oracle-"), spec.merge, spec.bleed,
-                               spec.seed)
-    from segmentation.checkpoint import CheckpointError, load
-    from segmentation.segmenter import LatentSegmenter, MaskRCNNSegmenter
-
-    path = Path(spec.weights) if spec.weights else WEIGHTS_DIR / f"{spec.model}.pt"
-    if not path.exists():
-        raise UsageError(f"no weights for --model {spec.model}: {path} does not exist "
-                         "(pass --weights FILE, or run --model oracle)")
-    try:
-        model, _, _ = load(path, spec.model)
-    except CheckpointError as exc:
-        raise UsageError(f"cannot load --weights: {exc}") from None
-    if spec.model == "latent":
-        return LatentSegmenter(model, spec.mode, spec.p, spec.samples, seed=spec.seed)
-    return MaskRCNNSegmenter(model)
+    """The segmenter a run asks for; a missing checkpoint or a broken plug-in is a usage
+    error."""
+    return resolve(spec.model).build(spec)
 
 
 class SegmentationPolicy:

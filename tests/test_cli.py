@@ -21,7 +21,7 @@ def picksim(*args: str, cwd=None) -> subprocess.CompletedProcess:
     (["fly"], "invalid choice"),
     (["run", "--model", "oracle-merge", "--merge", "1.5"], "--merge must lie in [0, 1]"),
     (["run", "--model", "oracle-bleed", "--px", "0"], "--px must be at least 1"),
-    (["run", "--model", "mystery"], "invalid choice"),
+    (["run", "--model", "mystery"], "unknown model 'mystery'"),
     (["sensitivity", "--merge", "0,-0.1"], "--merge values must lie in [0, 1]"),
     (["sensitivity", "--px", "2,0"], "--px values must be at least 1"),
     (["sensitivity", "--px", "two"], "--px needs comma-separated numbers"),

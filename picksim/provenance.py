@@ -1,4 +1,5 @@
-"""What every result file records: the exact command, the commit, and the machine."""
+"""What every result file records: the exact command, the commit, and the machine (the
+experiments' results and `picksim regress`'s baseline)."""
 
 from __future__ import annotations
 
@@ -32,7 +33,11 @@ def cpu_model() -> str:
     return platform.processor() or "unknown cpu"
 
 
+def machine() -> str:
+    return f"{platform.machine()}, {os.cpu_count()} cores, {cpu_model()}"
+
+
 def provenance() -> dict[str, Any]:
+    """The command (as `python experiments/...`), commit, machine and Python of a result."""
     return {"command": " ".join(["python", *sys.argv]), "commit": commit(),
-            "machine": f"{platform.machine()}, {os.cpu_count()} cores, {cpu_model()}",
-            "python": platform.python_version()}
+            "machine": machine(), "python": platform.python_version()}

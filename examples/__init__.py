@@ -1,0 +1,1 @@
+"""Worked examples of using picksim from outside the package."""

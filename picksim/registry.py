@@ -1,0 +1,183 @@
+"""Every model a run may name: the built-ins, and a user's own, by import path or plug-in.
+
+One entry says how to build the segmenter, its label in tables, which shipped weights it
+loads when no --weights is given, and whether `picksim eval` has rows for it. The CLI,
+`picksim run`, `picksim eval`, `picksim regress` and replay all read this registry, so a
+new built-in model is one entry here. A user's model enters without editing picksim:
+
+- `--model pkg.module:factory`, imported with the working folder on the path (as
+  uvicorn and gunicorn do), or
+- an entry point in the group `picksim.segmenters` of an installed package, named by the
+  entry point's name.
+
+Either way `factory(spec)` receives the run's `RunSpec` (seed, weights, p, samples, ...)
+and returns a `Segmenter`: anything with `predict(observation) -> Prediction`.
+
+Kept free of heavy imports: the parser reads the names before anything is loaded.
+"""
+
+from __future__ import annotations
+
+import functools
+import importlib
+import importlib.metadata
+import os
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from picksim.errors import UsageError
+
+if TYPE_CHECKING:
+    from picksim.harness import RunSpec
+    from picksim.segmenter import Segmenter
+
+WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "assets" / "weights"
+PLUGIN_GROUP = "picksim.segmenters"
+MODES = ("confidence", "mean", "union")  # how the latent model turns K samples into masks
+
+
+@dataclass(frozen=True)
+class ModelEntry:
+    """How one model is built and named."""
+
+    name: str
+    help: str
+    build: Callable[[RunSpec], Segmenter]
+    label: Callable[[RunSpec], str] = lambda spec: spec.model
+    weights: str | None = None  # file in assets/weights loaded when no --weights is given
+    evaluates: bool = False  # `picksim eval` has rows (Tables II and III) for it
+
+    def weights_path(self, given: str | None) -> Path:
+        """The checkpoint a run of this model loads; a usage error when it is missing."""
+        path = Path(given) if given else WEIGHTS_DIR / str(self.weights)
+        if not path.is_file():
+            raise UsageError(f"no weights for --model {self.name}: {path} does not exist "
+                             "(pass --weights FILE, or run --model oracle)")
+        return path
+
+
+def _load(entry_name: str, spec: RunSpec) -> Any:
+    from segmentation.checkpoint import CheckpointError, load
+
+    try:
+        model, _, _ = load(BUILTINS[entry_name].weights_path(spec.weights), entry_name)
+    except CheckpointError as exc:
+        raise UsageError(f"cannot load --weights: {exc}") from None
+    return model
+
+
+def _oracle(spec: RunSpec) -> Segmenter:
+    from picksim.segmenter import OracleSegmenter
+
+    return OracleSegmenter()
+
+
+def _perturbed(kind: str) -> Callable[[RunSpec], Segmenter]:
+    def build(spec: RunSpec) -> Segmenter:
+        from picksim.perturb import PerturbedOracle
+
+        return PerturbedOracle(kind, spec.merge, spec.bleed, spec.seed)
+    return build
+
+
+def _maskrcnn(spec: RunSpec) -> Segmenter:
+    from segmentation.segmenter import MaskRCNNSegmenter
+
+    return MaskRCNNSegmenter(_load("maskrcnn", spec))
+
+
+def _latent(spec: RunSpec) -> Segmenter:
+    from segmentation.segmenter import LatentSegmenter
+
+    return LatentSegmenter(_load("latent", spec), spec.mode, spec.p, spec.samples,
+                           seed=spec.seed)
+
+
+def _latent_label(spec: RunSpec) -> str:
+    text = f"latent {spec.mode}" + (f" p={spec.p:g}" if spec.mode == "confidence" else "")
+    return text + f" K={spec.samples}"
+
+
+BUILTINS: dict[str, ModelEntry] = {e.name: e for e in (
+    ModelEntry("oracle", "ground-truth masks of the visible surface (the physics floor)",
+               _oracle, evaluates=True),
+    ModelEntry("maskrcnn", "MaskRCNN, the deterministic baseline", _maskrcnn,
+               weights="maskrcnn.pt", evaluates=True),
+    ModelEntry("latent", "Latent-MaskRCNN; --mode and --p choose how its K samples become "
+               "masks", _latent, _latent_label, weights="latent.pt", evaluates=True),
+    ModelEntry("oracle-merge", "ground truth with touching pairs merged (probability "
+               "--merge)", _perturbed("merge"), lambda s: f"oracle-merge q={s.merge:g}"),
+    ModelEntry("oracle-bleed", "ground truth grown --px pixels over its neighbours",
+               _perturbed("bleed"), lambda s: f"oracle-bleed {s.bleed}px"),
+    ModelEntry("oracle-split", "ground truth with every bag cut in two",
+               _perturbed("split")),
+)}
+
+
+def _checked(factory: Callable[[RunSpec], Any], name: str) -> Callable[[RunSpec], Segmenter]:
+    """A plug-in's factory, with what it returns checked to be a segmenter."""
+    def build(spec: RunSpec) -> Segmenter:
+        try:
+            segmenter = factory(spec)
+        except UsageError:
+            raise
+        except Exception as exc:  # a user's factory failing is bad input to this run
+            raise UsageError(f"--model {name}: the factory failed: "
+                             f"{type(exc).__name__}: {exc}") from None
+        if not callable(getattr(segmenter, "predict", None)):
+            raise UsageError(f"--model {name} returned a {type(segmenter).__name__}, which "
+                             "has no predict(observation) method")
+        return segmenter
+    return build
+
+
+def _import_factory(name: str) -> Callable[[RunSpec], Any]:
+    module_name, _, attribute = name.partition(":")
+    if not module_name or not attribute:
+        raise UsageError(f"--model {name!r}: an import path is written pkg.module:factory")
+    if os.getcwd() not in sys.path:  # `picksim` is a script: its folder, not cwd, is on the path
+        sys.path.insert(0, os.getcwd())
+    try:
+        module = importlib.import_module(module_name)
+    except ImportError as exc:
+        raise UsageError(f"--model {name}: cannot import {module_name}: {exc}") from None
+    factory = getattr(module, attribute, None)
+    if not callable(factory):
+        raise UsageError(f"--model {name}: {module_name} has no callable {attribute}")
+    return factory
+
+
+def _entry_point(name: str) -> Callable[[RunSpec], Any] | None:
+    for point in importlib.metadata.entry_points(group=PLUGIN_GROUP):
+        if point.name == name:
+            try:
+                return point.load()
+            except Exception as exc:  # a broken plug-in package is bad input, not a crash
+                raise UsageError(f"--model {name}: cannot load entry point {point.value}: "
+                                 f"{type(exc).__name__}: {exc}") from None
+    return None
+
+
+def resolve(name: str) -> ModelEntry:
+    """The entry of a built-in name, an import path, or an installed plug-in's name."""
+    return BUILTINS[name] if name in BUILTINS else _plugin(name)
+
+
+@functools.cache
+def _plugin(name: str) -> ModelEntry:
+    """A user's model, imported once per process (records ask for its label each)."""
+    factory = _import_factory(name) if ":" in name else _entry_point(name)
+    if factory is None:
+        plugins = sorted(p.name for p in importlib.metadata.entry_points(group=PLUGIN_GROUP))
+        raise UsageError(f"unknown model {name!r}; choose from {', '.join([*BUILTINS, *plugins])}"
+                         " or give pkg.module:factory")
+    return ModelEntry(name, "a user's model", _checked(factory, name))
+
+
+def builtin_help() -> str:
+    """The --model help: each built-in with what it is."""
+    return "; ".join(f"{e.name}: {e.help}" for e in BUILTINS.values()) + \
+        "; or pkg.module:factory, or an installed picksim.segmenters plug-in"
