@@ -43,11 +43,31 @@ class HeightEdgeSegmenter:
         keep = [k for k in range(1, count + 1) if sizes[k] >= self.min_pixels]
         if not keep:
             return Prediction.empty(height.shape)
-        # Give the edge pixels back to the region beside them, so masks meet as bags do.
-        grown = ndimage.grey_dilation(np.where(np.isin(labels, keep), labels, 0), size=3)
-        labels = np.where(edges & (height > FLOOR), grown, labels)
+        labels = np.where(np.isin(labels, keep), labels, 0)
+        labels = _give_back_edges(labels, edges & (height > FLOOR), height)
         masks = np.stack([labels == k for k in keep])
         return Prediction(masks=masks, scores=np.ones(len(keep)))
+
+
+def _give_back_edges(labels: np.ndarray, edges: np.ndarray, height: np.ndarray) -> np.ndarray:
+    """Each edge pixel joins the 4-neighbour region whose pixel lies nearest in height, so
+    that masks meet as the bags do and a step's pixel stays with the bag it belongs to;
+    three passes reach the corners of edge lines."""
+    for _ in range(3):
+        labels = _give_back_once(labels, edges, height)
+    return labels
+
+
+def _give_back_once(labels: np.ndarray, edges: np.ndarray, height: np.ndarray) -> np.ndarray:
+    best_label, best_gap = np.zeros_like(labels), np.full(height.shape, np.inf)
+    for axis, shift in ((0, 1), (0, -1), (1, 1), (1, -1)):
+        label = np.roll(labels, shift, axis)
+        gap = np.abs(np.roll(height, shift, axis) - height)
+        edge = (np.arange(labels.shape[axis]) == (0 if shift == 1 else labels.shape[axis] - 1))
+        gap = np.where(np.expand_dims(edge, 1 - axis), np.inf, gap)  # no wrap-around
+        better = (label > 0) & (gap < best_gap)
+        best_label, best_gap = np.where(better, label, best_label), np.where(better, gap, best_gap)
+    return np.where(edges & (labels == 0), best_label, labels)
 
 
 def make_segmenter(spec) -> HeightEdgeSegmenter:

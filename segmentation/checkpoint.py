@@ -15,6 +15,8 @@ from segmentation.maskrcnn import ModelConfig, build_maskrcnn
 
 FORMAT = "picksim-segmentation/1"
 KINDS = {"maskrcnn": (ModelConfig, build_maskrcnn), "latent": (LatentConfig, build_latent)}
+# Config fields added after checkpoints were made, with the value those checkpoints hold.
+STORED_BEFORE = {"latent": {"injection": "bias"}}
 
 
 class CheckpointError(ValueError):
@@ -61,8 +63,9 @@ def load(path: str | Path, kind: str) -> tuple[torch.nn.Module, ModelConfig, dic
         raise CheckpointError(f"no model of kind {kind} in this version")
     config_class, builder = KINDS[kind]
     try:
+        stored = {**STORED_BEFORE.get(kind, {}), **payload["config"]}
         config = config_class(**{k: tuple(v) if isinstance(v, list) else v
-                                 for k, v in payload["config"].items()})
+                                 for k, v in stored.items()})
         model = builder(config)
     except (TypeError, ValueError) as exc:
         raise CheckpointError(f"{path} has an unusable model config: {exc}") from None

@@ -4,9 +4,12 @@
 - `LatentEncoder` q(z|x, y), training only: RoIAlign of each ground-truth box on the FPN
   plus its ground-truth mask, a small CNN per instance, a fully connected graph network
   over the instances, mean-pool, FC -> N(mu, var).
-- `LatentInjection`: z tiled over every FPN level, concatenated, and a 1 x 1 conv back to
-  the FPN width. Its feature part starts as the identity and its z part near zero, so a
-  trained MaskRCNN checkpoint initialises the decoder and starts out unchanged.
+- `ConvInjection` (the paper's): z tiled over every FPN level, concatenated with it, and
+  a few (two) 3 x 3 convs with a ReLU between, added back to the level (residual), so z
+  interacts with the image features and can act differently at every pixel.
+  `BiasInjection`, an ablation (`injection="bias"`, and what checkpoints made before the
+  field existed hold): one 1 x 1 conv over [features, tiled z], whose z part is exactly a
+  per-channel shift, equal at every pixel and on every level.
 
 `LatentMaskRCNN.forward` is MaskRCNN's with z put in before the RPN. In training it also
 returns `kl` (nats per image, summed over dimensions) and `kl_per_dim`; the trainer weights
@@ -38,7 +41,18 @@ class LatentConfig(ModelConfig):
     encoder_width: int = 64
     graph_layers: int = 2
     prior_width: int = 128
-    injection_init_std: float = 0.01  # of the z part of the injection's 1 x 1 conv
+    injection: str = "convs"  # "convs": the paper's few 3 x 3 convs; "bias": the ablation
+    injection_width: int = 64  # channels between the two 3 x 3 convs
+    # The residual branch starts small: the last conv's weights are torch's default times
+    # this gain, so a checkpoint's decoder starts with its maps moved by ~5 % of their
+    # spread (measured on the shipped weights' FPN maps of a protocol scene).
+    injection_gain: float = 0.3
+    # Std of the first conv's weights on z: with 1.0 a unit change of one z dimension moves
+    # the maps by ~10 % of their spread and a prior sample's spread (norm ~2.7) by ~30 %;
+    # torch's default (fan-in 128 x 9) gave 0.7 % and the bias injection 1 %, too little
+    # for the decoder to notice z before it learns to do without it.
+    injection_z_std: float = 1.0
+    injection_init_std: float = 0.01  # "bias" only: of the z part of its 1 x 1 conv
     posterior_logvar_init: float = -4.0  # DESIGN: started at 0 the latent collapsed
 
 
@@ -147,8 +161,53 @@ class LatentEncoder(nn.Module):
         return _split(self.head(torch.stack(pooled)))
 
 
-class LatentInjection(nn.Module):
-    """Tile z over every FPN level, concatenate, 1 x 1 conv back to the FPN width."""
+class ConvInjection(nn.Module):
+    """[f, tiled z] -> two 3 x 3 convs with a ReLU between -> added to f, on every level."""
+
+    def __init__(self, channels: int, config: LatentConfig) -> None:
+        super().__init__()
+        width = config.injection_width
+        self.first = nn.Conv2d(channels + config.latent_dim, width, 3, padding=1)
+        self.last = nn.Conv2d(width, channels, 3, padding=1)
+        with torch.no_grad():
+            nn.init.normal_(self.first.weight[:, channels:], std=config.injection_z_std)
+            self.last.weight.mul_(config.injection_gain)
+            self.last.bias.zero_()
+
+    def zero_z(self) -> None:
+        """Make the maps independent of z (tests start from a model that ignores it)."""
+        with torch.no_grad():
+            self.first.weight[:, -self.z_dim:] = 0
+
+    @property
+    def z_dim(self) -> int:
+        return self.first.in_channels - self.last.out_channels
+
+    def _z_part(self, z: Tensor, shape: tuple[int, int]) -> Tensor:
+        """The first conv of a map that is z everywhere, (k, width, h, w), without tiling:
+        each of the 9 taps adds W_tap z where the tap falls inside the map (zero padding)."""
+        h, w = shape
+        weight = self.first.weight[:, -self.z_dim:]  # (width, d, 3, 3)
+        taps = torch.einsum("kd,odt->kto", z, weight.flatten(2))  # (k, 9, width)
+        inside = F.pad(z.new_ones(1, 1, h, w), (1, 1, 1, 1))
+        reach = torch.stack([inside[0, 0, dy:dy + h, dx:dx + w] for dy in range(3)
+                             for dx in range(3)])  # (9, h, w): tap t reads inside the map
+        return torch.einsum("kto,thw->kohw", taps, reach)
+
+    def forward(self, features: OrderedDict[str, Tensor], z: Tensor) -> OrderedDict[str, Tensor]:
+        """(B, d) latents on (B or 1, C, h, w) maps; one image's maps are convolved once for
+        all of its k samples (`sample`), and the z part never tiles z."""
+        c = self.last.out_channels
+        out = OrderedDict()
+        for name, f in features.items():
+            image_part = F.conv2d(f, self.first.weight[:, :c], self.first.bias, padding=1)
+            hidden = F.relu(image_part + self._z_part(z, f.shape[-2:]))
+            out[name] = f + self.last(hidden)
+        return out
+
+
+class BiasInjection(nn.Module):
+    """The ablation: tile z, concatenate, 1 x 1 conv back to the FPN width."""
 
     def __init__(self, channels: int, config: LatentConfig) -> None:
         super().__init__()
@@ -159,6 +218,10 @@ class LatentInjection(nn.Module):
             nn.init.normal_(self.conv.weight[:, channels:], std=config.injection_init_std)
             self.conv.bias.zero_()
 
+    def zero_z(self) -> None:
+        with torch.no_grad():
+            self.conv.weight[:, self.conv.out_channels:] = 0
+
     def forward(self, features: OrderedDict[str, Tensor], z: Tensor) -> OrderedDict[str, Tensor]:
         """(B, d) latents on (B or 1, C, h, w) maps. A 1 x 1 conv of [f, tiled z] is the conv
         of f plus a per-channel shift from z, so one image's maps are convolved once for
@@ -168,6 +231,9 @@ class LatentInjection(nn.Module):
         shift = (z @ weight[:, c:, 0, 0].T + self.conv.bias)[:, :, None, None]
         return OrderedDict((name, F.conv2d(f, weight[:, :c]) + shift)
                            for name, f in features.items())
+
+
+INJECTIONS = {"convs": ConvInjection, "bias": BiasInjection}
 
 
 class LatentMaskRCNN(MaskRCNN):
@@ -181,7 +247,10 @@ class LatentMaskRCNN(MaskRCNN):
         self.posterior_share = 0.5  # images per batch decoded from q; the rest the prior mean
         self.prior = LatentPrior(c, levels, config)
         self.encoder = LatentEncoder(c, config)
-        self.injection = LatentInjection(c, config)
+        if config.injection not in INJECTIONS:
+            raise ValueError(f"injection must be one of {', '.join(INJECTIONS)}, "
+                             f"got {config.injection!r}")
+        self.injection = INJECTIONS[config.injection](c, config)
 
     def _decode(self, images: ImageList, features: OrderedDict[str, Tensor], z: Tensor,
                 targets: list[dict[str, Tensor]] | None = None):

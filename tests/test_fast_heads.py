@@ -10,7 +10,7 @@ from torchvision.models.detection.mask_rcnn import MaskRCNNPredictor
 from torchvision.models.detection.roi_heads import paste_masks_in_image
 
 from segmentation.fast_heads import MaskPredictor, paste_masks
-from segmentation.latent import LatentInjection
+from segmentation.latent import BiasInjection, ConvInjection
 
 ROWS, COLS = 40, 56
 
@@ -46,9 +46,22 @@ def test_mask_predictor_equals_torchvisions_over_chunks():
     assert ours(x[:0]).shape == (0, 2, 28, 28)
 
 
-def test_injection_equals_the_conv_of_tiled_z_and_broadcasts_one_image():
+def test_the_papers_injection_equals_its_convs_of_tiled_z_and_broadcasts_one_image():
     torch.manual_seed(0)
-    injection = LatentInjection(TINY_LATENT.fpn_channels, TINY_LATENT)
+    injection = ConvInjection(TINY_LATENT.fpn_channels, TINY_LATENT)
+    torch.nn.init.normal_(injection.last.bias)
+    f = torch.randn(1, TINY_LATENT.fpn_channels, 6, 9)
+    z = torch.randn(3, TINY_LATENT.latent_dim)
+    out = injection(OrderedDict(a=f), z)["a"]
+    tiled = z[:, :, None, None].expand(-1, -1, 6, 9)
+    hidden = torch.relu(injection.first(torch.cat([f.expand(3, -1, -1, -1), tiled], 1)))
+    assert out.shape == (3, TINY_LATENT.fpn_channels, 6, 9)
+    assert torch.allclose(out, f + injection.last(hidden), atol=1e-4)
+
+
+def test_the_bias_injection_equals_the_conv_of_tiled_z_and_broadcasts_one_image():
+    torch.manual_seed(0)
+    injection = BiasInjection(TINY_LATENT.fpn_channels, TINY_LATENT)
     torch.nn.init.normal_(injection.conv.weight)
     torch.nn.init.normal_(injection.conv.bias)
     f = torch.randn(1, TINY_LATENT.fpn_channels, 6, 9)

@@ -1,3 +1,4 @@
+import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
@@ -8,7 +9,7 @@ from hypothesis import strategies as st
 from tiny import TINY, TINY_LATENT, tiny_batch
 
 from segmentation.checkpoint import CheckpointError, load, save
-from segmentation.latent import build_latent, gaussian_kl
+from segmentation.latent import BiasInjection, build_latent, gaussian_kl
 from segmentation.maskrcnn import build_maskrcnn
 from segmentation.segmenter import LatentSegmenter
 from segmentation.train import initialise
@@ -70,15 +71,14 @@ def test_gradient_reaches_encoder_prior_and_injection():
         assert sum(float(g.abs().sum()) for g in grads) > 0
 
 
-def test_a_maskrcnn_checkpoint_starts_the_decoder_unchanged(tmp_path):
+def test_a_maskrcnn_checkpoint_starts_the_bias_ablations_decoder_unchanged(tmp_path):
     torch.manual_seed(1)
     baseline = build_maskrcnn(TINY).eval()
     save(tmp_path / "m.pt", "maskrcnn", TINY, baseline)
-    model = latent_model()
+    model = build_latent(dataclasses.replace(TINY_LATENT, injection="bias"))
     counts = initialise(model, tmp_path / "m.pt")
     assert counts["ignored"] == 0 and counts["left_new"] > 0
-    with torch.no_grad():
-        model.injection.conv.weight[:, TINY.fpn_channels:] = 0  # z switched off
+    model.injection.zero_z()  # z switched off
     model.eval()
     images, _ = tiny_batch(1)
     with torch.no_grad():
@@ -103,8 +103,7 @@ def overfit(model, steps, kl_weight=0.0):
 @pytest.mark.slow
 def test_a_short_overfit_lowers_the_loss_and_the_latent_is_used():
     model = latent_model()
-    with torch.no_grad():  # start with z ignored: any use of z below was learned
-        model.injection.conv.weight[:, TINY.fpn_channels:] = 0
+    model.injection.zero_z()  # start with z ignored: any use of z below was learned
     losses = overfit(model, 50)
     assert np.mean(losses[-5:]) < 0.6 * np.mean(losses[:5])
     model.eval()
@@ -177,3 +176,51 @@ def test_temperature_zero_samples_are_the_prior_mean_and_negative_is_refused():
         assert torch.allclose(found["boxes"], mean["boxes"], atol=1e-3)
     with pytest.raises(ValueError, match="temperature"):
         model.sample(images, 2, temperature=-1.0)
+
+
+def injection_shares(model):
+    """How far the injection moves the FPN maps (share of their spread): at z = 0 against
+    the bare maps, and for a unit change of one z dimension."""
+    images, _ = tiny_batch(1)
+    with torch.no_grad():
+        features = model.backbone(model.transform(images)[0].tensors)
+        z = torch.zeros(2, model.latent_dim)
+        z[1, 0] = 1.0
+        a, b = (model.injection(features, z[i:i + 1]) for i in range(2))
+    spread = {n: float(f.std()) for n, f in features.items()}
+    moved = max(float((a[n] - features[n]).std()) / spread[n] for n in a)
+    by_z = min(float((a[n] - b[n]).std()) / spread[n] for n in a)
+    return moved, by_z
+
+
+def test_the_papers_injection_lets_a_unit_of_z_move_the_maps_measurably():
+    moved, by_z = injection_shares(latent_model())
+    assert moved < 0.3 and by_z > 0.03
+    bias = build_latent(dataclasses.replace(TINY_LATENT, injection="bias"))
+    moved, by_z = injection_shares(bias)
+    assert moved < 1e-6 and by_z < 0.03  # the ablation starts as the identity, z barely seen
+
+
+def test_the_papers_injection_acts_differently_at_every_pixel():
+    """The bias ablation shifts every pixel of a channel by the same amount; the convs
+    do not: the change z makes varies across the map."""
+    images, _ = tiny_batch(1)
+    for injection, varies in (("convs", True), ("bias", False)):
+        torch.manual_seed(0)
+        model = build_latent(dataclasses.replace(TINY_LATENT, injection=injection)).eval()
+        with torch.no_grad():
+            features = model.backbone(model.transform(images)[0].tensors)
+            z = torch.randn(2, model.latent_dim)
+            a, b = (model.injection(features, z[i:i + 1])["0"] for i in range(2))
+        spread_over_pixels = float((a - b).flatten(2).std(dim=2).mean())
+        assert (spread_over_pixels > 1e-3) == varies
+
+
+def test_a_checkpoint_from_before_the_injection_field_loads_as_the_bias_ablation(tmp_path):
+    config = dataclasses.replace(TINY_LATENT, injection="bias")
+    save(tmp_path / "old.pt", "latent", config, build_latent(config))
+    payload = torch.load(tmp_path / "old.pt", weights_only=True)
+    del payload["config"]["injection"]
+    torch.save(payload, tmp_path / "old.pt")
+    model, loaded, _ = load(tmp_path / "old.pt", "latent")
+    assert loaded.injection == "bias" and isinstance(model.injection, BiasInjection)
