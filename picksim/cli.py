@@ -7,11 +7,14 @@ import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
-from typing import NoReturn
+from typing import TYPE_CHECKING, NoReturn
 
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.registry import BUILTINS, MODES, builtin_help
+
+if TYPE_CHECKING:
+    from picksim.workers import Backend
 
 
 class _Parser(argparse.ArgumentParser):
@@ -23,6 +26,19 @@ class _Parser(argparse.ArgumentParser):
 
 def _load_config(path: str | None) -> SceneConfig:
     return SceneConfig() if path is None else SceneConfig.load(path)
+
+
+def _backend(args: argparse.Namespace) -> Backend:
+    from picksim.workers import Backend
+
+    return Backend(args.backend, args.ray_address)
+
+
+def _add_backend(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--backend", choices=["local", "ray"], default="local",
+                        help="worker processes here (default) or on Ray (picksim[ray])")
+    parser.add_argument("--ray-address", help="with --backend ray: a running cluster "
+                        "(default: start Ray on this machine)")
 
 
 def _check_writable_file(path: Path) -> None:
@@ -60,7 +76,7 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
     config = _load_config(args.config)
     paths = generate(Path(args.out), args.scenes, args.split, args.seed, config,
-                     workers=args.workers)
+                     workers=args.workers, backend=_backend(args))
     for split, path in paths.items():
         print(f"{split}: {path}")
     return 0
@@ -73,7 +89,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                    erode=args.erode, merge=args.merge, bleed=args.px, weights=args.weights,
                    seed=args.seed, grasps=args.grasps)
     out = Path(args.out or f"runs/{args.model}")
-    summary = run(spec, out, workers=args.workers, scene_config=_load_config(args.config))
+    summary = run(spec, out, workers=args.workers, scene_config=_load_config(args.config),
+                  backend=_backend(args))
     print(format_table([summary]))
     print(f"records: {out / 'records.jsonl'}  summary: {out / 'summary.json'}")
     return 0
@@ -97,7 +114,7 @@ def cmd_sensitivity(args: argparse.Namespace) -> int:
         raise UsageError(f"--px values must be at least 1, got {args.px}")
     out = Path(args.out)
     doc = sensitivity(out, args.grasps, args.seed, args.workers, _load_config(args.config),
-                      merges, bleeds)
+                      merges, bleeds, backend=_backend(args))
     print(format_sheet(doc["rows"]))
     print(f"wrote {out / 'sensitivity.json'}, {out / 'sensitivity.md'}, "
           f"{out / 'sensitivity.png'}")
@@ -112,7 +129,8 @@ def cmd_regress(args: argparse.Namespace) -> int:
         raise UsageError(f"--workers must be at least 1, got {args.workers}")
     names = lambda text: [n for n in text.split(",") if n] if text else None  # noqa: E731
     verdicts, _ = regress(baseline, Path(args.out), names(args.only),
-                            args.update, names(args.models), args.workers, args.resume)
+                            args.update, names(args.models), args.workers, args.resume,
+                            backend=_backend(args))
     if verdicts:
         print(format_verdicts(verdicts))
     print(f"wrote {Path(args.out) / 'regress.json'}"
@@ -248,6 +266,7 @@ def build_parser() -> argparse.ArgumentParser:
     gen.add_argument("--seed", type=int, default=0)
     gen.add_argument("--workers", type=int, default=1)
     gen.add_argument("--config", help="JSON file of SceneConfig overrides")
+    _add_backend(gen)
     gen.set_defaults(func=cmd_generate)
 
     run = sub.add_parser("run", help="the benchmark: pick with a model, print the robot table")
@@ -265,6 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--workers", type=int, default=2)
     run.add_argument("--config", help="JSON file of SceneConfig overrides")
     run.add_argument("--out", help="run folder (default runs/MODEL); a rerun resumes")
+    _add_backend(run)
     run.set_defaults(func=cmd_run)
 
     sen = sub.add_parser("sensitivity", help="the robot's response to perturbed oracles")
@@ -275,6 +295,7 @@ def build_parser() -> argparse.ArgumentParser:
     sen.add_argument("--workers", type=int, default=2)
     sen.add_argument("--config", help="JSON file of SceneConfig overrides")
     sen.add_argument("--out", default="runs/sensitivity", help="sheet folder; a rerun resumes")
+    _add_backend(sen)
     sen.set_defaults(func=cmd_sensitivity)
 
     reg = sub.add_parser("regress", help="CI check: double-pick rate and sealed cups against a "
@@ -290,6 +311,7 @@ def build_parser() -> argparse.ArgumentParser:
     reg.add_argument("--out", default="runs/regress", help="run folders and regress.json")
     reg.add_argument("--resume", action="store_true",
                      help="go on from the runs in --out (default: start them over)")
+    _add_backend(reg)
     reg.set_defaults(func=cmd_regress)
 
     tr = sub.add_parser("train", help="train a segmentation model on a generated data set")

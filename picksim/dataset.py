@@ -15,7 +15,6 @@ temporary name and renamed), so a killed run resumes at the first scene without 
 from __future__ import annotations
 
 import json
-import multiprocessing
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +34,7 @@ from picksim.fusion import TopDownGrid
 from picksim.observation import Observation, observe
 from picksim.outdir import claim_folder, write_atomic
 from picksim.scene import build_scene
+from picksim.workers import LOCAL, Backend, ordered_map
 
 HEIGHT_SCALE = 1e-4  # metres per unit of the 16-bit height PNG: 0.1 mm, up to 6.5 m
 CATEGORY = {"id": 1, "name": "polybag", "supercategory": "item"}
@@ -184,25 +184,23 @@ def coco_split(records: list[dict[str, Any]], info: dict[str, Any]) -> dict[str,
             "categories": [CATEGORY]}
 
 
-def _run_tasks(tasks: list[SceneTask], config: SceneConfig, out: Path, workers: int
-               ) -> Iterator[dict[str, Any]]:
-    if workers == 1:
-        _init_worker(config, out)
-        try:
-            yield from map(_make_scene, tasks)
-        finally:
-            _worker.pop("sim").close()
-        return
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(workers, initializer=_init_worker, initargs=(config, out)) as pool:
-        yield from pool.imap(_make_scene, tasks)
+def _close_worker() -> None:
+    _worker.pop("sim").close()
+
+
+def _run_tasks(tasks: list[SceneTask], config: SceneConfig, out: Path, workers: int,
+               backend: Backend) -> Iterator[dict[str, Any]]:
+    return ordered_map(_make_scene, tasks, _init_worker, (config, out), workers,
+                       backend, cleanup=_close_worker)
 
 
 def generate(out: Path, scenes: int, split_text: str | None, seed: int, config: SceneConfig,
-             workers: int = 1, progress: bool = True) -> dict[str, Path]:
+             workers: int = 1, progress: bool = True, backend: Backend = LOCAL
+             ) -> dict[str, Path]:
     """Make (or finish) a data set; returns the annotation file of each split."""
     if workers < 1:
         raise UsageError(f"--workers must be at least 1, got {workers}")
+    backend.validate()
     if seed < 0:
         raise UsageError(f"--seed must be non-negative, got {seed}")
     split = parse_split(split_text, scenes)
@@ -217,7 +215,7 @@ def generate(out: Path, scenes: int, split_text: str | None, seed: int, config: 
     todo = [t for t in tasks if t.index not in done]
     with open(log, "a") as handle, tqdm(total=len(tasks), initial=len(tasks) - len(todo),
                                         unit="scene", disable=not progress) as bar:
-        for record in _run_tasks(todo, config, out, workers):
+        for record in _run_tasks(todo, config, out, workers, backend):
             handle.write(json.dumps(record) + "\n")
             handle.flush()
             done[record["index"]] = record

@@ -11,8 +11,8 @@ the finished episodes and drops a torn or unfinished one, then goes on from ther
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
-import multiprocessing
 import os
 import time
 from collections import Counter
@@ -36,6 +36,7 @@ from picksim.protocol import PROTOCOL_VERSION
 from picksim.registry import MODES, resolve
 from picksim.segmenter import Segmenter
 from picksim.stats import mean_interval, wilson_interval
+from picksim.workers import LOCAL, Backend, ordered_map
 
 
 @dataclass(frozen=True)
@@ -165,25 +166,12 @@ def _run_one(episode: int) -> list[dict[str, Any]]:
     return run_episode(_worker["env"], _worker["policy"], _worker["spec"], episode)
 
 
-def _episodes(start: int, spec: RunSpec, scene_config: SceneConfig, workers: int
-              ) -> Iterator[list[dict[str, Any]]]:
-    """Episodes start, start + 1, ... in order, computed by `workers` processes."""
+def _episodes(start: int, spec: RunSpec, scene_config: SceneConfig, workers: int,
+              backend: Backend) -> Iterator[list[dict[str, Any]]]:
+    """Episodes start, start + 1, ... in order, computed by `workers` workers."""
     threads = max(1, (os.cpu_count() or 1) // workers)
-    if workers == 1:
-        _init_worker(spec, scene_config, threads)
-        episode = start
-        while True:
-            yield _run_one(episode)
-            episode += 1
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(workers, initializer=_init_worker,
-                      initargs=(spec, scene_config, threads)) as pool:
-        # A bounded window of episodes in flight; the caller stops when it has enough.
-        episode = start
-        while True:
-            batch = list(range(episode, episode + 4 * workers))
-            episode += len(batch)
-            yield from pool.imap(_run_one, batch)
+    return ordered_map(_run_one, itertools.count(start), _init_worker,
+                       (spec, scene_config, threads), workers, backend)
 
 
 def read_records(path: Path) -> tuple[list[dict[str, Any]], bool]:
@@ -230,11 +218,12 @@ def summarize(records: list[dict[str, Any]], spec: RunSpec, config: dict[str, An
 
 
 def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | None = None,
-        progress: bool = True) -> dict[str, Any]:
+        progress: bool = True, backend: Backend = LOCAL) -> dict[str, Any]:
     """Run (or finish) a benchmark run in `out`; returns its summary."""
     spec.validate()
     if workers < 1:
         raise UsageError(f"--workers must be at least 1, got {workers}")
+    backend.validate()
     scene_config = scene_config or SceneConfig()
     make_segmenter(spec)  # fail on bad weights before touching the folder
     config = {"run": dataclasses.asdict(spec), "scene": scene_config.to_dict(),
@@ -252,7 +241,7 @@ def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | 
     if len(records) < spec.grasps:
         with open(log, "a") as handle, tqdm(total=spec.grasps, initial=len(records),
                                             unit="grasp", disable=not progress) as bar:
-            for episode in _episodes(next_episode, spec, scene_config, workers):
+            for episode in _episodes(next_episode, spec, scene_config, workers, backend):
                 handle.write("".join(json.dumps(r) + "\n" for r in episode))
                 handle.flush()
                 records.extend(episode)

@@ -35,6 +35,7 @@ from picksim.outdir import write_atomic
 from picksim.protocol import PROTOCOL_VERSION
 from picksim.provenance import ROOT, commit, machine
 from picksim.stats import detectable_rate, fisher_greater
+from picksim.workers import LOCAL, Backend
 
 DEFAULT_BASELINE = ROOT / "experiments" / "baselines" / "dpr.json"
 SET_VERSION = 1  # bump when the fixed set (seed, attempts) is chosen anew
@@ -160,14 +161,15 @@ def _start_over(out: Path, names: list[str]) -> None:
 
 def regress(baseline_path: Path, out: Path, only: list[str] | None = None,
             update: bool = False, models: list[str] | None = None, workers: int = 2,
-            resume: bool = False, progress: bool = True, new_set: FixedSet = FixedSet()
-            ) -> tuple[list[Verdict], dict[str, Any]]:
+            resume: bool = False, progress: bool = True, new_set: FixedSet = FixedSet(),
+            backend: Backend = LOCAL) -> tuple[list[Verdict], dict[str, Any]]:
     """Run the fixed set for the baseline's models (or `only` those) and judge each;
     with `update`, write the baseline anew from these runs (a new baseline file uses
     `new_set`). Returns the verdicts (none for models new to the baseline) and the
     regression document written to out."""
     if models and not update:
         raise UsageError("--models chooses what a new baseline holds; it needs --update")
+    backend.validate()
     old = read_baseline(baseline_path) if (baseline_path.exists() or not update) else None
     if old is not None:
         seed, grasps = old["set"]["seed"], old["set"]["grasps"]
@@ -198,7 +200,7 @@ def regress(baseline_path: Path, out: Path, only: list[str] | None = None,
         if progress:
             print(f"regress: {name} ({spec.label}), {grasps} attempts, seed {seed}")
         summaries[name] = run(spec, run_folder(out, name), workers=workers, scene_config=scene,
-                              progress=progress)
+                              progress=progress, backend=backend)
     verdicts = [judge(name, old["models"][name], summaries[name]) for name in names
                 if old is not None and name in old["models"]]
     doc = {"baseline": str(baseline_path), "protocol": PROTOCOL_VERSION, "commit": commit(),

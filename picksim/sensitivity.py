@@ -21,6 +21,7 @@ from picksim.config import SceneConfig
 from picksim.harness import RunSpec, run
 from picksim.outdir import write_atomic
 from picksim.protocol import PROTOCOL_VERSION
+from picksim.workers import LOCAL, Backend
 
 MERGE_GRID = (0.0, 0.1, 0.25, 0.5, 1.0)
 BLEED_GRID = (1, 2, 4)
@@ -66,8 +67,8 @@ def row(cell: Cell, summary: dict[str, Any]) -> dict[str, Any]:
 
 def sensitivity(out: Path, grasps: int = 500, seed: int = 0, workers: int = 2,
                 scene_config: SceneConfig | None = None, merges: tuple[float, ...] = MERGE_GRID,
-                bleeds: tuple[int, ...] = BLEED_GRID, progress: bool = True
-                ) -> dict[str, Any]:
+                bleeds: tuple[int, ...] = BLEED_GRID, progress: bool = True,
+                backend: Backend = LOCAL) -> dict[str, Any]:
     """Run (or finish) every cell under `out`, then write the sheet's JSON, table, plot."""
     scene_config = scene_config or SceneConfig()
     rows = []
@@ -75,7 +76,7 @@ def sensitivity(out: Path, grasps: int = 500, seed: int = 0, workers: int = 2,
         if progress:
             print(f"sensitivity: {cell.folder}", flush=True)
         summary = run(cell.spec(grasps, seed), out / cell.folder, workers, scene_config,
-                      progress)
+                      progress, backend)
         rows.append(row(cell, summary))
     doc = {"protocol": PROTOCOL_VERSION, "grasps": grasps, "seed": seed,
            "scene": scene_config.to_dict(), "rows": rows}

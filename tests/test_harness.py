@@ -97,7 +97,7 @@ def picksim(*args):
 @pytest.mark.parametrize("args, words", [
     (["--model", "latent", "--p", "0"], "--p must lie in (0, 1]"),
     (["--model", "latent", "--p", "1.5"], "--p must lie in (0, 1]"),
-    (["--model", "mrcnn"], "invalid choice: 'mrcnn'"),
+    (["--model", "mrcnn"], "unknown model 'mrcnn'"),
     (["--model", "maskrcnn", "--weights", "LATENT"], "holds a latent model, not maskrcnn"),
     (["--model", "latent", "--weights", "/no/such.pt"], "/no/such.pt does not exist"),
     (["--model", "latent", "--weights", "CORRUPT"], "cannot load"),

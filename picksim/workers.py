@@ -1,0 +1,146 @@
+"""Worker pools for scenes and episodes: one ordered map, by local processes or on Ray.
+
+A worker keeps its state (a PyBullet client, a loaded model) in a module-level dict that
+an initializer fills once; results come back in task order, so what a run writes does
+not depend on how many workers made it, nor on the backend. Ray is imported only when
+`--backend ray` asks for it (the optional extra `picksim[ray]`).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import itertools
+import multiprocessing
+import os
+import socket
+import sys
+from collections import deque
+from collections.abc import Callable, Iterable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+from picksim.errors import UsageError
+
+BACKENDS = ("local", "ray")
+WINDOW_PER_WORKER = 4  # tasks in flight per worker: enough to keep each busy, bounded
+
+
+@dataclass(frozen=True)
+class Backend:
+    """Where the workers run: local processes, or a Ray cluster (`address` None starts a
+    Ray instance on this machine with one CPU per worker)."""
+
+    name: str = "local"
+    address: str | None = None
+
+    def validate(self) -> None:
+        """Bad flags, Ray missing, or nothing at the address: a usage error before a run
+        claims its folder."""
+        if self.name not in BACKENDS:
+            raise UsageError(f"unknown backend {self.name!r}; choose from {', '.join(BACKENDS)}")
+        if self.address is not None and self.name != "ray":
+            raise UsageError("--ray-address needs --backend ray")
+        if self.name == "ray":
+            if importlib.util.find_spec("ray") is None:
+                raise UsageError("--backend ray needs Ray: pip install 'picksim[ray]'")
+            if self.address is not None:
+                _check_reachable(self.address)
+
+
+LOCAL = Backend()
+
+
+def ordered_map(work: Callable[[Any], Any], tasks: Iterable[Any],
+                initializer: Callable[..., None], initargs: tuple, workers: int,
+                backend: Backend = LOCAL,
+                cleanup: Callable[[], None] | None = None) -> Iterator[Any]:
+    """work(task) for every task, in order, on `workers` initialised workers. One local
+    worker runs in this process (then `cleanup` releases what the initializer made). The
+    tasks may be endless: the caller stops when it has enough."""
+    backend.validate()
+    if workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {workers}")
+    if backend.name == "ray":
+        yield from _ray_map(work, tasks, initializer, initargs, workers, backend.address)
+        return
+    if workers == 1:
+        initializer(*initargs)
+        try:
+            yield from map(work, tasks)
+        finally:
+            if cleanup is not None:
+                cleanup()
+        return
+    context = multiprocessing.get_context("spawn")
+    with context.Pool(workers, initializer=initializer, initargs=initargs) as pool:
+        # imap reads its whole input at once (an endless one forever): hand it chunks.
+        pending = iter(tasks)
+        while chunk := list(itertools.islice(pending, WINDOW_PER_WORKER * workers)):
+            yield from pool.imap(work, chunk)
+
+
+def _check_reachable(address: str, timeout: float = 5.0) -> None:
+    """Fail fast on an address nothing listens at (Ray itself retries for minutes)."""
+    if address == "auto":
+        return
+    host, _, port = address.removeprefix("ray://").rpartition(":")
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except (OSError, ValueError):
+        raise UsageError(f"cannot reach Ray at {address}: nothing answers there "
+                         "(give host:port of a running cluster's head)") from None
+
+
+class _RayWorker:
+    """One Ray actor: the driver's import path and folder, then the initializer."""
+
+    def __init__(self, initializer: Callable[..., None], initargs: tuple, path: list[str],
+                 folder: str) -> None:
+        sys.path[:0] = [p for p in path if p not in sys.path]
+        if os.path.isdir(folder):  # on a cluster: the same path on a shared file system
+            os.chdir(folder)
+        initializer(*initargs)
+
+    def run(self, work: Callable[[Any], Any], task: Any) -> Any:
+        return work(task)
+
+
+def _ray_map(work: Callable[[Any], Any], tasks: Iterable[Any],
+             initializer: Callable[..., None], initargs: tuple, workers: int,
+             address: str | None) -> Iterator[Any]:
+    import ray
+    from ray.exceptions import RayActorError, RayTaskError
+
+    started_here = not ray.is_initialized()
+    if started_here:
+        try:
+            ray.init(address=address, num_cpus=None if address else workers,
+                     include_dashboard=False, log_to_driver=False, logging_level="ERROR")
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            raise UsageError(f"cannot reach Ray at {address}: "
+                             f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+                             ) from None
+    actor = ray.remote(num_cpus=1)(_RayWorker)
+    pool = [actor.remote(initializer, initargs, list(sys.path), os.getcwd())
+            for _ in range(workers)]
+    in_flight: deque = deque()
+    try:
+        for index, task in enumerate(tasks):
+            in_flight.append(pool[index % workers].run.remote(work, task))
+            if len(in_flight) >= WINDOW_PER_WORKER * workers:
+                yield ray.get(in_flight.popleft())
+        while in_flight:
+            yield ray.get(in_flight.popleft())
+    except RayActorError as exc:
+        raise UsageError(f"a Ray worker died ({type(exc).__name__}); what was finished is "
+                         "kept: rerun the same command to resume") from None
+    except RayTaskError as exc:
+        cause = exc.cause if exc.cause is not None else exc
+        if isinstance(cause, UsageError):
+            raise cause from None
+        raise UsageError(f"a Ray task failed: {type(cause).__name__}: {cause}") from None
+    finally:
+        for handle in pool:
+            ray.kill(handle)
+        if started_here:
+            ray.shutdown()
