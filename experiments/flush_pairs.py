@@ -43,9 +43,10 @@ def pair_measures(instances: np.ndarray, height: np.ndarray, tolerance: float
         depth = None
         if step < FLUSH:
             mask_a, mask_b = instances == a, instances == b
-            seam = (ndimage.binary_dilation(mask_a) & mask_b) | (ndimage.binary_dilation(mask_b)
-                                                                 & mask_a)
-            near = ndimage.binary_dilation(seam, iterations=2) & (instances > 0)
+            grow = np.ones((3, 3), bool)  # 8-neighbours, as the pairs were found
+            seam = ((ndimage.binary_dilation(mask_a, grow) & mask_b)
+                    | (ndimage.binary_dilation(mask_b, grow) & mask_a))
+            near = ndimage.binary_dilation(seam, grow, iterations=2) & (instances > 0)
             depth = min(medians[a], medians[b]) - float(np.median(height[near]))
         out.append((step, depth))
     return out

@@ -17,8 +17,7 @@ import sys
 from pathlib import Path
 
 from picksim.provenance import ROOT, provenance
-from segmentation.checkpoint import load, read, save
-from segmentation.evaluate import weights_key
+from segmentation.checkpoint import load, read, save, weights_key
 
 LIMIT_BYTES = 25 * 10**6
 

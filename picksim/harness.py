@@ -16,7 +16,7 @@ import json
 import os
 import time
 from collections import Counter
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -194,6 +194,28 @@ def _without_grasps(request: dict[str, Any]) -> dict[str, Any]:
     return {**request, "run": {k: v for k, v in request.get("run", {}).items() if k != "grasps"}}
 
 
+def _comparable_to(request: dict[str, Any]) -> Callable[[dict[str, Any]], dict[str, Any]]:
+    """How a folder's stored settings are compared with this run's: less the length, and
+    less the weights' digest where the folder predates it (runs made before it was kept)."""
+    def view(settings: dict[str, Any]) -> dict[str, Any]:
+        settings = _without_grasps(settings)
+        return settings if "weights_digest" in settings else {
+            **settings, "weights_digest": request.get("weights_digest")}
+    return view
+
+
+def weights_digest(spec: RunSpec) -> str | None:
+    """The content hash of the checkpoint a built-in model loads (None for models without
+    one, and for plug-ins, whose --weights means what their factory says), so that a run
+    folder never mixes records of two weight files of one name."""
+    entry = resolve(spec.model)
+    if not entry.weights:
+        return None
+    from segmentation.checkpoint import weights_key
+
+    return weights_key(entry.weights_path(spec.weights))
+
+
 def summarize(records: list[dict[str, Any]], spec: RunSpec, config: dict[str, Any]
               ) -> dict[str, Any]:
     """The robot table's row for a run, with its intervals and where the time went."""
@@ -228,10 +250,10 @@ def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | 
     make_segmenter(spec)  # fail on bad weights before touching the folder
     config = {"run": dataclasses.asdict(spec), "scene": scene_config.to_dict(),
               "planner": dataclasses.asdict(PlannerConfig(erode_px=spec.erode)),
-              "version": __version__}
+              "version": __version__, "weights_digest": weights_digest(spec)}
     request = json.loads(json.dumps(config))
     out = Path(out)
-    claim_folder(out, "run.json", request, "output folder", comparable=_without_grasps)
+    claim_folder(out, "run.json", request, "output folder", comparable=_comparable_to(request))
     log = out / "records.jsonl"
     records, dirty = read_records(log)
     if dirty:  # drop a torn line or an unfinished episode, atomically

@@ -10,7 +10,6 @@ another), and tables and plots are redrawn from it.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import time
@@ -25,7 +24,7 @@ from pycocotools import mask as mask_utils
 from pycocotools.coco import COCO
 from tqdm import tqdm
 
-from segmentation.checkpoint import load
+from segmentation.checkpoint import load, weights_key
 from segmentation.data import ToteDataset
 from segmentation.metrics import (
     best_overlaps,
@@ -73,11 +72,6 @@ def _decode(items: list[list[Any]], shape: tuple[int, int]) -> SampleSet:
     rles = [{"size": list(shape), "counts": c.encode("ascii")} for c, _ in items]
     masks = mask_utils.decode(rles).transpose(2, 0, 1).astype(bool)
     return SampleSet(masks, np.array([s for _, s in items]))
-
-
-def weights_key(path: Path) -> str:
-    """A short content hash: a cache belongs to one weight file."""
-    return hashlib.sha256(path.read_bytes()).hexdigest()[:10]
 
 
 def read_cache(path: Path, shape: tuple[int, int]) -> dict[int, Cached]:

@@ -1,4 +1,5 @@
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -8,6 +9,8 @@ import pytest
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.harness import RunSpec, compare, run
+from picksim.registry import WEIGHTS_DIR
+from segmentation.checkpoint import load, save
 
 SMALL = SceneConfig(bags_min=6, bags_max=6)
 
@@ -160,3 +163,16 @@ def test_conversion_counts_merged_grasps_that_became_double_picks():
     assert found["planned_on_merge"] == 2 and found["merge_cups_on_two_bags"] == 1
     assert found["merge_cups_on_two_bags_double"] == 1
     assert found["circle_dpr"] == 10 / 400 and found["circle_counts"] == [400, 10]
+
+
+@pytest.mark.slow
+def test_a_run_folder_of_one_weight_file_refuses_another_of_the_same_name(tmp_path,
+                                                                        small_config):
+    weights = tmp_path / "maskrcnn.pt"
+    shutil.copy(WEIGHTS_DIR / "maskrcnn.pt", weights)
+    spec = RunSpec(model="maskrcnn", weights=str(weights), grasps=1)
+    run(spec, tmp_path / "run", scene_config=small_config, progress=False)
+    model, config, _ = load(weights, "maskrcnn")
+    save(weights, "maskrcnn", config, model, {"retrained": True}, half=True)  # new bytes
+    with pytest.raises(UsageError, match="other settings"):
+        run(spec, tmp_path / "run", scene_config=small_config, progress=False)

@@ -1,0 +1,85 @@
+"""Throughput of the worker backends: scenes and grasp attempts per second with 1 and 2
+local workers and 2 Ray workers, and what Ray adds per task.
+
+    python experiments/bench_backends.py [--scenes 24] [--grasps 60] [--tasks 400]
+
+Scenes: `picksim generate` of the protocol's tote into a scratch folder; attempts: an
+oracle run (no model, so the simulator and planner are what is timed); overhead: an
+ordered map of a task that does nothing, per task, on each backend. Run it on a quiet
+machine. Writes experiments/results/bench_backends.{json,md}.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import tempfile
+import time
+from pathlib import Path
+
+from picksim.config import SceneConfig
+from picksim.dataset import generate
+from picksim.harness import RunSpec, run
+from picksim.provenance import ROOT, provenance
+from picksim.workers import LOCAL, Backend, ordered_map
+
+SETUPS = (("local", 1, LOCAL), ("local", 2, LOCAL), ("ray", 2, Backend("ray")))
+
+
+def nothing(task: int) -> int:
+    return task
+
+
+def nothing_to_set_up() -> None:
+    pass
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenes", type=int, default=24)
+    parser.add_argument("--grasps", type=int, default=60)
+    parser.add_argument("--tasks", type=int, default=400)
+    args = parser.parse_args()
+    rows = []
+    with tempfile.TemporaryDirectory() as scratch:
+        for name, workers, backend in SETUPS:
+            folder = Path(scratch) / f"{name}-{workers}"
+            start = time.perf_counter()
+            generate(folder / "data", args.scenes, None, 0, SceneConfig(), workers, False,
+                     backend)
+            scenes_s = time.perf_counter() - start
+            start = time.perf_counter()
+            summary = run(RunSpec(model="oracle", grasps=args.grasps, seed=0), folder / "run",
+                          workers, progress=False, backend=backend)
+            run_s = time.perf_counter() - start
+            start = time.perf_counter()
+            list(ordered_map(nothing, range(args.tasks), nothing_to_set_up, (), workers,
+                             backend))
+            map_s = time.perf_counter() - start
+            rows.append({"backend": name, "workers": workers,
+                         "scenes_per_s": args.scenes / scenes_s,
+                         "attempts_per_s": summary["attempts"] / run_s,
+                         "empty_task_ms": 1000 * map_s / args.tasks,
+                         "scenes_s": scenes_s, "run_s": run_s, "attempts": summary["attempts"]})
+            print(rows[-1], flush=True)
+    result = {**provenance(), "scenes": args.scenes, "grasps": args.grasps,
+              "tasks": args.tasks, "rows": rows,
+              "note": "wall times include starting the workers (and, for Ray, a local Ray "
+                      "instance); empty_task_ms is the time per task of mapping a task that "
+                      "does nothing, start-up included"}
+    results = ROOT / "experiments" / "results"
+    (results / "bench_backends.json").write_text(json.dumps(result, indent=2) + "\n")
+    md = ["# Worker backends", "", f"`{result['command']}` at `{result['commit']}` "
+          f"({result['machine']}); {args.scenes} scenes, an oracle run of {args.grasps}+ "
+          f"attempts, {args.tasks} empty tasks per setup; wall times include start-up.", "",
+          "| backend | workers | scenes / s | attempts / s | per empty task (ms) |",
+          "|---|---|---|---|---|"]
+    md += [f"| {r['backend']} | {r['workers']} | {r['scenes_per_s']:.2f} | "
+           f"{r['attempts_per_s']:.2f} | {r['empty_task_ms']:.1f} |" for r in rows]
+    (results / "bench_backends.md").write_text("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
+if __name__ == "__main__":
+    main()
