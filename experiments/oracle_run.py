@@ -15,8 +15,9 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from picksim.harness import RunSpec, format_table, read_records, run
+from picksim.harness import RunSpec, run
 from picksim.provenance import provenance
+from picksim.results import format_table, read_records
 
 
 def main() -> None:

@@ -16,8 +16,9 @@ import argparse
 import json
 from pathlib import Path
 
-from picksim.harness import RunSpec, compare, run
+from picksim.harness import RunSpec, run
 from picksim.provenance import ROOT, provenance
+from picksim.results import compare
 
 RUNS = {
     "oracle": dict(model="oracle"),

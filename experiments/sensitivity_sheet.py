@@ -14,8 +14,8 @@ import json
 import shutil
 from pathlib import Path
 
-from picksim.harness import read_records
 from picksim.provenance import ROOT, provenance
+from picksim.results import read_records
 from picksim.sensitivity import format_sheet, sensitivity
 
 

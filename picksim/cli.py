@@ -83,7 +83,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from picksim.harness import RunSpec, format_table, run
+    from picksim.harness import RunSpec, run
+    from picksim.results import format_table
 
     spec = RunSpec(model=args.model, mode=args.mode, p=args.p, samples=args.samples,
                    erode=args.erode, merge=args.merge, bleed=args.px, weights=args.weights,
@@ -211,7 +212,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from picksim.harness import compare
+    from picksim.results import compare
 
     print(compare([Path(d) for d in args.runs],
                   allow_protocol_mismatch=args.allow_protocol_mismatch))

@@ -18,9 +18,9 @@ import numpy as np
 from tqdm import tqdm
 
 from picksim.env import TotePickEnv
-from picksim.harness import load_run
 from picksim.outdir import write_atomic
 from picksim.replay import attempt_picture, load_run_settings, replay
+from picksim.results import load_run
 
 STYLE = """
 body { font-family: sans-serif; margin: 2em; max-width: 1400px; color: #222; }

@@ -8,8 +8,9 @@ import pytest
 
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
-from picksim.harness import RunSpec, compare, run
+from picksim.harness import RunSpec, run
 from picksim.registry import WEIGHTS_DIR
+from picksim.results import compare
 from segmentation.checkpoint import load, save
 
 SMALL = SceneConfig(bags_min=6, bags_max=6)

@@ -6,7 +6,8 @@ import pytest
 from picksim.config import SceneConfig
 from picksim.dataset import generate
 from picksim.errors import UsageError
-from picksim.harness import RunSpec, read_records, run
+from picksim.harness import RunSpec, run
+from picksim.results import read_records
 from picksim.workers import Backend
 
 ray = pytest.importorskip("ray")

@@ -1,0 +1,96 @@
+"""The trade-off the paper argues, on the robot: double-pick rate against mean sealed cups
+for the latent model's confidence masks at several p, and for MaskRCNN eroded by N px.
+
+    python experiments/tradeoff.py [--grasps 500] [--p 0.5,0.7,0.8,0.9,0.95]
+        [--erode 0,2,4,6] [--workers 2] [--seed 0] [--out runs/tradeoff]
+
+Every point is an ordinary resumable run folder under --out, on the same seed and so the
+same starting totes; shrinking masks lowers double picks by lowering the holding force on
+every item, confidence masks should do it only where the bags are ambiguous. Writes
+experiments/results/tradeoff.{json,md} and docs/img/tradeoff.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from pathlib import Path
+
+from matplotlib.figure import Figure
+
+from picksim.harness import RunSpec, run
+from picksim.provenance import ROOT, provenance
+
+
+def numbers(text: str, kind: type) -> list:
+    return [kind(v) for v in text.split(",") if v.strip()]
+
+
+def plot(rows: list[dict], path: Path) -> None:
+    figure = Figure(figsize=(6.4, 4.4))
+    axes = figure.subplots()
+    for family, marker in (("latent", "o"), ("maskrcnn", "s")):
+        points = [r for r in rows if r["family"] == family]
+        x = [r["mean_sealed_cups"] for r in points]
+        y = [100 * r["dpr"] for r in points]
+        low = [100 * (r["dpr"] - r["dpr_ci95"][0]) for r in points]
+        high = [100 * (r["dpr_ci95"][1] - r["dpr"]) for r in points]
+        axes.errorbar(x, y, yerr=[low, high], marker=marker, capsize=3,
+                      label="latent, confidence masks" if family == "latent"
+                      else "MaskRCNN, eroded")
+        for r, xi, yi in zip(points, x, y, strict=True):
+            axes.annotate(r["point"], (xi, yi), textcoords="offset points", xytext=(4, 4),
+                          fontsize=8)
+    axes.set_xlabel("mean sealed cups per lifted grasp")
+    axes.set_ylabel("robot double-pick rate (%, Wilson 95 %)")
+    axes.legend()
+    axes.grid(alpha=0.3)
+    figure.tight_layout()
+    figure.savefig(path, dpi=120)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--grasps", type=int, default=500)
+    parser.add_argument("--p", default="0.5,0.7,0.8,0.9,0.95")
+    parser.add_argument("--erode", default="0,2,4,6")
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--out", default="runs/tradeoff")
+    args = parser.parse_args()
+    points = ([("latent", f"p={p:g}", RunSpec(model="latent", p=p)) for p in numbers(args.p, float)]
+              + [("maskrcnn", f"{px} px", RunSpec(model="maskrcnn", erode=px))
+                 for px in numbers(args.erode, int)])
+    rows = []
+    for family, name, spec in points:
+        spec = dataclasses.replace(spec, grasps=args.grasps, seed=args.seed)
+        folder = Path(args.out) / f"{family}-{name.replace(' ', '').replace('=', '')}"
+        print(f"tradeoff: {spec.label}", flush=True)
+        s = run(spec, folder, workers=args.workers)
+        rows.append({"family": family, "point": name, "model": s["model"],
+                     **{k: s[k] for k in ("attempts", "double_picks", "dpr", "dpr_ci95",
+                                          "mean_sealed_cups", "sealed_cups_ci95", "misses",
+                                          "circle_dpr")}})
+    result = {**provenance(), "seed": args.seed, "rows": rows}
+    results = ROOT / "experiments" / "results"
+    (results / "tradeoff.json").write_text(json.dumps(result, indent=2) + "\n")
+    plot(rows, ROOT / "docs" / "img" / "tradeoff.png")
+    md = ["# Double picks against sealed cups on the robot", "",
+          f"`{result['command']}` at `{result['commit']}` ({result['machine']}); default "
+          f"`SceneConfig`, seed {args.seed}, shipped weights.", "",
+          "| run | attempts | double picks (95 % CI) | mean sealed cups (95 % CI) | misses | "
+          "circle DPR |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lo, hi = r["dpr_ci95"]
+        c_lo, c_hi = r["sealed_cups_ci95"]
+        md.append(f"| {r['model']} | {r['attempts']} | {r['double_picks']} ({100 * r['dpr']:.2f}"
+                  f" %, {100 * lo:.2f}-{100 * hi:.2f}) | {r['mean_sealed_cups']:.2f} "
+                  f"({c_lo:.2f}-{c_hi:.2f}) | {r['misses']} | {100 * r['circle_dpr']:.2f} % |")
+    (results / "tradeoff.md").write_text("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
+if __name__ == "__main__":
+    main()

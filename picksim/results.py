@@ -1,0 +1,102 @@
+"""A run's results, read without the run machinery: its records, its summary (the robot
+table's row), and tables comparing runs with their significance tests."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+from picksim.diagnosis import conversion
+from picksim.errors import UsageError
+from picksim.protocol import PROTOCOL_VERSION
+from picksim.stats import fisher_exact, mann_whitney, mean_interval, wilson_interval
+
+
+def read_records(path: Path) -> tuple[list[dict[str, Any]], bool]:
+    """Records of finished episodes, and whether anything else (torn, unfinished) was there."""
+    if not path.exists():
+        return [], False
+    records, dirty = [], False
+    for line in path.read_text().splitlines():
+        try:
+            records.append(json.loads(line))
+        except json.JSONDecodeError:
+            dirty = True
+    finished = {r["episode"] for r in records if r.get("final")}
+    kept = [r for r in records if r["episode"] in finished]
+    return kept, dirty or len(kept) != len(records)
+
+
+def summarize(records: list[dict[str, Any]], label: str, seed: int, config: dict[str, Any]
+              ) -> dict[str, Any]:
+    """The robot table's row for a run, with its intervals and where the time went."""
+    attempts = len(records)
+    counts = Counter(r["outcome"] for r in records)
+    sealed = [r["sealed_cups"] for r in records if r["lifted"]]
+    mean, lo, hi = mean_interval(sealed)
+    phases: Counter = Counter()
+    for r in records:
+        phases.update(r["timings"])
+    return {"model": label, "protocol": PROTOCOL_VERSION, "attempts": attempts,
+            "episodes": len({r["episode"] for r in records}),
+            "singles": counts["single"], "double_picks": counts["double"],
+            "misses": counts["miss"], "dpr": counts["double"] / attempts if attempts else 0.0,
+            "dpr_ci95": list(wilson_interval(counts["double"], attempts)),
+            "mean_sealed_cups": mean, "sealed_cups_ci95": [lo, hi],
+            "miss_reasons": dict(Counter(r["failure"] for r in records
+                                         if r["outcome"] == "miss")),
+            **conversion(records),
+            "mean_phase_s": {k: v / max(attempts, 1) for k, v in sorted(phases.items())},
+            "seed": seed, "config": config}
+
+
+def load_run(folder: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """A finished run's summary and records, or a usage error naming what is missing."""
+    try:
+        summary = json.loads((folder / "summary.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        raise UsageError(f"{folder} has no readable summary.json; is it a picksim run?") from None
+    records, _ = read_records(folder / "records.jsonl")
+    return summary, records
+
+
+def compare(folders: list[Path], alpha: float = 0.05, allow_protocol_mismatch: bool = False
+            ) -> str:
+    """The table of several runs, each tested against the first: Fisher's exact test on
+    double picks, Mann-Whitney U on sealed cups per lifted grasp; * marks p < alpha."""
+    runs = [load_run(Path(f)) for f in folders]
+    versions = {s.get("protocol", "unknown") for s, _ in runs}
+    if len(versions) > 1 and not allow_protocol_mismatch:
+        raise UsageError(f"runs of different protocol versions ({', '.join(sorted(versions))}) "
+                         "are not comparable; pass --allow-protocol-mismatch to compare anyway")
+    base_summary, base_records = runs[0]
+    base_cups = [r["sealed_cups"] for r in base_records if r["lifted"]]
+    marks, notes = [""], []
+    for summary, records in runs[1:]:
+        p_dpr = fisher_exact(summary["double_picks"], summary["attempts"],
+                             base_summary["double_picks"], base_summary["attempts"])
+        p_cups = mann_whitney([r["sealed_cups"] for r in records if r["lifted"]], base_cups)
+        marks.append("*" if p_dpr < alpha else "")
+        notes.append(f"{summary['model']} vs {base_summary['model']}: Fisher p = {p_dpr:.4f} "
+                     f"(double picks), Mann-Whitney p = {p_cups:.4f} (sealed cups)")
+    table = format_table([s for s, _ in runs], marks)
+    if len(versions) > 1:
+        notes.append(f"WARNING: protocol versions differ: {', '.join(sorted(versions))}")
+    return "\n".join([table, "", *notes, f"* double-pick rate differs from the first run "
+                       f"at p < {alpha} (Fisher's exact test)."])
+
+
+def format_table(rows: list[dict[str, Any]], marks: list[str] | None = None) -> str:
+    """The paper's robot table: model, double-pick rate with CI, sealed cups with CI, misses."""
+    lines = ["| model | attempts | double pick rate (95 % CI) | avg sealed cups (95 % CI) | "
+             "misses |", "|---|---|---|---|---|"]
+    for k, s in enumerate(rows):
+        lo, hi = s["dpr_ci95"]
+        c_lo, c_hi = s["sealed_cups_ci95"]
+        mark = marks[k] if marks else ""
+        lines.append(f"| {s['model']} | {s['attempts']} | {100 * s['dpr']:.2f} % "
+                     f"[{100 * lo:.2f}, {100 * hi:.2f}]{mark} | {s['mean_sealed_cups']:.2f} "
+                     f"[{c_lo:.2f}, {c_hi:.2f}] | {s['misses']} |")
+    return "\n".join(lines)
