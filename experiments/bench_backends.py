@@ -34,6 +34,13 @@ def nothing_to_set_up() -> None:
     pass
 
 
+def empty_map_s(tasks: int, workers: int, backend: Backend) -> float:
+    """Seconds to map `tasks` tasks that do nothing, workers' start-up included."""
+    start = time.perf_counter()
+    list(ordered_map(nothing, range(tasks), nothing_to_set_up, (), workers, backend))
+    return time.perf_counter() - start
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -53,30 +60,32 @@ def main() -> None:
             summary = run(RunSpec(model="oracle", grasps=args.grasps, seed=0), folder / "run",
                           workers, progress=False, backend=backend)
             run_s = time.perf_counter() - start
-            start = time.perf_counter()
-            list(ordered_map(nothing, range(args.tasks), nothing_to_set_up, (), workers,
-                             backend))
-            map_s = time.perf_counter() - start
+            few, many = (empty_map_s(n, workers, backend) for n in (args.tasks, 5 * args.tasks))
+            per_task_s = (many - few) / (4 * args.tasks)
             rows.append({"backend": name, "workers": workers,
                          "scenes_per_s": args.scenes / scenes_s,
                          "attempts_per_s": summary["attempts"] / run_s,
-                         "empty_task_ms": 1000 * map_s / args.tasks,
+                         "empty_task_ms": 1000 * per_task_s,
+                         "start_s": few - per_task_s * args.tasks,
                          "scenes_s": scenes_s, "run_s": run_s, "attempts": summary["attempts"]})
             print(rows[-1], flush=True)
     result = {**provenance(), "scenes": args.scenes, "grasps": args.grasps,
               "tasks": args.tasks, "rows": rows,
-              "note": "wall times include starting the workers (and, for Ray, a local Ray "
-                      "instance); empty_task_ms is the time per task of mapping a task that "
-                      "does nothing, start-up included"}
+              "note": "scene and attempt rates include starting the workers (and, for Ray, "
+                      "a local Ray instance); empty_task_ms is the time each further task "
+                      "that does nothing adds (from maps of N and 5 N tasks), start_s the "
+                      "start-up of a map (workers, Ray)"}
     results = ROOT / "experiments" / "results"
     (results / "bench_backends.json").write_text(json.dumps(result, indent=2) + "\n")
     md = ["# Worker backends", "", f"`{result['command']}` at `{result['commit']}` "
           f"({result['machine']}); {args.scenes} scenes, an oracle run of {args.grasps}+ "
-          f"attempts, {args.tasks} empty tasks per setup; wall times include start-up.", "",
-          "| backend | workers | scenes / s | attempts / s | per empty task (ms) |",
-          "|---|---|---|---|---|"]
+          f"attempts; empty maps of {args.tasks} and {5 * args.tasks} tasks. Scene and attempt "
+          "rates include start-up.", "",
+          "| backend | workers | scenes / s | attempts / s | per empty task (ms) | start-up (s) |",
+          "|---|---|---|---|---|---|"]
     md += [f"| {r['backend']} | {r['workers']} | {r['scenes_per_s']:.2f} | "
-           f"{r['attempts_per_s']:.2f} | {r['empty_task_ms']:.1f} |" for r in rows]
+           f"{r['attempts_per_s']:.2f} | {r['empty_task_ms']:.2f} | {r['start_s']:.1f} |"
+           for r in rows]
     (results / "bench_backends.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
 
