@@ -184,7 +184,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         raise UsageError(f"--p must lie in (0, 1], got {args.p}")
     if args.samples < 1:
         raise UsageError(f"--samples must be at least 1, got {args.samples}")
-    if args.mode and args.model != "latent":
+    if args.mode and args.mode not in BUILTINS[args.model].modes:
         raise UsageError("--mode applies to --model latent only")
     if args.threads is not None:
         if args.threads < 1:

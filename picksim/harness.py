@@ -55,9 +55,11 @@ class RunSpec:
     max_misses_in_a_row: int = 3
 
     def validate(self) -> None:
-        resolve(self.model)  # an unknown name or a broken plug-in is a usage error
+        entry = resolve(self.model)  # an unknown name or a broken plug-in is a usage error
         if self.mode not in MODES:
             raise UsageError(f"unknown mode {self.mode!r}; choose from {', '.join(MODES)}")
+        if self.mode != MODES[0] and self.mode not in entry.modes:
+            raise UsageError(f"--mode applies to --model latent only, not {self.model}")
         if not 0.0 < self.p <= 1.0:
             raise UsageError(f"--p must lie in (0, 1], got {self.p}")
         if not 0.0 <= self.merge <= 1.0:

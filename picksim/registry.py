@@ -47,6 +47,7 @@ class ModelEntry:
     help: str
     build: Callable[[RunSpec], Segmenter]
     label: Callable[[RunSpec], str] = lambda spec: spec.model
+    modes: tuple[str, ...] = ()  # the --mode values it takes beyond the default
     weights: str | None = None  # file in assets/weights loaded when no --weights is given
     evaluates: bool = False  # `picksim eval` has rows (Tables II and III) for it
 
@@ -107,7 +108,8 @@ BUILTINS: dict[str, ModelEntry] = {e.name: e for e in (
     ModelEntry("maskrcnn", "MaskRCNN, the deterministic baseline", _maskrcnn,
                weights="maskrcnn.pt", evaluates=True),
     ModelEntry("latent", "Latent-MaskRCNN; --mode and --p choose how its K samples become "
-               "masks", _latent, _latent_label, weights="latent.pt", evaluates=True),
+               "masks", _latent, _latent_label, modes=MODES, weights="latent.pt",
+               evaluates=True),
     ModelEntry("oracle-merge", "ground truth with touching pairs merged (probability "
                "--merge)", _perturbed("merge"), lambda s: f"oracle-merge q={s.merge:g}"),
     ModelEntry("oracle-bleed", "ground truth grown --px pixels over its neighbours",

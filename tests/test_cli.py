@@ -22,6 +22,7 @@ def picksim(*args: str, cwd=None) -> subprocess.CompletedProcess:
     (["run", "--model", "oracle-merge", "--merge", "1.5"], "--merge must lie in [0, 1]"),
     (["run", "--model", "oracle-bleed", "--px", "0"], "--px must be at least 1"),
     (["run", "--model", "mystery"], "unknown model 'mystery'"),
+    (["run", "--model", "oracle", "--mode", "union"], "--mode applies to --model latent only"),
     (["sensitivity", "--merge", "0,-0.1"], "--merge values must lie in [0, 1]"),
     (["sensitivity", "--px", "2,0"], "--px values must be at least 1"),
     (["sensitivity", "--px", "two"], "--px needs comma-separated numbers"),
