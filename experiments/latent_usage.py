@@ -29,7 +29,7 @@ from segmentation.latent import gaussian_kl
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--weights", default=str(ROOT / "assets" / "weights" / "latent.pt"))
+    parser.add_argument("--weights", default="assets/weights/latent.pt")
     parser.add_argument("--data", default="data/main")
     parser.add_argument("--images", type=int, default=32)
     parser.add_argument("--json", default="experiments/results/latent_usage.json")
