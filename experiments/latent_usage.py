@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from picksim.provenance import ROOT, provenance
+from picksim.provenance import provenance
 from segmentation.checkpoint import load
 from segmentation.data import ToteDataset
 from segmentation.latent import gaussian_kl
