@@ -11,8 +11,10 @@ mean (`latent_mean_ms`), 16 prior samples plus confidence masks at p = 0.9
 post-processing <= 15 ms. `maskrcnn_gflop` and `latent_k16_gflop` count the work of one
 run (torch's FLOP counter): their ratio is the time ratio at equal throughput, so it says
 how far batching alone can go. Weights default to assets/weights/*.pt, else random
-weights (said in the JSON). Imports only `segmentation`, so it runs where pybullet is missing.
-If a random model yields no masks, post-processing is timed on the data set's ground
+weights (said in the JSON). The observation is the data set's first val image; without a
+data set, one protocol scene rendered with pybullet (seed 0); with neither, it says what it
+needs and exits 2, so it also runs where only `segmentation` is installed. If a random
+model yields no masks, post-processing is timed on the data set's ground
 truth masks, jittered by -2..2 px per sample (also said in the JSON).
 """
 
@@ -21,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -33,7 +36,7 @@ from torch.utils.flop_counter import FlopCounterMode
 
 from picksim.provenance import ROOT, provenance
 from segmentation.checkpoint import KINDS, load
-from segmentation.data import ToteDataset
+from segmentation.data import DataError, ToteDataset
 from segmentation.postprocess import confidence_masks, union_nms
 from segmentation.prediction import SampleSet
 from segmentation.segmenter import LatentSegmenter, MaskRCNNSegmenter
@@ -42,11 +45,43 @@ K, P, MIN_SCORE = 16, 0.9, 0.5
 GOAL_RATIO, GOAL_POST_MS = 3.0, 15.0
 
 
+def observation_and_truth(data: str) -> tuple[SimpleNamespace, np.ndarray, str]:
+    """(observation with color and height, ground-truth masks (N, H, W), where it came from)."""
+    try:
+        image, target = ToteDataset(data, "val").load(0)
+        return (SimpleNamespace(color=(image[:3] * 255).round().byte().permute(1, 2, 0).numpy(),
+                                height=image[3].numpy()),
+                target["masks"].numpy().astype(bool), f"{data} val image 0")
+    except DataError:
+        pass
+    try:
+        from picksim.bullet import BulletSim
+        from picksim.config import SceneConfig
+        from picksim.dataset import render_scene
+    except ImportError:
+        print(f"bench_inference: needs a data set at {data} (picksim generate --scenes 10 "
+              f"--out {data}) or pybullet to render a scene", file=sys.stderr)
+        sys.exit(2)
+    with BulletSim(SceneConfig().time_step) as sim:
+        observation, _ = render_scene(sim, SceneConfig(), 0)
+    ids = [i for i in np.unique(observation.instances) if i > 0]
+    masks = np.stack([observation.instances == i for i in ids])
+    return observation, masks, "protocol scene, seed 0 (rendered, no data set)"
+
+
+def repository_path(path: Path) -> str:
+    """A path as result files write it: relative to the repository when inside it."""
+    try:
+        return str(path.resolve().relative_to(ROOT))
+    except ValueError:
+        return str(path)
+
+
 def model(kind: str, path: str | None, device: str) -> tuple[torch.nn.Module, str]:
     weights = Path(path) if path else ROOT / "assets" / "weights" / f"{kind}.pt"
     if weights.exists():
         found, _, _ = load(weights, kind)
-        source = str(weights)
+        source = repository_path(weights)
     else:
         torch.manual_seed(0)
         config_class, builder = KINDS[kind]
@@ -101,9 +136,7 @@ def main() -> None:
     parser.add_argument("--json", default="experiments/results/bench_inference.json")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    image, target = ToteDataset(args.data, "val").load(0)
-    observation = SimpleNamespace(
-        color=(image[:3] * 255).round().byte().permute(1, 2, 0).numpy(), height=image[3].numpy())
+    observation, truth, observed = observation_and_truth(args.data)
     baseline, baseline_source = model("maskrcnn", args.maskrcnn, args.device)
     latent, latent_source = model("latent", args.latent, args.device)
     plain = MaskRCNNSegmenter(baseline, MIN_SCORE)
@@ -120,7 +153,7 @@ def main() -> None:
     samples = list(confident.sample_sets(observation))
     post_input = "the latent model's 16 samples"
     if sum(len(s.masks) for s in samples) == 0:
-        samples = jittered_truth(target["masks"].numpy())
+        samples = jittered_truth(truth)
         post_input = "ground truth jittered by -2..2 px (the model found nothing)"
     result["confidence_ms"] = median_ms(lambda: confidence_masks(samples, P), args.repeats, "cpu")
     result["union_nms_ms"] = median_ms(lambda: union_nms(samples), args.repeats, "cpu")
@@ -133,7 +166,7 @@ def main() -> None:
            "gpu": torch.cuda.get_device_name() if args.device == "cuda" else None,
            "torch": torch.__version__, "repeats": args.repeats,
            "maskrcnn_weights": baseline_source, "latent_weights": latent_source,
-           "postprocess_input": post_input,
+           "observation": observed, "postprocess_input": post_input,
            "postprocess_masks": int(sum(len(s.masks) for s in samples)),
            "k16_over_maskrcnn": round(ratio, 2),
            "goals": {"k16_ratio_max": GOAL_RATIO, "postprocess_ms_max": GOAL_POST_MS},
