@@ -32,7 +32,7 @@ import torch
 from pycocotools.coco import COCO
 from tqdm import tqdm
 
-from picksim.provenance import ROOT, provenance
+from picksim.provenance import provenance
 from segmentation.checkpoint import load
 from segmentation.data import ToteDataset
 from segmentation.evaluate import (
@@ -123,8 +123,8 @@ def main() -> None:
     parser.add_argument("--images", type=int, default=120)
     parser.add_argument("--temperatures", type=floats, default=[1.0, 2.0, 4.0, 8.0])
     parser.add_argument("--p", type=floats, default=[0.5, 0.7, 0.8, 0.9, 1.0])
-    parser.add_argument("--maskrcnn", default=str(ROOT / "assets" / "weights" / "maskrcnn.pt"))
-    parser.add_argument("--latent", default=str(ROOT / "assets" / "weights" / "latent.pt"))
+    parser.add_argument("--maskrcnn", default="assets/weights/maskrcnn.pt")
+    parser.add_argument("--latent", default="assets/weights/latent.pt")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     parser.add_argument("--json", default="experiments/results/latent_temperature.json")
