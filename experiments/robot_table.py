@@ -17,16 +17,9 @@ import json
 from pathlib import Path
 
 from picksim.harness import RunSpec, run
+from picksim.protocol import NAMED_RUNS
 from picksim.provenance import ROOT, provenance
 from picksim.results import compare
-
-RUNS = {
-    "oracle": dict(model="oracle"),
-    "maskrcnn": dict(model="maskrcnn"),
-    "maskrcnn-erode3": dict(model="maskrcnn", erode=3),
-    "latent-p0.9": dict(model="latent", mode="confidence", p=0.9),
-    "latent-mean": dict(model="latent", mode="mean"),
-}
 
 
 def main() -> None:
@@ -37,13 +30,13 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="runs/robot")
     parser.add_argument("--runs", nargs="+", default=["maskrcnn", "latent-p0.9"],
-                        choices=sorted(RUNS))
+                        choices=sorted(NAMED_RUNS))
     parser.add_argument("--name", default="robot_table")
     args = parser.parse_args()
     folders, rows = [], []
     for name in args.runs:
         folder = Path(args.out) / name
-        summary = run(RunSpec(grasps=args.grasps, seed=args.seed, **RUNS[name]), folder,
+        summary = run(RunSpec(grasps=args.grasps, seed=args.seed, **NAMED_RUNS[name]), folder,
                       workers=args.workers)
         folders.append(folder)
         rows.append({"run": name, **{k: v for k, v in summary.items() if k != "config"}})

@@ -104,6 +104,11 @@ def _numbers(text: str, kind: type, name: str) -> tuple:
         raise UsageError(f"{name} needs comma-separated numbers, got {text!r}") from None
 
 
+def _names(text: str | None) -> list[str] | None:
+    """A comma-separated list of names (--only, --models); None when not given."""
+    return [n for n in text.split(",") if n] if text else None
+
+
 def cmd_sensitivity(args: argparse.Namespace) -> int:
     from picksim.sensitivity import format_sheet, sensitivity
 
@@ -126,12 +131,9 @@ def cmd_regress(args: argparse.Namespace) -> int:
     from picksim.regress import DEFAULT_BASELINE, format_verdicts, regress
 
     baseline = Path(args.baseline) if args.baseline else DEFAULT_BASELINE
-    if args.workers < 1:
-        raise UsageError(f"--workers must be at least 1, got {args.workers}")
-    names = lambda text: [n for n in text.split(",") if n] if text else None  # noqa: E731
-    verdicts, _ = regress(baseline, Path(args.out), names(args.only),
-                            args.update, names(args.models), args.workers, args.resume,
-                            backend=_backend(args))
+    verdicts, _ = regress(baseline, Path(args.out), _names(args.only), args.update,
+                          _names(args.models), args.workers, args.resume,
+                          backend=_backend(args))
     if verdicts:
         print(format_verdicts(verdicts))
     print(f"wrote {Path(args.out) / 'regress.json'}"

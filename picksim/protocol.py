@@ -1,3 +1,16 @@
-"""The version of the benchmark's rules (docs/PROTOCOL.md); raise it when a rule changes."""
+"""The version of the benchmark's rules (docs/PROTOCOL.md); raise it when a rule changes,
+and the named runs that its tables and the CI regression are made of."""
+
+from typing import Any
 
 PROTOCOL_VERSION = "2.0"
+
+# Run names of the robot table, the regression baseline and `picksim regress --models`:
+# name -> the RunSpec fields that make it (seed and attempts come from the table or set).
+NAMED_RUNS: dict[str, dict[str, Any]] = {
+    "oracle": {"model": "oracle"},
+    "maskrcnn": {"model": "maskrcnn"},
+    "maskrcnn-erode3": {"model": "maskrcnn", "erode": 3},
+    "latent-p0.9": {"model": "latent", "mode": "confidence", "p": 0.9},
+    "latent-mean": {"model": "latent", "mode": "mean"},
+}

@@ -32,7 +32,7 @@ from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.harness import RunSpec, run
 from picksim.outdir import write_atomic
-from picksim.protocol import PROTOCOL_VERSION
+from picksim.protocol import NAMED_RUNS, PROTOCOL_VERSION
 from picksim.provenance import ROOT, commit, machine
 from picksim.stats import detectable_rate, fisher_greater
 from picksim.workers import LOCAL, Backend
@@ -59,12 +59,8 @@ class FixedSet:
     scene: SceneConfig = SceneConfig()
 
 
-# The runs a baseline holds unless --models names others: name -> RunSpec fields.
-STANDARD_RUNS: dict[str, dict[str, Any]] = {
-    "oracle": {"model": "oracle"},
-    "maskrcnn": {"model": "maskrcnn"},
-    "latent-p0.9": {"model": "latent", "mode": "confidence", "p": 0.9},
-}
+# The runs a baseline holds unless --models names others (names of protocol.NAMED_RUNS).
+STANDARD_RUNS = ("oracle", "maskrcnn", "latent-p0.9")
 
 
 @dataclass(frozen=True)
@@ -169,6 +165,8 @@ def regress(baseline_path: Path, out: Path, only: list[str] | None = None,
     regression document written to out."""
     if models and not update:
         raise UsageError("--models chooses what a new baseline holds; it needs --update")
+    if workers < 1:  # before _start_over removes anything
+        raise UsageError(f"--workers must be at least 1, got {workers}")
     backend.validate()
     old = read_baseline(baseline_path) if (baseline_path.exists() or not update) else None
     if old is not None:
@@ -177,10 +175,9 @@ def regress(baseline_path: Path, out: Path, only: list[str] | None = None,
         entries = {name: e["spec"] for name, e in old["models"].items()}
     else:
         seed, grasps, scene, entries = new_set.seed, new_set.grasps, new_set.scene, {}
-    if models:
-        entries = {name: STANDARD_RUNS.get(name, {"model": name}) for name in models}
-    elif not entries:
-        entries = dict(STANDARD_RUNS)
+    if models or not entries:
+        entries = {name: NAMED_RUNS.get(name, {"model": name})
+                   for name in (models or STANDARD_RUNS)}
     names = list(entries)
     if only:
         unknown = sorted(set(only) - set(names))

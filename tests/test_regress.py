@@ -159,3 +159,15 @@ def test_models_need_update_and_only_must_name_baseline_models(tmp_path):
         regress(baseline, tmp_path, models=["oracle"], progress=False)
     with pytest.raises(UsageError, match="not in the baseline"):
         regress(baseline, tmp_path, only=["maskrcnn"], progress=False)
+
+
+def test_bad_workers_are_refused_before_earlier_runs_are_removed(tmp_path):
+    baseline = write(tmp_path / "b.json", {"protocol": "2.0", "set": {
+        "seed": 0, "grasps": 10, "scene": {}}, "models": {
+        "oracle": {"spec": {"model": "oracle"}, **counts(0, 10, 8.0)}}})
+    earlier = tmp_path / "runs" / "oracle"
+    earlier.mkdir(parents=True)
+    (earlier / "run.json").write_text("{}")
+    with pytest.raises(UsageError, match="--workers must be at least 1"):
+        regress(baseline, tmp_path / "runs", workers=0, progress=False)
+    assert (earlier / "run.json").exists()
