@@ -54,6 +54,11 @@ class SceneConfig:
     fold_contrast: float = 1.0  # 0: folds invisible; 1: folds as bright as a rim
     fold_crease: float = 0.5  # depth of a fold's crease as a share of the bag's thickness
     packing_tightness: float = 1.0  # 0: random drop; 1: aligned rows laid flush
+    # Share of totes filled with whole layers of the main product (the count moved to the
+    # nearest whole layers within bags_min..bags_max): a tote filled from a case pack holds
+    # complete layers, so picking starts on a full flush top layer. Measured at 0 (protocol
+    # 2.0): only 16 % of the touching pairs near the top were flush (results/flush_pairs.md).
+    whole_layers: float = 1.0
     label_probability: float = 0.3  # share of products with a printed label
     color_noise: float = 3.0  # std of colour noise, 0-255 units, per camera pixel
     depth_noise: float = 0.001  # std of depth noise in metres, per camera pixel
@@ -85,7 +90,8 @@ class SceneConfig:
             (self.pixel_size > 0, "pixel_size must be positive"),
         ]
         for name in ("same_sku_share", "rim_contrast", "fold_contrast", "fold_crease",
-                     "packing_tightness", "label_probability", "segmented_share"):
+                     "packing_tightness", "whole_layers", "label_probability",
+                     "segmented_share"):
             value = getattr(self, name)
             checks.append((0.0 <= value <= 1.0, f"{name} must lie in [0, 1], got {value}"))
         for name in ("bag_length_range", "bag_width_range", "bag_thickness_range",

@@ -49,9 +49,14 @@ class SceneTask:
     scene_seed: int
 
 
+# Keeps data-set scenes apart from the robot's totes (harness.episode_seed derives from
+# [seed, episode]): without it, episode e of a seed-0 run was training image e.
+DATASET_STREAM = 1
+
+
 def scene_seed(seed: int, index: int) -> int:
     """The seed of scene `index` of a data set generated with `seed`."""
-    return int(np.random.SeedSequence([seed, index]).generate_state(1)[0])
+    return int(np.random.SeedSequence([seed, index, DATASET_STREAM]).generate_state(1)[0])
 
 
 def parse_split(text: str | None, scenes: int) -> dict[str, int]:

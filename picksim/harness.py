@@ -103,6 +103,7 @@ class SegmentationPolicy:
 
 
 def episode_seed(seed: int, episode: int) -> int:
+    """The tote seed of an episode (data sets draw theirs from another stream)."""
     return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
 
 

@@ -90,24 +90,55 @@ class Scene:
         return np.random.default_rng(np.random.SeedSequence([self.seed, self.attempt, 1]))
 
 
+def layer_capacity(config: SceneConfig, length: float, width: float) -> tuple[int, bool]:
+    """How many bags of one size a layer of flush rows holds, and whether they lie turned
+    (length along the tote's short side): a packer turns them when more fit that way."""
+    gap = row_gap(config)
+
+    def fits(along_x: float, along_y: float) -> int:
+        return (int((config.tote_length + gap) // (along_x + gap))
+                * int((config.tote_width + gap) // (along_y + gap)))
+
+    straight, turned = fits(length, width), fits(width, length)
+    return max(straight, turned, 1), turned > straight
+
+
+def row_gap(config: SceneConfig) -> float:
+    """Metres between neighbours in a row: tight packing leaves only the spawn clearance."""
+    return SPAWN_CLEARANCE + (1 - config.packing_tightness) * 0.02
+
+
+def whole_layer_count(config: SceneConfig, n: int, capacity: int) -> int:
+    """The bag count nearest `n` that fills whole layers of `capacity` within the config's
+    bounds (ties to the smaller); `n` itself when no whole number of layers fits them."""
+    counts = [k * capacity for k in range(1, config.bags_max // capacity + 1)
+              if config.bags_min <= k * capacity]
+    return min(counts, key=lambda k: (abs(k - n), k)) if counts else n
+
+
 def sample_contents(config: SceneConfig, rng: np.random.Generator
                     ) -> tuple[list[Product], list[BagPlan]]:
     """The tote's products and bags: a main SKU holding `same_sku_share` of the bags.
 
     Every other bag is a product of its own, so the knob's two ends are a tote of one
-    product (1.0) and a tote of all different products (0.0).
+    product (1.0) and a tote of all different products (0.0). With probability
+    `whole_layers` the count is moved to whole layers of the main product (a tote filled
+    from a case pack, its top layer complete when picking starts).
     """
     n = int(rng.integers(config.bags_min, config.bags_max + 1))
-    n_main = max(1, int(round(config.same_sku_share * n)))
-    n_others = n - n_main
 
     def random_size() -> tuple[float, float, float, float]:
         return tuple(float(rng.uniform(*r)) for r in (
             config.bag_length_range, config.bag_width_range, config.bag_thickness_range,
             config.bag_mass_range))
 
-    products = [sample_product(rng, random_size(), config.label_probability)
-                for _ in range(1 + n_others)]
+    main = sample_product(rng, random_size(), config.label_probability)
+    if config.whole_layers > 0 and rng.random() < config.whole_layers:
+        n = whole_layer_count(config, n, layer_capacity(config, main.length, main.width)[0])
+    n_main = max(1, int(round(config.same_sku_share * n)))
+    n_others = n - n_main
+    products = [main] + [sample_product(rng, random_size(), config.label_probability)
+                         for _ in range(n_others)]
     assignment = [0] * n_main + list(range(1, 1 + n_others))
     plans = []
     for index in assignment:
@@ -129,29 +160,37 @@ def _layout_xy(config: SceneConfig, plans: list[BagPlan], rng: np.random.Generat
     """(x, y, yaw) of every bag: packed bags in flush rows, layer after layer; others random.
 
     With probability `packing_tightness` a bag joins the rows (laid flat, aligned with the
-    tote, neighbours close); the others fall from random poses.
+    tote, neighbours close; a layer lies turned when its first bag fits more often that
+    way); the others fall from random poses.
     """
     t = config.packing_tightness
     half_l, half_w = config.tote_length / 2, config.tote_width / 2
-    gap = SPAWN_CLEARANCE + (1 - t) * 0.02
+    gap = row_gap(config)
     jitter = (1 - t) * np.radians(8)
     poses: list[tuple[float, float, float] | None] = [None] * len(plans)
     packed = [i for i in range(len(plans)) if rng.random() < t]
+    # Every layer starts in one corner, chosen per tote: a packer fills from a corner and
+    # lays each layer on the one below (layers mirrored at random, protocol 2.0, left
+    # staggered stacks that tilted and showed the lower layer in the slack).
+    x_sign, y_sign = rng.choice([-1.0, 1.0], size=2)
     i = 0
-    while i < len(packed):  # one layer of rows per pass, mirrored at random
-        x_sign, y_sign = rng.choice([-1.0, 1.0], size=2)
+    while i < len(packed):  # one layer of rows per pass
+        first = plans[packed[i]].shape
+        turned = layer_capacity(config, first.length, first.width)[1]
         x_cursor, y_cursor, row_width = -half_l, -half_w, 0.0
         while i < len(packed):
             shape = plans[packed[i]].shape
-            if x_cursor + shape.length > half_l:  # next row
+            along_x, along_y = (shape.width, shape.length) if turned else (shape.length,
+                                                                           shape.width)
+            if x_cursor + along_x > half_l:  # next row
                 x_cursor, y_cursor, row_width = -half_l, y_cursor + row_width + gap, 0.0
-            if y_cursor + shape.width > half_w:  # next layer
+            if y_cursor + along_y > half_w:  # next layer
                 break
-            poses[packed[i]] = (float(x_sign * (x_cursor + shape.length / 2)),
-                                float(y_sign * (y_cursor + shape.width / 2)),
-                                float(rng.uniform(-jitter, jitter)))
-            x_cursor += shape.length + gap
-            row_width = max(row_width, shape.width)
+            poses[packed[i]] = (float(x_sign * (x_cursor + along_x / 2)),
+                                float(y_sign * (y_cursor + along_y / 2)),
+                                float(rng.uniform(-jitter, jitter) + (np.pi / 2 if turned else 0)))
+            x_cursor += along_x + gap
+            row_width = max(row_width, along_y)
             i += 1
     for j, pose in enumerate(poses):
         if pose is None:

@@ -6,8 +6,9 @@ from pycocotools import mask as mask_utils
 from pycocotools.coco import COCO
 
 from picksim.config import SceneConfig
-from picksim.dataset import generate, parse_split
+from picksim.dataset import generate, parse_split, scene_seed
 from picksim.errors import UsageError
+from picksim.harness import episode_seed
 
 CONFIG = SceneConfig(bags_min=6, bags_max=7)
 
@@ -27,6 +28,12 @@ def dataset(tmp_path_factory):
     out = tmp_path_factory.mktemp("ds")
     paths = generate(out, 4, "train=3,val=1", seed=7, config=CONFIG, workers=1, progress=False)
     return out, paths
+
+
+def test_data_set_scenes_are_never_the_robots_totes():
+    for seed in (0, 2026):
+        scenes = {scene_seed(seed, i) for i in range(6000)}
+        assert scenes.isdisjoint(episode_seed(seed, e) for e in range(6000))
 
 
 def test_dataset_loads_with_pycocotools_and_masks_match(dataset):

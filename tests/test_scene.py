@@ -4,13 +4,23 @@ import sys
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 import picksim.scene as scene_module
 from picksim.camera import back_project, body_of_segmentation, camera_rig
 from picksim.config import SceneConfig
 from picksim.dataset import render_scene
 from picksim.fusion import TopDownGrid
-from picksim.scene import SceneError, build_scene, escaped_bodies, sample_contents
+from picksim.scene import (
+    SceneError,
+    build_scene,
+    escaped_bodies,
+    layer_capacity,
+    sample_contents,
+    spawn_poses,
+    whole_layer_count,
+)
 
 
 def digest(observation) -> str:
@@ -96,6 +106,46 @@ def test_same_sku_share_sets_the_main_product():
     _, plans = sample_contents(SceneConfig(bags_min=10, bags_max=10, same_sku_share=0.0),
                                np.random.default_rng(0))
     assert sorted(p.product for p in plans) == list(range(10))
+
+
+def test_layer_capacity_turns_bags_when_more_fit():
+    config = SceneConfig()  # 0.60 x 0.40 m tote, 4 mm between packed bags
+    assert layer_capacity(config, 0.30, 0.20) == (2, True)  # straight only one fits
+    assert layer_capacity(config, 0.20, 0.13) == (6, False)  # 2 x 3 straight, 4 turned
+    assert layer_capacity(config, 0.36, 0.26) == (2, True)
+
+
+def test_whole_layer_count_takes_the_nearest_whole_layers():
+    config = SceneConfig(bags_min=6, bags_max=20)
+    assert whole_layer_count(config, 13, 4) == 12
+    assert whole_layer_count(config, 14, 4) == 12  # a tie goes to the smaller
+    assert whole_layer_count(config, 19, 4) == 20
+    assert whole_layer_count(config, 7, 25) == 7  # no whole layer fits the bounds
+
+
+@given(low=st.integers(1, 30), span=st.integers(0, 30), capacity=st.integers(1, 40),
+       pick=st.floats(0, 1))
+def test_whole_layer_count_stays_in_bounds(low, span, capacity, pick):
+    config = SceneConfig(bags_min=low, bags_max=low + span)
+    n = low + round(pick * span)
+    count = whole_layer_count(config, n, capacity)
+    fits = any(low <= k * capacity <= low + span for k in range(1, 80))
+    assert low <= count <= low + span
+    assert count % capacity == 0 if fits else count == n
+
+
+def test_a_whole_layer_tote_starts_with_a_full_top_layer():
+    config = SceneConfig(bags_min=6, bags_max=20, whole_layers=1.0)
+    for seed in range(20):
+        rng = np.random.default_rng(seed)
+        products, plans = sample_contents(config, rng)
+        capacity, _ = layer_capacity(config, products[0].length, products[0].width)
+        if capacity > 20:
+            continue
+        assert len(plans) % capacity == 0
+        poses = spawn_poses(config, plans, rng)
+        tops = sorted(round(p.z, 4) for p in poses)
+        assert tops.count(tops[-1]) == capacity  # every bag of the last layer spawns on top
 
 
 def test_ground_truth_agrees_with_the_segmentation_buffer(sim, small_config):
