@@ -41,7 +41,7 @@ from segmentation.postprocess import confidence_masks, union_nms
 from segmentation.prediction import SampleSet
 from segmentation.segmenter import LatentSegmenter, MaskRCNNSegmenter
 
-K, P, MIN_SCORE = 16, 0.9, 0.5
+K, P = 16, 0.9
 GOAL_RATIO, GOAL_POST_MS = 3.0, 15.0
 
 
@@ -139,9 +139,9 @@ def main() -> None:
     observation, truth, observed = observation_and_truth(args.data)
     baseline, baseline_source = model("maskrcnn", args.maskrcnn, args.device)
     latent, latent_source = model("latent", args.latent, args.device)
-    plain = MaskRCNNSegmenter(baseline, MIN_SCORE)
-    mean = LatentSegmenter(latent, "mean", min_score=MIN_SCORE)
-    confident = LatentSegmenter(latent, "confidence", P, K, min_score=MIN_SCORE)
+    plain = MaskRCNNSegmenter(baseline)
+    mean = LatentSegmenter(latent, "mean")
+    confident = LatentSegmenter(latent, "confidence", P, K)
     result = {"maskrcnn_ms": median_ms(lambda: plain.predict(observation), args.repeats,
                                        args.device),
               "latent_mean_ms": median_ms(lambda: mean.predict(observation), args.repeats,
@@ -150,7 +150,7 @@ def main() -> None:
                                          args.device)}
     flops = {"maskrcnn_gflop": gflop(lambda: plain.predict(observation)),
              "latent_k16_gflop": gflop(lambda: confident.predict(observation))}
-    samples = list(confident.sample_sets(observation))
+    samples = list(confident.predict(observation).samples)
     post_input = "the latent model's 16 samples"
     if sum(len(s.masks) for s in samples) == 0:
         samples = jittered_truth(truth)

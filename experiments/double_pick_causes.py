@@ -35,15 +35,11 @@ from picksim.figures import label_map, overlay_instances
 from picksim.provenance import ROOT, provenance
 from segmentation.checkpoint import load
 from segmentation.data import ToteDataset
-from segmentation.evaluate import (
-    CUP_RADIUS_PX,
-    MIN_SCORE,
-    instance_ids,
-    sample_generator,
-)
+from segmentation.evaluate import CUP_RADIUS_PX, instance_ids
+from segmentation.inference import detect, draw_samples, prepare, sample_generator
+from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import double_pick_sites, erode
 from segmentation.postprocess import confidence_masks
-from segmentation.segmenter import detection_set, keep_above
 
 K, P, ERODE_PX = 16, 0.9, 3
 SHOWN_SCENES = 3
@@ -113,8 +109,8 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     dataset = ToteDataset(args.data, "val")
-    baseline = keep_above(load(Path(args.maskrcnn), "maskrcnn")[0], MIN_SCORE)
-    latent = keep_above(load(Path(args.latent), "latent")[0], MIN_SCORE)
+    baseline = prepare(load(Path(args.maskrcnn), "maskrcnn")[0])
+    latent = prepare(load(Path(args.latent), "latent")[0])
     ways = ("maskrcnn", "prior_mean", "confidence", f"prior_mean_eroded_{ERODE_PX}px")
     totals = {w: {"double": 0, "from_merge": 0, "inside_one": 0, "merged_masks": 0,
                   "masks": 0} for w in ways}
@@ -122,14 +118,14 @@ def main() -> None:
     shown: list[tuple[int, int, dict[str, Any]]] = []  # a heap of the most merge sites
     count = min(args.images, len(dataset))
     for index in tqdm(range(count), desc="images", unit="img"):
-        image, _ = dataset.load(index)
+        color, height = dataset.arrays(index)
+        image = image_tensor(torch.from_numpy(color), torch.from_numpy(height))
         truths = dataset.truth_masks(index).astype(bool)
         gt = instance_ids(truths, truths.shape[1:])
         image_id = dataset.images[index]["id"]
-        draws = [detection_set(d, MIN_SCORE) for d in latent.sample(
-            [image], K, sample_generator(args.seed, image_id))[0]]
-        mean = detection_set(latent([image])[0], MIN_SCORE).masks
-        found = {"maskrcnn": detection_set(baseline([image])[0], MIN_SCORE).masks,
+        draws = list(draw_samples(latent, image, K, sample_generator(args.seed, color, height)))
+        mean = detect(latent, image).masks
+        found = {"maskrcnn": detect(baseline, image).masks,
                  "prior_mean": mean, "confidence": confidence_masks(draws, P).masks,
                  ways[3]: erode(mean, ERODE_PX)}
         maps, blamed = {}, {}
@@ -147,7 +143,6 @@ def main() -> None:
         kept["in_confidence"] += int((base & maps["confidence"]).sum())
         kept["in_samples"].extend(
             int((base & double_pick_sites(d.masks, gt, CUP_RADIUS_PX)[1]).sum()) for d in draws)
-        color = (image[:3] * 255).round().byte().permute(1, 2, 0).numpy()
         panel = {"image_id": image_id, "panels": [overlay_instances(color, gt)] + [
             with_sites(color, found[w], maps[w], blamed[w]) for w in ("maskrcnn", "confidence")]}
         entry = (int(blamed["maskrcnn"].sum()), index, panel)

@@ -35,16 +35,12 @@ from tqdm import tqdm
 from picksim.provenance import provenance
 from segmentation.checkpoint import load
 from segmentation.data import ToteDataset
-from segmentation.evaluate import (
-    EROSION_PX,
-    MIN_SCORE,
-    row_metrics,
-    sample_generator,
-)
+from segmentation.evaluate import EROSION_PX, row_metrics
+from segmentation.inference import detect, draw_samples, prepare, sample_generator
+from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import erode, sample_diversity
 from segmentation.postprocess import confidence_masks
 from segmentation.prediction import SampleSet
-from segmentation.segmenter import detection_set, keep_above
 
 K, MAIN_P = 16, 0.9
 SHOWN = ("circle_dpr", "pickable_area", "AP", "AR", "MR_HP", "predictions")
@@ -135,19 +131,20 @@ def main() -> None:
     ids = [dataset.images[i]["id"] for i in range(count)]
     coco = subset_coco(Path(args.data) / "annotations" / "val.json", ids)
     truths = [dataset.truth_masks(i).astype(bool) for i in range(count)]
-    baseline = keep_above(load(Path(args.maskrcnn), "maskrcnn")[0], MIN_SCORE)
-    latent = keep_above(load(Path(args.latent), "latent")[0], MIN_SCORE)
+    baseline = prepare(load(Path(args.maskrcnn), "maskrcnn")[0])
+    latent = prepare(load(Path(args.latent), "latent")[0])
     plain: list[SampleSet] = []
     mean: list[SampleSet] = []
     merged = {t: {p: [] for p in args.p} for t in args.temperatures}
     spread = {t: {"diversity": [], "count_std": []} for t in args.temperatures}
     for index in tqdm(range(count), desc="images", unit="img"):
-        image, _ = dataset.load(index)
-        plain.append(detection_set(baseline([image])[0], MIN_SCORE))
-        mean.append(detection_set(latent([image])[0], MIN_SCORE))
+        color, height = dataset.arrays(index)
+        image = image_tensor(torch.from_numpy(color), torch.from_numpy(height))
+        plain.append(detect(baseline, image))
+        mean.append(detect(latent, image))
         for t in args.temperatures:
-            draws = [detection_set(d, MIN_SCORE) for d in latent.sample(
-                [image], K, sample_generator(args.seed, ids[index]), temperature=t)[0]]
+            draws = list(draw_samples(latent, image, K, sample_generator(args.seed, color, height),
+                                      temperature=t))
             spread[t]["diversity"].append(sample_diversity([d.masks for d in draws]))
             spread[t]["count_std"].append(float(np.std([len(d.masks) for d in draws])))
             for p in args.p:

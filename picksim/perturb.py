@@ -18,9 +18,9 @@ from __future__ import annotations
 import numpy as np
 
 from picksim.observation import Observation
+from segmentation.inference import image_seed
 from segmentation.metrics import dilate
 from segmentation.prediction import Prediction
-from segmentation.segmenter import observation_seed
 
 # Pixel steps that make two labels touch: 8-connectivity, each unordered direction once.
 NEIGHBOUR_STEPS = ((0, 1), (1, 0), (1, 1), (1, -1))
@@ -128,7 +128,8 @@ class PerturbedOracle:
     def predict(self, observation: Observation) -> Prediction:
         instances = observation.instances
         if self.kind == "merge":
-            rng = np.random.default_rng(observation_seed(self.seed, observation))
+            rng = np.random.default_rng(image_seed(self.seed, observation.color,
+                                                   observation.height))
             masks = merged_masks(instances, self.merge, rng)
         elif self.kind == "bleed":
             masks = bled_masks(instances, self.px)

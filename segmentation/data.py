@@ -70,12 +70,17 @@ class ToteDataset(torch.utils.data.Dataset):
         masks = np.stack([mask_utils.decode(a["segmentation"]) for a in anns])
         return masks[masks.reshape(len(masks), -1).any(axis=1)]
 
-    def load(self, index: int, flips: tuple[bool, bool] = (False, False),
-             transpose: bool = False) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    def arrays(self, index: int) -> tuple[np.ndarray, np.ndarray]:
+        """Image `index` as the robot observes it: (H, W, 3) uint8 colour, (H, W) float32
+        height in metres."""
         info = self.images[index]
         color = cv2.cvtColor(self._read(info["file_name"], cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
         height = self._read(info["height_file"], cv2.IMREAD_UNCHANGED).astype(np.float32)
-        height *= self.scale
+        return np.ascontiguousarray(color), height * np.float32(self.scale)
+
+    def load(self, index: int, flips: tuple[bool, bool] = (False, False),
+             transpose: bool = False) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+        color, height = self.arrays(index)
         masks = self.truth_masks(index)
         if transpose:
             color, height = color.transpose(1, 0, 2), height.T

@@ -1,6 +1,7 @@
 """Data-set evaluation of the paper (Table II, Table III, the double-pick and calibration
-figures) for the predictions the robot would get: masks above the segmenters' score
-(0.5), and for the latent model the confidence masks or Union-NMS of its K samples.
+figures) for the predictions the robot would get (segmentation.inference: the same score
+cut-off and seeding), and for the latent model the confidence masks or Union-NMS of its
+K samples.
 
 Model outputs are cached per image (`cache/<model>.jsonl`, RLE masks, appended as they
 are made, so a run resumes and re-plotting never re-runs a model); every row's metrics go
@@ -26,6 +27,8 @@ from tqdm import tqdm
 
 from segmentation.checkpoint import load, weights_key
 from segmentation.data import ToteDataset
+from segmentation.inference import detect, draw_samples, prepare, sample_generator
+from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import (
     best_overlaps,
     circle_double_pick_rate,
@@ -36,9 +39,7 @@ from segmentation.metrics import (
 )
 from segmentation.postprocess import confidence_masks, union_nms
 from segmentation.prediction import SampleSet
-from segmentation.segmenter import detection_set, keep_above
 
-MIN_SCORE = 0.5  # what the segmenters of `picksim run` keep
 CUP_RADIUS_PX = 0.012 / 0.0025  # circle DPR: a suction cup's radius at 2.5 mm per pixel
 CIRCLES_PER_IMAGE = 2000
 P_SWEEP = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
@@ -89,38 +90,32 @@ def read_cache(path: Path, shape: tuple[int, int]) -> dict[int, Cached]:
     return found
 
 
-def sample_generator(seed: int, image_id: int) -> torch.Generator:
-    """The generator of an image's latent samples: `picksim eval` and the experiments that
-    repeat its samples draw them the same way."""
-    return torch.Generator().manual_seed(
-        int(np.random.SeedSequence([seed, image_id]).generate_state(1)[0]))
-
-
 def predict_split(dataset: ToteDataset, model: str, weights: Path | None, samples: int,
                   seed: int, cache: Path, progress: bool = True) -> list[Cached]:
-    """Every image's outputs, from the cache where present, else from the model."""
+    """Every image's outputs, from the cache where present, else from the model (its
+    samples seeded as the robot's segmenter seeds them, segmentation.inference)."""
     shape = (dataset.images[0]["height"], dataset.images[0]["width"])
     done = read_cache(cache, shape)
     todo = [i for i, info in enumerate(dataset.images) if info["id"] not in done]
     if todo and model != "oracle":
-        network, _, _ = load(weights, model)
-        keep_above(network, MIN_SCORE)
+        network = prepare(load(weights, model)[0])
     cache.parent.mkdir(parents=True, exist_ok=True)
-    with open(cache, "a") as out, torch.no_grad():
+    with open(cache, "a") as out:
         for index in tqdm(todo, desc=f"{model} on {len(todo)} images", unit="img",
                           disable=not progress):
             image_id = dataset.images[index]["id"]
-            image, target = dataset.load(index)
             start = time.perf_counter()
             draws: tuple[SampleSet, ...] = ()
             if model == "oracle":
-                masks = target["masks"].numpy().astype(bool)
+                masks = dataset.truth_masks(index).astype(bool)
                 found = SampleSet(masks, np.ones(len(masks)))
             else:
-                found = detection_set(network([image])[0], MIN_SCORE)
+                color, height = dataset.arrays(index)
+                image = image_tensor(torch.from_numpy(color), torch.from_numpy(height))
+                found = detect(network, image)
                 if model == "latent":
-                    draws = tuple(detection_set(d, MIN_SCORE) for d in network.sample(
-                        [image], samples, sample_generator(seed, image_id))[0])
+                    draws = draw_samples(network, image, samples,
+                                         sample_generator(seed, color, height))
             seconds = time.perf_counter() - start
             out.write(json.dumps({"image_id": image_id, "detections": _encode(found),
                                   "samples": [_encode(s) for s in draws],
@@ -202,8 +197,8 @@ def evaluate(data: Path, split: str, model: str, out: Path, weights: Path | None
     dataset = ToteDataset(data, split)
     coco = COCO(str(Path(data) / "annotations" / f"{split}.json"))
     key = model if model == "oracle" else f"{model}-{weights_key(weights)}"
-    if model == "latent":
-        key += f"-K{samples}-seed{seed}"
+    if model == "latent":  # "content": samples seeded by the image's bytes (not its id)
+        key += f"-K{samples}-seed{seed}-content"
     cached = predict_split(dataset, model, weights, samples, seed,
                            out / "cache" / f"{key}.jsonl", progress)
     truths = [dataset.truth_masks(i).astype(bool) for i in range(len(dataset))]

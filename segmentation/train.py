@@ -28,11 +28,11 @@ from tqdm import tqdm
 
 from segmentation.checkpoint import KINDS, CheckpointError, read, save
 from segmentation.data import DataError, ToteDataset
+from segmentation.inference import draw_samples, sample_generator
+from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import sample_diversity
 
 ACTIVE_NATS = 0.01  # a latent dimension whose mean KL exceeds this carries information
-MASK_THRESHOLD = 0.5
-VAL_MIN_SCORE = 0.5
 
 
 @dataclass(frozen=True)
@@ -113,13 +113,12 @@ def latent_check(model: torch.nn.Module, dataset: ToteDataset, config: TrainConf
     """How much the latent matters on validation scenes: diversity of k prior samples (mean
     pairwise instance-set distance), spread of the instance count, prior sigma."""
     model.eval()
-    generator = torch.Generator().manual_seed(config.seed)
     diversities, count_std, sigmas = [], [], []
     for index in range(min(config.val_images, len(dataset))):
-        image, _ = dataset.load(index)
-        samples = model.sample([image], config.val_samples, generator)[0]
-        sets = [(s["masks"][s["scores"] >= VAL_MIN_SCORE, 0] > MASK_THRESHOLD).numpy()
-                for s in samples]
+        color, height = dataset.arrays(index)
+        image = image_tensor(torch.from_numpy(color), torch.from_numpy(height))
+        sets = [s.masks for s in draw_samples(model, image, config.val_samples,
+                                              sample_generator(config.seed, color, height))]
         diversities.append(sample_diversity(sets))
         count_std.append(float(np.std([len(m) for m in sets])))
         features = model.backbone(model.transform([image])[0].tensors)

@@ -1,17 +1,21 @@
 import json
 import subprocess
 import sys
+from types import SimpleNamespace
 
+import numpy as np
 import pytest
 import torch
 
 from picksim.config import SceneConfig
 from picksim.dataset import generate
-from segmentation.checkpoint import save
+from segmentation.checkpoint import load, save
+from segmentation.data import ToteDataset
 from segmentation.eval_figures import tables, write_report
-from segmentation.evaluate import evaluate
+from segmentation.evaluate import evaluate, predict_split
 from segmentation.latent import LatentConfig, build_latent
 from segmentation.maskrcnn import ModelConfig, build_maskrcnn
+from segmentation.segmenter import LatentSegmenter
 
 
 @pytest.fixture(scope="module")
@@ -69,3 +73,19 @@ def test_eval_command_errors(data, tmp_path):
         result = run(*args)
         assert result.returncode == 2, args
         assert message in result.stderr and "Traceback" not in result.stderr
+
+
+def test_eval_draws_the_samples_the_robots_segmenter_draws(data, tmp_path, monkeypatch):
+    monkeypatch.setattr("segmentation.inference.MIN_SCORE", 0.0)  # an untrained model's scores
+    torch.manual_seed(0)
+    save(tmp_path / "l.pt", "latent", LatentConfig(), build_latent(LatentConfig()))
+    dataset = ToteDataset(data, "val")
+    cached = predict_split(dataset, "latent", tmp_path / "l.pt", 2, 7, tmp_path / "c.jsonl",
+                           progress=False)
+    color, height = dataset.arrays(0)
+    segmenter = LatentSegmenter(load(tmp_path / "l.pt", "latent")[0], "union", samples=2, seed=7)
+    robot = segmenter.predict(SimpleNamespace(color=color, height=height)).samples
+    assert sum(len(s.masks) for s in robot) > 0
+    for ours, theirs in zip(cached[0].samples, robot, strict=True):
+        assert np.array_equal(ours.masks, theirs.masks)
+        assert np.allclose(ours.scores, theirs.scores)

@@ -130,8 +130,9 @@ def test_latent_checkpoint_round_trip(tmp_path):
 
 
 @pytest.mark.parametrize("mode", ["mean", "confidence", "union"])
-def test_latent_segmenter_is_deterministic_per_observation(mode):
-    segmenter = LatentSegmenter(latent_model(), mode=mode, p=0.5, samples=3, min_score=0.0)
+def test_latent_segmenter_is_deterministic_per_observation(mode, monkeypatch):
+    monkeypatch.setattr("segmentation.inference.MIN_SCORE", 0.0)  # an untrained model's scores
+    segmenter = LatentSegmenter(latent_model(), mode=mode, p=0.5, samples=3)
     rng = np.random.default_rng(0)
     obs = SimpleNamespace(color=rng.integers(0, 255, (64, 96, 3), dtype=np.uint8),
                           height=rng.uniform(0, 0.1, (64, 96)).astype(np.float32))

@@ -77,9 +77,10 @@ def test_checkpoint_round_trip_and_errors(tmp_path):
         load(tmp_path / "partial.pt", "maskrcnn")
 
 
-def test_segmenter_returns_a_prediction():
+def test_segmenter_returns_a_prediction(monkeypatch):
+    monkeypatch.setattr("segmentation.inference.MIN_SCORE", 0.0)  # an untrained model's scores
     torch.manual_seed(0)
-    segmenter = MaskRCNNSegmenter(build_maskrcnn(TINY), min_score=0.0)
+    segmenter = MaskRCNNSegmenter(build_maskrcnn(TINY))
     obs = SimpleNamespace(color=np.zeros((64, 96, 3), np.uint8),
                           height=np.zeros((64, 96), np.float32))
     prediction = segmenter.predict(obs)
