@@ -32,10 +32,11 @@ import torch
 from tqdm import tqdm
 
 from picksim.figures import label_map, overlay_instances
+from picksim.gripper import cup_radius_px
 from picksim.provenance import ROOT, provenance
 from segmentation.checkpoint import load
 from segmentation.data import ToteDataset
-from segmentation.evaluate import CUP_RADIUS_PX, instance_ids
+from segmentation.evaluate import instance_ids
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import double_pick_sites, erode
@@ -57,13 +58,13 @@ def merged(masks: np.ndarray, truths: np.ndarray) -> np.ndarray:
     return (share >= MERGE_SHARE).sum(axis=1) >= 2
 
 
-def sites(masks: np.ndarray, truths: np.ndarray, gt: np.ndarray
+def sites(masks: np.ndarray, truths: np.ndarray, gt: np.ndarray, radius: float
           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """(double-pick sites, of them from merged masks, cup-inside-one sites) as (H, W) bool,
-    and how many masks merge two bags."""
-    one, double = double_pick_sites(masks, gt, CUP_RADIUS_PX)
+    and how many masks merge two bags; `radius`: the cup's, in pixels."""
+    one, double = double_pick_sites(masks, gt, radius)
     flagged = merged(masks, truths)
-    from_merge = double & erode(masks[flagged], CUP_RADIUS_PX).any(axis=0)
+    from_merge = double & erode(masks[flagged], radius).any(axis=0)
     return double, from_merge, one, int(flagged.sum())
 
 
@@ -109,6 +110,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     dataset = ToteDataset(args.data, "val")
+    radius = cup_radius_px(dataset.pixel_size)
     baseline = prepare(load(Path(args.maskrcnn), "maskrcnn")[0])
     latent = prepare(load(Path(args.latent), "latent")[0])
     ways = ("maskrcnn", "prior_mean", "confidence", f"prior_mean_eroded_{ERODE_PX}px")
@@ -130,7 +132,7 @@ def main() -> None:
                  ways[3]: erode(mean, ERODE_PX)}
         maps, blamed = {}, {}
         for way, masks in found.items():
-            double, from_merge, one, merges = sites(masks, truths, gt)
+            double, from_merge, one, merges = sites(masks, truths, gt, radius)
             maps[way], blamed[way] = double, from_merge
             t = totals[way]
             t["double"] += int(double.sum())
@@ -142,7 +144,7 @@ def main() -> None:
         kept["prior_mean_sites"] += int(base.sum())
         kept["in_confidence"] += int((base & maps["confidence"]).sum())
         kept["in_samples"].extend(
-            int((base & double_pick_sites(d.masks, gt, CUP_RADIUS_PX)[1]).sum()) for d in draws)
+            int((base & double_pick_sites(d.masks, gt, radius)[1]).sum()) for d in draws)
         panel = {"image_id": image_id, "panels": [overlay_instances(color, gt)] + [
             with_sites(color, found[w], maps[w], blamed[w]) for w in ("maskrcnn", "confidence")]}
         entry = (int(blamed["maskrcnn"].sum()), index, panel)

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import torch
 
+from picksim.gripper import CUP_RADIUS
 from picksim.provenance import ROOT, provenance
 from segmentation.eval_figures import write_report
 from segmentation.evaluate import evaluate
@@ -39,10 +40,10 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     out, data = Path(args.out), Path(args.data)
     out.mkdir(parents=True, exist_ok=True)
-    evaluate(data, args.split, "oracle", out)
-    evaluate(data, args.split, "maskrcnn", out, WEIGHTS / "maskrcnn.pt")
+    evaluate(data, args.split, "oracle", out, cup_radius_m=CUP_RADIUS)
+    evaluate(data, args.split, "maskrcnn", out, WEIGHTS / "maskrcnn.pt", cup_radius_m=CUP_RADIUS)
     doc = evaluate(data, args.split, "latent", out, WEIGHTS / "latent.pt",
-                   samples=args.samples)
+                   samples=args.samples, cup_radius_m=CUP_RADIUS)
     text, figures = write_report(doc, out)
     info = provenance()
     results = ROOT / "experiments" / "results"

@@ -22,8 +22,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from picksim.figures import label_map, overlay_instances
+from picksim.gripper import cup_radius_px
 from segmentation.data import ToteDataset
-from segmentation.evaluate import CUP_RADIUS_PX, instance_ids, read_cache
+from segmentation.evaluate import instance_ids, read_cache
 from segmentation.metrics import circle_double_pick_rate
 from segmentation.postprocess import confidence_masks, union_nms
 from segmentation.prediction import SampleSet
@@ -46,11 +47,11 @@ def main() -> None:
     shape = (dataset.images[0]["height"], dataset.images[0]["width"])
     plain = read_cache(folder / "cache" / f"{models['maskrcnn']}.jsonl", shape)
     latent = read_cache(folder / "cache" / f"{models['latent']}.jsonl", shape)
-    doubles = []
+    doubles, radius = [], cup_radius_px(dataset.pixel_size)
     for index, info in enumerate(dataset.images):
         truth = dataset.truth_masks(index).astype(bool)
         dpr = circle_double_pick_rate(plain[info["id"]].detections.masks,
-                                      instance_ids(truth, shape), CUP_RADIUS_PX, 2000, seed=index)
+                                      instance_ids(truth, shape), radius, 2000, seed=index)
         doubles.append(dpr.double)
     chosen = list(np.argsort(doubles)[::-1][: args.images])
     titles = ["colour", "ground truth", "MaskRCNN", "latent prior mean",

@@ -32,6 +32,7 @@ import torch
 from pycocotools.coco import COCO
 from tqdm import tqdm
 
+from picksim.gripper import cup_radius_px
 from picksim.provenance import provenance
 from segmentation.checkpoint import load
 from segmentation.data import ToteDataset
@@ -152,7 +153,8 @@ def main() -> None:
                 merged[t][p].append(SampleSet(found.masks, found.scores))
 
     def score(found: list[SampleSet], full: bool) -> dict[str, Any]:
-        return summary(row_metrics(coco, truths, ids, found, full=full))
+        return summary(row_metrics(coco, truths, ids, found, cup_radius_px(dataset.pixel_size),
+                                   full=full))
 
     def eroded(found: list[SampleSet]) -> dict[str, Any]:
         return {str(px): score([SampleSet(erode(f.masks, px), f.scores) for f in found], False)

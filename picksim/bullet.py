@@ -12,7 +12,7 @@ import ctypes
 import os
 import sys
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from types import TracebackType
 
@@ -43,6 +43,12 @@ with _quiet_stdout():
     from pybullet_utils.bullet_client import BulletClient
 
 
+def _rows(tag: str, values: np.ndarray) -> str:
+    """OBJ lines `tag a b c` of an (N, k) array, at full double precision."""
+    return "\n".join(f"{tag} " + " ".join(repr(float(x)) for x in row)
+                     for row in np.asarray(values, np.float64))
+
+
 class BulletSim:
     """One DIRECT (headless) physics client and the scratch folder its textures need."""
 
@@ -51,15 +57,21 @@ class BulletSim:
             self.client = BulletClient(connection_mode=pybullet.DIRECT)
         self.time_step = time_step
         self._gravity = gravity
-        self.reset()
         self._scratch = tempfile.TemporaryDirectory(prefix="picksim-tex-")
         self._textures = 0
+        self._meshes = 0
+        self.reset()
 
     def reset(self) -> None:
-        """Remove every body, so that a new scene starts from nothing."""
+        """Remove every body, and the mesh files of the last scene, so that a new scene
+        starts from nothing."""
         self.client.resetSimulation()
+        for path in Path(self._scratch.name).glob("mesh*.obj"):
+            path.unlink()
+        # No file caching: every mesh file is read once (visual_mesh), keeping none.
         self.client.setPhysicsEngineParameter(fixedTimeStep=self.time_step,
-                                              deterministicOverlappingPairs=1)
+                                              deterministicOverlappingPairs=1,
+                                              enableFileCaching=0)
         self.client.setGravity(0.0, 0.0, self._gravity)
 
     def step(self, n: int = 1) -> None:
@@ -74,6 +86,27 @@ class BulletSim:
         texture = self.client.loadTexture(str(path))
         path.unlink()  # loaded into memory; thousands of scenes must not fill the disk
         return texture
+
+    def visual_mesh(self, vertices: np.ndarray, faces: np.ndarray, uvs: np.ndarray,
+                    normals: np.ndarray) -> int:
+        """A textured visual shape from arrays. It goes through an OBJ file: PyBullet keeps
+        a reference to every list passed as `vertices=` and never frees it (about 8 MB a
+        tote, which filled the memory of a data-set worker after 1200 scenes). Collision
+        hulls still take points (a file needs faces; they leak about 1.5 MB a tote)."""
+        lines = [_rows("v", vertices), _rows("vt", uvs), _rows("vn", normals)]
+        corners = np.asarray(faces).reshape(-1, 3) + 1
+        lines.append("\n".join("f " + " ".join(f"{k}/{k}/{k}" for k in face)
+                                for face in corners.tolist()))
+        return self._from_obj(lines, lambda path: self.client.createVisualShape(
+            self.client.GEOM_MESH, fileName=path, rgbaColor=[1, 1, 1, 1]))
+
+    def _from_obj(self, lines: list[str], create: Callable[[str], int]) -> int:
+        """Write the lines to a mesh file that lives until the next reset (PyBullet reads
+        a visual shape's file again when the body is made)."""
+        self._meshes += 1
+        path = Path(self._scratch.name) / f"mesh{self._meshes}.obj"
+        path.write_text("\n".join(lines) + "\n")
+        return create(str(path))
 
     def close(self) -> None:
         if self.client is not None:

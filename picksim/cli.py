@@ -177,6 +177,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 def cmd_eval(args: argparse.Namespace) -> int:
     import torch
 
+    from picksim.gripper import CUP_RADIUS
     from segmentation.checkpoint import CheckpointError
     from segmentation.data import DataError
     from segmentation.eval_figures import write_report
@@ -201,7 +202,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
             raise UsageError(f"cannot write to {out}")
         modes = (args.mode,) if args.mode else ("confidence", "union", "mean")
         doc = evaluate(Path(args.data), args.split, args.model, out, weights, modes, args.p,
-                       args.samples, args.seed)
+                       args.samples, args.seed, cup_radius_m=CUP_RADIUS)
     except (DataError, CheckpointError, ValueError) as exc:
         raise UsageError(str(exc)) from None
     except OSError as exc:

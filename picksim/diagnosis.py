@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 
+from picksim.gripper import Grasp, cup_offsets, cup_radius_px
 from picksim.observation import Observation
-from picksim.planner import Grasp, disc
-from picksim.robot import CUP_RADIUS, cup_offsets
+from picksim.planner import disc
 from segmentation.metrics import circle_double_pick_rate
 from segmentation.prediction import Prediction
 
@@ -31,7 +31,8 @@ def grasp_truth(observation: Observation, mask: np.ndarray, grasp: Grasp) -> dic
     mask_bags = [int(i) for i, a in zip(ids, areas, strict=True) if inside[i] >= MERGE_COVER * a]
     grid = observation.grid
     centres = np.array([grasp.x, grasp.y]) + cup_offsets(grasp.yaw)
-    stencil = np.argwhere(disc(CUP_RADIUS / grid.pixel_size)) - int(CUP_RADIUS / grid.pixel_size)
+    radius = cup_radius_px(grid.pixel_size)
+    stencil = np.argwhere(disc(radius)) - int(radius)
     cup_bags = []
     for (x, y), is_open in zip(centres, grasp.cups, strict=True):
         r, c = grid.tote_to_pixel(np.array(x), np.array(y))
@@ -48,7 +49,7 @@ def attempt_truth(observation: Observation, prediction: Prediction, grasp: Grasp
     """The record's `truth`: circle counts (N, D) of the observation's masks, and for a
     planned grasp what its mask and cups covered (grasp_truth)."""
     circle = circle_double_pick_rate(prediction.masks, observation.instances,
-                                     CUP_RADIUS / observation.grid.pixel_size, CIRCLE_SAMPLES)
+                                     cup_radius_px(observation.grid.pixel_size), CIRCLE_SAMPLES)
     truth: dict[str, Any] = {"circle": [circle.inside_one, circle.double]}
     if grasp is not None:
         truth.update(grasp_truth(observation, prediction.masks[grasp.mask], grasp))

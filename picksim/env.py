@@ -23,9 +23,9 @@ from picksim.bullet import BulletSim
 from picksim.config import SceneConfig
 from picksim.episode import PickCell
 from picksim.figures import draw_footprint
+from picksim.gripper import CUPS, Grasp
 from picksim.observation import Observation
 from picksim.picking import PickConfig, PickOutcome, execute
-from picksim.planner import Grasp
 
 MAX_HEIGHT = 2.0  # metres: bound of the height channel (the cameras hang at 1.2 m)
 RENDER_SCALE = 3
@@ -59,7 +59,7 @@ class TotePickEnv(gym.Env):
         self.action_space = spaces.Dict({
             "pose": spaces.Box(np.array([-half_l, -half_w, -math.pi], np.float32),
                                np.array([half_l, half_w, math.pi], np.float32)),
-            "cups": spaces.MultiBinary(9),
+            "cups": spaces.MultiBinary(CUPS),
         })
         self._sim: BulletSim | None = None
         self._cell: PickCell | None = None
@@ -86,7 +86,7 @@ class TotePickEnv(gym.Env):
         if self._cell is None:
             raise RuntimeError("call reset() before step()")
         x, y, yaw = (float(v) for v in np.asarray(action["pose"], dtype=np.float64))
-        cups = tuple(bool(c) for c in np.asarray(action["cups"]).reshape(9))
+        cups = tuple(bool(c) for c in np.asarray(action["cups"]).reshape(CUPS))
         grasp = Grasp(x=x, y=y, yaw=yaw, cups=cups)
         outcome = execute(self._cell.scene, self._cell.arm, grasp, self.pick_config)
         self._counts[outcome.outcome] += 1
@@ -154,8 +154,8 @@ class FlatActionWrapper(gym.ActionWrapper):
     def __init__(self, env: gym.Env) -> None:
         super().__init__(env)
         pose = env.action_space["pose"]
-        self.action_space = spaces.Box(np.concatenate([pose.low, np.zeros(9, np.float32)]),
-                                       np.concatenate([pose.high, np.ones(9, np.float32)]))
+        self.action_space = spaces.Box(np.concatenate([pose.low, np.zeros(CUPS, np.float32)]),
+                                       np.concatenate([pose.high, np.ones(CUPS, np.float32)]))
 
     def action(self, action: np.ndarray) -> dict[str, np.ndarray]:
         action = np.asarray(action, dtype=np.float32)

@@ -48,7 +48,7 @@ def draw_footprint(image: np.ndarray, grid, grasp, cups, scale: int) -> None:
     dicts or objects with `open` and `sealed`."""
     import cv2
 
-    from picksim.robot import CUP_RADIUS, cup_offsets
+    from picksim.gripper import CUP_RADIUS, cup_offsets
 
     centres = np.array([grasp.x, grasp.y]) + cup_offsets(grasp.yaw)
     radius = max(1, round(CUP_RADIUS / grid.pixel_size * scale))

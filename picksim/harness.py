@@ -28,9 +28,10 @@ from picksim.config import SceneConfig
 from picksim.diagnosis import attempt_truth
 from picksim.env import TotePickEnv
 from picksim.errors import UsageError
+from picksim.gripper import CUPS, Grasp
 from picksim.observation import Observation
 from picksim.outdir import claim_folder, write_atomic
-from picksim.planner import Grasp, GraspPlanner, PlannerConfig
+from picksim.planner import GraspPlanner, PlannerConfig
 from picksim.registry import MODES, resolve
 from picksim.results import read_records, summarize
 from picksim.segmenter import Segmenter
@@ -110,7 +111,7 @@ def episode_seed(seed: int, episode: int) -> int:
 def grasp_action(grasp: Grasp | None) -> dict[str, np.ndarray]:
     """The env action of a grasp; no grasp is an attempt with every valve closed (a miss)."""
     if grasp is None:
-        return {"pose": np.zeros(3, np.float32), "cups": np.zeros(9, np.int8)}
+        return {"pose": np.zeros(3, np.float32), "cups": np.zeros(CUPS, np.int8)}
     return {"pose": np.array([grasp.x, grasp.y, grasp.yaw], np.float32),
             "cups": np.array(grasp.cups, np.int8)}
 

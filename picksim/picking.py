@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from picksim.planner import Grasp
-from picksim.robot import BELLOWS_COMPLIANCE, CUP_RADIUS, Arm, cup_offsets
+from picksim.gripper import BELLOWS_COMPLIANCE, CUP_RADIUS, CUPS, Grasp, cup_offsets
+from picksim.robot import Arm
 from picksim.scene import Scene, settle
 from picksim.seal import SealLimits, cup_ray_pattern, seal_test
 
@@ -88,7 +88,7 @@ def _cast_cups(scene: Scene, grasp: Grasp) -> tuple[np.ndarray, np.ndarray, np.n
     points = np.array([h[3] if h[0] >= 0 else (*p, -np.inf) for h, p in zip(hits, xy, strict=True)])
     bodies = np.array([h[0] for h in hits])
     links = np.array([h[1] for h in hits])
-    shape = (9, len(pattern))
+    shape = (CUPS, len(pattern))
     return points.reshape(*shape, 3), bodies.reshape(shape), links.reshape(shape)
 
 
@@ -136,7 +136,7 @@ def execute(scene: Scene, arm: Arm, grasp: Grasp, config: PickConfig = PickConfi
     lip = float(tops[open_cups].max() - BELLOWS_COMPLIANCE
                 - config.give_share * _thickness_under_top(scene, bodies, tops, open_cups))
     results = []
-    for k in range(9):
+    for k in range(CUPS):
         if not open_cups[k]:
             results.append(CupResult(k, False, False, 0, "closed"))
             continue

@@ -17,8 +17,8 @@ import numpy as np
 from scipy import ndimage
 
 from picksim.fusion import TopDownGrid
+from picksim.gripper import CUP_PITCH, CUP_RADIUS, TOOL_HALF_WIDTH, Grasp, cup_offsets
 from picksim.observation import Observation
-from picksim.robot import CUP_PITCH, CUP_RADIUS, TOOL_HALF_WIDTH, cup_offsets
 from segmentation.prediction import Prediction
 
 MARGIN_WEIGHT = 1e-4  # the distance-to-edge tie-break never outweighs one more cup
@@ -47,22 +47,6 @@ class PlannerConfig:
     # reach; with the 2.0 seal, give and lip clearance, a 10 mm band missed 12 of 150 and
     # 18 mm 5 of 163 (and merge Q = 1 double-picked 3.2 % against 6.5 %).
     height_band: float | None = 0.018
-
-
-@dataclass(frozen=True)
-class Grasp:
-    """A top-down suction grasp in the tote frame."""
-
-    x: float
-    y: float
-    yaw: float
-    cups: tuple[bool, ...]  # the 9 valves, cup k = 3 i + j (see robot.cup_offsets)
-    mask: int = -1  # index of the predicted mask it was planned on
-    height: float = 0.0  # median observed height of that mask (metres)
-
-    @property
-    def open_cups(self) -> int:
-        return sum(self.cups)
 
 
 def disc(radius_px: float) -> np.ndarray:

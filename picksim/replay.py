@@ -18,9 +18,9 @@ from picksim.config import SceneConfig
 from picksim.env import TotePickEnv
 from picksim.errors import UsageError
 from picksim.figures import draw_footprint, label_map, overlay_instances
+from picksim.gripper import Grasp
 from picksim.harness import RunSpec, episode_seed, grasp_action, make_segmenter
 from picksim.observation import Observation
-from picksim.planner import Grasp
 from picksim.results import read_records
 from segmentation.prediction import Prediction
 

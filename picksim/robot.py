@@ -14,12 +14,9 @@ from pathlib import Path
 import numpy as np
 
 from picksim.bullet import BulletSim
+from picksim.gripper import CUP_PITCH
 
 ARM_URDF = Path(__file__).resolve().parents[1] / "assets" / "irb1300_suction.urdf"
-CUP_PITCH = 0.040  # metres between neighbouring cups (DESIGN)
-CUP_RADIUS = 0.012
-BELLOWS_COMPLIANCE = 0.008  # metres a cup's bellows can compress
-TOOL_HALF_WIDTH = 0.06  # metres: half the side of the square cup plate (2 pitches + 4 cm)
 
 
 @dataclass(frozen=True)
@@ -34,17 +31,6 @@ class ArmConfig:
     base_yaw: float = math.pi / 2
     ik_tolerance: float = 0.002  # metres: IK answers further off than this count as unreachable
     ik_rounds: int = 20
-
-
-def cup_offsets(yaw: float) -> np.ndarray:
-    """(9, 2) xy offsets of the cups from the tool centre for a tool turned by `yaw`.
-
-    Cup k = 3 i + j sits at ((i - 1), (j - 1)) pitches along the tool's x and y axes.
-    """
-    i, j = np.divmod(np.arange(9), 3)
-    local = np.stack([(i - 1) * CUP_PITCH, (j - 1) * CUP_PITCH], axis=1)
-    c, s = math.cos(yaw), math.sin(yaw)
-    return local @ np.array([[c, s], [-s, c]])
 
 
 class Arm:

@@ -241,10 +241,8 @@ def create_bag(sim: BulletSim, config: SceneConfig, plan: BagPlan, texture: int,
         vertices = np.asarray(mesh.vertices) - shift
         collisions.append(c.createCollisionShape(
             c.GEOM_MESH, vertices=(collision_points(mesh) - shift).tolist()))
-        visuals.append(c.createVisualShape(
-            c.GEOM_MESH, vertices=vertices.tolist(), indices=mesh.faces.flatten().tolist(),
-            uvs=np.asarray(mesh.visual.uv).tolist(),
-            normals=np.asarray(mesh.vertex_normals).tolist(), rgbaColor=[1, 1, 1, 1]))
+        visuals.append(sim.visual_mesh(vertices, mesh.faces, np.asarray(mesh.visual.uv),
+                                       np.asarray(mesh.vertex_normals)))
     masses = [plan.mass * (b - a) / shape.length for a, b in bounds]
     n_links = len(bounds) - 1
     yaw = pose.yaw

@@ -16,6 +16,8 @@ import socket
 import sys
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,6 +25,9 @@ from picksim.errors import UsageError
 
 BACKENDS = ("local", "ray")
 WINDOW_PER_WORKER = 4  # tasks in flight per worker: enough to keep each busy, bounded
+# A local worker process is replaced after this many tasks: PyBullet never frees the point
+# lists of collision hulls (about 1.7 MB a tote), so a worker's memory stays bounded.
+TASKS_PER_WORKER = 500
 
 
 @dataclass(frozen=True)
@@ -71,12 +76,30 @@ def ordered_map(work: Callable[[Any], Any], tasks: Iterable[Any],
             if cleanup is not None:
                 cleanup()
         return
-    context = multiprocessing.get_context("spawn")
-    with context.Pool(workers, initializer=initializer, initargs=initargs) as pool:
-        # imap reads its whole input at once (an endless one forever): hand it chunks.
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=initializer, initargs=initargs,
+                               max_tasks_per_child=TASKS_PER_WORKER)
+    try:
+        # map submits its whole input at once (an endless one forever): hand it chunks.
         pending = iter(tasks)
         while chunk := list(itertools.islice(pending, WINDOW_PER_WORKER * workers)):
-            yield from pool.imap(work, chunk)
+            yield from pool.map(work, chunk)
+    except BrokenProcessPool:
+        raise UsageError("a worker process died (killed, or out of memory); what was done "
+                         "is kept: run the same command again to resume") from None
+    finally:
+        _stop(pool)
+
+
+def _stop(pool: ProcessPoolExecutor) -> None:
+    """Drop the tasks not started and end the workers now: a caller that stopped early
+    (it had enough) must not wait for episodes it will never read."""
+    processes = list((pool._processes or {}).values())  # the executor cannot kill its own
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join()
 
 
 def _check_reachable(address: str, timeout: float = 5.0) -> None:

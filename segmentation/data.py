@@ -41,6 +41,7 @@ class ToteDataset(torch.utils.data.Dataset):
             raise DataError(f"{path} is not valid JSON") from None
         try:
             self.scale = float(coco["info"]["height_scale_m"])
+            self.pixel_size = float(coco["info"]["pixel_size_m"])
             self.images = sorted(coco["images"], key=lambda im: im["id"])
             self.annotations: dict[int, list[dict[str, Any]]] = {}
             for ann in coco["annotations"]:

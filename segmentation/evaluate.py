@@ -40,7 +40,6 @@ from segmentation.metrics import (
 from segmentation.postprocess import confidence_masks, union_nms
 from segmentation.prediction import SampleSet
 
-CUP_RADIUS_PX = 0.012 / 0.0025  # circle DPR: a suction cup's radius at 2.5 mm per pixel
 CIRCLES_PER_IMAGE = 2000
 P_SWEEP = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0)
 EROSION_PX = (1, 2, 3, 4, 6)
@@ -134,9 +133,10 @@ def instance_ids(masks: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
 
 
 def row_metrics(coco: COCO, truths: list[np.ndarray], image_ids: list[int],
-                predictions: list[SampleSet], full: bool = True, label: str = "",
-                progress: bool = False) -> dict[str, Any]:
-    """The metrics of one way of predicting, over the split. `full=False` skips the COCO
+                predictions: list[SampleSet], cup_radius_px: float, full: bool = True,
+                label: str = "", progress: bool = False) -> dict[str, Any]:
+    """The metrics of one way of predicting, over the split; `cup_radius_px` is the circle
+    of the circle double-pick rate (the robot's cup). `full=False` skips the COCO
     metrics (the p sweep and erosion curves need only the double-pick figures)."""
     double = inside = 0
     area_pred = area_gt = 0.0
@@ -146,7 +146,7 @@ def row_metrics(coco: COCO, truths: list[np.ndarray], image_ids: list[int],
                   desc=f"metrics: {label}", unit="img", disable=not progress, leave=False)
     for index, (gt, found, image_id) in enumerate(images):
         shape = gt.shape[1:]
-        dpr = circle_double_pick_rate(found.masks, instance_ids(gt, shape), CUP_RADIUS_PX,
+        dpr = circle_double_pick_rate(found.masks, instance_ids(gt, shape), cup_radius_px,
                                       samples=CIRCLES_PER_IMAGE, seed=index)
         double, inside = double + dpr.double, inside + dpr.inside_one
         area_pred += float(found.masks.sum())
@@ -191,9 +191,11 @@ def _timed(work: Callable[[], Any]) -> tuple[Any, float]:
 
 def evaluate(data: Path, split: str, model: str, out: Path, weights: Path | None = None,
              modes: tuple[str, ...] = ("confidence", "union", "mean"), p: float = 0.9,
-             samples: int = 16, seed: int = 0, progress: bool = True) -> dict[str, Any]:
+             samples: int = 16, seed: int = 0, progress: bool = True, *, cup_radius_m: float
+             ) -> dict[str, Any]:
     """Run (or reuse) the model on the split, add its rows to OUT/metrics.json, write
-    predictions, tables and plots; returns the updated metrics document."""
+    predictions, tables and plots; returns the updated metrics document. `cup_radius_m`:
+    the robot's suction cup (picksim.gripper), the circle of the circle double-pick rate."""
     dataset = ToteDataset(data, split)
     coco = COCO(str(Path(data) / "annotations" / f"{split}.json"))
     key = model if model == "oracle" else f"{model}-{weights_key(weights)}"
@@ -209,7 +211,8 @@ def evaluate(data: Path, split: str, model: str, out: Path, weights: Path | None
     sweep: dict[str, Any] = {}
 
     def score(label: str, found: list[SampleSet], full: bool = True) -> dict[str, Any]:
-        return row_metrics(coco, truths, ids, found, full, label, progress)
+        return row_metrics(coco, truths, ids, found, cup_radius_m / dataset.pixel_size, full,
+                           label, progress)
 
     if model == "oracle":
         rows["Oracle"] = score("oracle", [c.detections for c in cached])

@@ -9,6 +9,7 @@ import torch
 
 from picksim.config import SceneConfig
 from picksim.dataset import generate
+from picksim.gripper import CUP_RADIUS
 from segmentation.checkpoint import load, save
 from segmentation.data import ToteDataset
 from segmentation.eval_figures import tables, write_report
@@ -27,7 +28,7 @@ def data(tmp_path_factory):
 
 
 def test_the_oracle_scores_perfectly(data, tmp_path):
-    doc = evaluate(data, "val", "oracle", tmp_path, progress=False)
+    doc = evaluate(data, "val", "oracle", tmp_path, progress=False, cup_radius_m=CUP_RADIUS)
     row = doc["rows"]["Oracle"]
     assert row["AP"] == pytest.approx(1.0) and row["MR_HP"] == pytest.approx(1.0)
     assert row["circle_dpr"] == 0.0 and row["pickable_area"] == pytest.approx(1.0)
@@ -43,8 +44,10 @@ def test_models_are_cached_and_rows_accumulate(data, tmp_path):
     save(tmp_path / "m.pt", "maskrcnn", ModelConfig(), build_maskrcnn(ModelConfig()))
     save(tmp_path / "l.pt", "latent", LatentConfig(), build_latent(LatentConfig()))
     out = tmp_path / "eval"
-    evaluate(data, "val", "maskrcnn", out, tmp_path / "m.pt", progress=False)
-    doc = evaluate(data, "val", "latent", out, tmp_path / "l.pt", samples=2, progress=False)
+    evaluate(data, "val", "maskrcnn", out, tmp_path / "m.pt", progress=False,
+             cup_radius_m=CUP_RADIUS)
+    doc = evaluate(data, "val", "latent", out, tmp_path / "l.pt", samples=2, progress=False,
+                   cup_radius_m=CUP_RADIUS)
     assert set(doc["rows"]) == {"MaskRCNN", "Latent Confidence Mask", "Latent Union NMS",
                                 "Latent Prior Mean"}
     assert set(doc["curves"]["latent:confidence"]) >= {"0.1", "0.9", "1"}
@@ -52,13 +55,14 @@ def test_models_are_cached_and_rows_accumulate(data, tmp_path):
     cache = next((out / "cache").glob("latent-*.jsonl"))
     lines = cache.read_text().splitlines()
     assert len(lines) == 2 and len(json.loads(lines[0])["samples"]) == 2
-    again = evaluate(data, "val", "latent", out, tmp_path / "l.pt", samples=2, progress=False)
+    again = evaluate(data, "val", "latent", out, tmp_path / "l.pt", samples=2, progress=False,
+                     cup_radius_m=CUP_RADIUS)
     assert cache.read_text().splitlines() == lines  # the model did not run again
     assert again["rows"]["Latent Union NMS"] == doc["rows"]["Latent Union NMS"]
     _, written = write_report(again, out)
     assert len(written) == 3 and all(p.stat().st_size > 1000 for p in written)
     with pytest.raises(ValueError, match="another data set or split"):
-        evaluate(data, "train", "oracle", out, progress=False)
+        evaluate(data, "train", "oracle", out, progress=False, cup_radius_m=CUP_RADIUS)
 
 
 def test_eval_command_errors(data, tmp_path):
@@ -81,7 +85,7 @@ def test_eval_draws_the_samples_the_robots_segmenter_draws(data, tmp_path, monke
     save(tmp_path / "l.pt", "latent", LatentConfig(), build_latent(LatentConfig()))
     dataset = ToteDataset(data, "val")
     cached = predict_split(dataset, "latent", tmp_path / "l.pt", 2, 7, tmp_path / "c.jsonl",
-                           progress=False)
+                           progress=False, cup_radius_m=CUP_RADIUS)
     color, height = dataset.arrays(0)
     segmenter = LatentSegmenter(load(tmp_path / "l.pt", "latent")[0], "union", samples=2, seed=7)
     robot = segmenter.predict(SimpleNamespace(color=color, height=height)).samples

@@ -9,8 +9,9 @@ import pytest
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.harness import RunSpec, run
+from picksim.protocol import PROTOCOL_VERSION
 from picksim.registry import WEIGHTS_DIR
-from picksim.results import compare
+from picksim.results import compare, read_records
 from segmentation.checkpoint import load, save
 
 SMALL = SceneConfig(bags_min=6, bags_max=6)
@@ -81,7 +82,7 @@ def test_runs_of_two_protocol_versions_need_the_override(baseline, tmp_path):
     older = tmp_path / "older"
     older.mkdir()
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["protocol"] == "2.0"
+    assert summary["protocol"] == PROTOCOL_VERSION
     (older / "summary.json").write_text(json.dumps({**summary, "protocol": "1.0"}))
     (older / "records.jsonl").write_text((out / "records.jsonl").read_text())
     with pytest.raises(UsageError, match="different protocol versions"):
@@ -133,8 +134,8 @@ def test_grasp_truth_names_the_bags_under_a_merged_mask_and_its_cups():
 
     from picksim.diagnosis import grasp_truth
     from picksim.fusion import TopDownGrid
+    from picksim.gripper import CUPS, Grasp
     from picksim.observation import Observation
-    from picksim.planner import Grasp
 
     grid = TopDownGrid.from_config(SceneConfig())
     ids = np.zeros((grid.rows, grid.cols), np.int32)
@@ -143,7 +144,7 @@ def test_grasp_truth_names_the_bags_under_a_merged_mask_and_its_cups():
                       height=np.zeros(ids.shape, np.float32), instances=ids,
                       observed=np.ones(ids.shape, bool), cameras=(), grid=grid)
     x, y = grid.pixel_to_tote(np.array(80.0), np.array(120.0))  # centred on the seam
-    grasp = Grasp(x=float(x), y=float(y), yaw=0.0, cups=(True,) * 9)
+    grasp = Grasp(x=float(x), y=float(y), yaw=0.0, cups=(True,) * CUPS)
     truth = grasp_truth(obs, ids > 0, grasp)
     assert truth["mask_bags"] == [1, 2]
     assert truth["cup_bags"] == [1, 1, 1, -1, -1, -1, 2, 2, 2]  # columns left, seam, right
@@ -177,3 +178,24 @@ def test_a_run_folder_of_one_weight_file_refuses_another_of_the_same_name(tmp_pa
     save(weights, "maskrcnn", config, model, {"retrained": True}, half=True)  # new bytes
     with pytest.raises(UsageError, match="other settings"):
         run(spec, tmp_path / "run", scene_config=small_config, progress=False)
+
+
+@pytest.mark.slow
+def test_a_local_worker_dying_mid_run_is_one_error_and_the_rerun_resumes(tmp_path):
+    small = SceneConfig(bags_min=6, bags_max=6)
+    marker = tmp_path / "die-once"
+    marker.write_text("")
+    spec = RunSpec(model="dying_segmenter:make", weights=str(marker), grasps=12, seed=4)
+    with pytest.raises(UsageError, match="a worker process died"):
+        run(spec, tmp_path / "run", workers=2, scene_config=small, progress=False)
+    assert not marker.exists()
+    run(spec, tmp_path / "run", workers=2, scene_config=small, progress=False)
+    run(spec, tmp_path / "clean", workers=1, scene_config=small, progress=False)
+
+    def steps(folder):
+        records, _ = read_records(folder / "records.jsonl")
+        return [{k: v for k, v in r.items() if k != "timings"} for r in records]
+
+    resumed = steps(tmp_path / "run")
+    assert resumed == steps(tmp_path / "clean")
+    assert len({(r["episode"], r["step"]) for r in resumed}) == len(resumed)

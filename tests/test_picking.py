@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 
 from picksim.config import SceneConfig
+from picksim.gripper import CUPS, Grasp, cup_offsets
 from picksim.picking import PickConfig, classify, execute
-from picksim.planner import Grasp
 from picksim.polybag import BagShape
-from picksim.robot import Arm, cup_offsets
+from picksim.robot import Arm
 from picksim.scene import Pose2D, scripted_scene
 
 CONFIG = SceneConfig()
-ALL = (True,) * 9
+ALL = (True,) * CUPS
 
 
 def flat_bag(length: float, width: float, thickness: float = 0.03) -> BagShape:

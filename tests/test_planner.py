@@ -4,9 +4,9 @@ import numpy as np
 
 from picksim.config import SceneConfig
 from picksim.fusion import TopDownGrid
+from picksim.gripper import cup_offsets
 from picksim.observation import Observation
 from picksim.planner import GraspPlanner, PlannerConfig, disc, pixel_offsets
-from picksim.robot import cup_offsets
 from segmentation.prediction import Prediction
 
 GRID = TopDownGrid.from_config(SceneConfig())

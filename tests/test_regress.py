@@ -13,6 +13,7 @@ from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.perturb import PerturbedOracle
 from picksim.planner import GraspPlanner
+from picksim.protocol import PROTOCOL_VERSION
 from picksim.regress import FixedSet, judge, read_baseline, regress
 from picksim.stats import detectable_rate, fisher_power
 
@@ -64,8 +65,9 @@ def write(path, doc):
     ("not json", "not a readable JSON"),
     ({"models": {}}, "malformed"),
     ({"protocol": "1.0", "set": {}, "models": {}}, "made under protocol 1.0"),
-    ({"protocol": "2.0", "set": {"seed": 0}, "models": {}}, "its set needs seed, grasps"),
-    ({"protocol": "2.0", "set": {"seed": 0, "grasps": 9, "scene": {}},
+    ({"protocol": PROTOCOL_VERSION, "set": {"seed": 0}, "models": {}},
+     "its set needs seed, grasps"),
+    ({"protocol": PROTOCOL_VERSION, "set": {"seed": 0, "grasps": 9, "scene": {}},
       "models": {"m": {"spec": {}}}}, "lacks its spec or counts"),
 ])
 def test_a_bad_baseline_is_a_usage_error(tmp_path, doc, words):
@@ -152,7 +154,7 @@ def test_the_command_exits_1_on_a_regression_and_keeps_the_baseline(baseline, tm
 
 
 def test_models_need_update_and_only_must_name_baseline_models(tmp_path):
-    baseline = write(tmp_path / "b.json", {"protocol": "2.0", "set": {
+    baseline = write(tmp_path / "b.json", {"protocol": PROTOCOL_VERSION, "set": {
         "seed": 0, "grasps": 10, "scene": {}}, "models": {
         "oracle": {"spec": {"model": "oracle"}, **counts(0, 10, 8.0)}}})
     with pytest.raises(UsageError, match="needs --update"):
@@ -162,7 +164,7 @@ def test_models_need_update_and_only_must_name_baseline_models(tmp_path):
 
 
 def test_bad_workers_are_refused_before_earlier_runs_are_removed(tmp_path):
-    baseline = write(tmp_path / "b.json", {"protocol": "2.0", "set": {
+    baseline = write(tmp_path / "b.json", {"protocol": PROTOCOL_VERSION, "set": {
         "seed": 0, "grasps": 10, "scene": {}}, "models": {
         "oracle": {"spec": {"model": "oracle"}, **counts(0, 10, 8.0)}}})
     earlier = tmp_path / "runs" / "oracle"
