@@ -43,9 +43,12 @@ def tables(doc: dict[str, Any]) -> str:
                      f"{row['iop_quantiles']['0.05']:.3f} | {row['predictions']} |")
     samples = doc["curves"].get("latent:samples")
     if samples:
+        ged = (f"; generalized energy distance to the ground truth {samples['mean_ged']:.3f}"
+               if "mean_ged" in samples else "")
         lines += ["", f"Latent samples (K = {samples['K']}): mean pairwise instance-set distance "
                   f"{samples['mean_sample_diversity']:.3f}, std of the instance count "
-                  f"{samples['count_std']:.2f} (0 and 0: the samples agree, the latent is unused)."]
+                  f"{samples['count_std']:.2f} (0 and 0: the samples agree, the latent is unused)"
+                  f"{ged}."]
     lines += ["", "Time", "", "| Model | images | model s | post-processing s | metrics s |",
               "|---|---|---|---|---|"]
     for model, t in doc["timing"].items():

@@ -30,9 +30,13 @@ from segmentation.data import ToteDataset
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import (
+    CORRECT_IOU,
     best_overlaps,
     circle_double_pick_rate,
     erode,
+    generalized_energy_distance,
+    iop_quantiles,
+    pickable_area,
     roc_auc,
     sample_diversity,
     summarize,
@@ -139,7 +143,6 @@ def row_metrics(coco: COCO, truths: list[np.ndarray], image_ids: list[int],
     of the circle double-pick rate (the robot's cup). `full=False` skips the COCO
     metrics (the p sweep and erosion curves need only the double-pick figures)."""
     double = inside = 0
-    area_pred = area_gt = 0.0
     best_iou, scores, best_iop = [], [], []
     results = []
     images = tqdm(zip(truths, predictions, image_ids, strict=True), total=len(truths),
@@ -149,8 +152,6 @@ def row_metrics(coco: COCO, truths: list[np.ndarray], image_ids: list[int],
         dpr = circle_double_pick_rate(found.masks, instance_ids(gt, shape), cup_radius_px,
                                       samples=CIRCLES_PER_IMAGE, seed=index)
         double, inside = double + dpr.double, inside + dpr.inside_one
-        area_pred += float(found.masks.sum())
-        area_gt += float(gt.any(axis=0).sum())
         iou, iop = best_overlaps(found.masks, gt)
         best_iop.extend(iop.tolist())
         if full:
@@ -162,16 +163,15 @@ def row_metrics(coco: COCO, truths: list[np.ndarray], image_ids: list[int],
     row: dict[str, Any] = {
         "circle_dpr": double / inside if inside else math.nan, "circles_inside_one": inside,
         # Pooled over the split: sums of circles and of areas, not means of per-image rates.
-        "pickable_area": area_pred / area_gt if area_gt else math.nan,
+        "pickable_area": pickable_area([p.masks for p in predictions], truths),
         "iop_quantiles": dict(zip((str(q) for q in QUANTILES),
-                                  np.quantile(best_iop, QUANTILES).tolist() if best_iop
-                                  else [math.nan] * len(QUANTILES), strict=True)),
+                                  iop_quantiles(np.array(best_iop), QUANTILES), strict=True)),
         "predictions": sum(len(p.masks) for p in predictions)}
     if full:
         row.update(AP=summarize(coco, results, "iou")["AP"] if results else 0.0,
                    AR=summarize(coco, results, "iog")["AR"] if results else 0.0,
                    MR_HP=summarize(coco, results, "iop")["MR@HP"] if results else 0.0,
-                   roc_auc=roc_auc(np.array(scores), np.array(best_iou) >= 0.5))
+                   roc_auc=roc_auc(np.array(scores), np.array(best_iou) >= CORRECT_IOU))
         row["results"] = results
         row["calibration"] = [[round(a, 4), round(b, 4)] for a, b in zip(scores, best_iou,
                                                                          strict=True)]
@@ -245,7 +245,12 @@ def evaluate(data: Path, split: str, model: str, out: Path, weights: Path | None
                     k: v for k, v in row.items() if k not in ("results", "calibration")}
         timing["postprocess_s"] = post
         diversity = [sample_diversity([s.masks for s in d]) for d in draws]
+        # D^2_GED of the K samples against the one ground truth per image (lower: the
+        # samples are right, and spread where they are wrong).
+        ged = [generalized_energy_distance([s.masks for s in d], [t])
+               for d, t in zip(draws, truths, strict=True)]
         rows_diversity = {"mean_sample_diversity": float(np.mean(diversity)),
+                          "mean_ged": float(np.mean(ged)),
                           "count_std": float(np.mean([np.std([len(s.masks) for s in d])
                                                       for d in draws]))}
         sweep["samples"] = {"K": samples, **rows_diversity}

@@ -6,7 +6,8 @@ diversity, on top of pycocotools (COCO matching is not re-implemented).
   prediction P and a ground truth G taken as IoU, IoP = |P n G| / |P| or IoG = |P n G| / |G|.
 - `circle_double_pick_rate`: circles of the gripper's cup radius inside exactly one
   predicted mask (N), of which D touch more than one ground-truth instance; DPR = D / N.
-- `pickable_area`, `roc_auc`, `iop_quantiles`, `set_distance`, `sample_diversity`,
+- `pickable_area`, `best_overlaps` (with IoU >= CORRECT_IOU a prediction is correct, for
+  `roc_auc`), `iop_quantiles`, `set_distance`, `sample_diversity`,
   `generalized_energy_distance`.
 """
 
@@ -30,6 +31,7 @@ from scipy.optimize import linear_sum_assignment
 
 OVERLAPS = ("iou", "iop", "iog")
 HIGH_PRECISION = (0.75, 0.80, 0.85, 0.90, 0.95)  # MR@HP's precision levels and thresholds
+CORRECT_IOU = 0.5  # a prediction is correct when its best IoU reaches this (score ROC)
 
 
 class OverlapEval(COCOeval):
@@ -152,10 +154,12 @@ def circle_double_pick_rate(pred_masks: np.ndarray, gt_instances: np.ndarray,
     return CircleDPR(inside_one=int(one[rows, cols].sum()), double=int(double[rows, cols].sum()))
 
 
-def pickable_area(pred_masks: np.ndarray, gt_instances: np.ndarray) -> float:
-    """Total predicted area over total ground-truth area."""
-    gt = int((gt_instances > 0).sum())
-    return float(pred_masks.sum()) / gt if gt else math.nan
+def pickable_area(pred_masks: list[np.ndarray], gt_masks: list[np.ndarray]) -> float:
+    """Predicted area over ground-truth area, pooled over images (sums, not a mean of
+    ratios): each image's (N, H, W) predictions, overlaps counted twice, against the union
+    of its (G, H, W) truths."""
+    gt = sum(int(g.any(axis=0).sum()) for g in gt_masks if len(g))
+    return sum(float(p.sum()) for p in pred_masks) / gt if gt else math.nan
 
 
 def _intersections(pred: np.ndarray, gt: np.ndarray
@@ -202,22 +206,13 @@ def roc_auc(scores: np.ndarray, correct: np.ndarray) -> float:
     return float((ranks[correct].sum() - n_pos * (n_pos + 1) / 2) / (n_pos * n_neg))
 
 
-def score_correctness(pred_masks: np.ndarray, gt_masks: np.ndarray, threshold: float = 0.5
-                      ) -> np.ndarray:
-    """Whether each prediction's IoU with its best ground truth reaches `threshold`."""
-    if len(pred_masks) == 0:
-        return np.zeros(0, bool)
-    if len(gt_masks) == 0:
-        return np.zeros(len(pred_masks), bool)
-    return best_overlaps(pred_masks, gt_masks)[0] >= threshold
-
-
-def iop_quantiles(pred_masks: np.ndarray, gt_masks: np.ndarray,
-                  quantiles: tuple[float, ...] = (0.05, 0.25, 0.5, 0.75, 0.95)) -> list[float]:
-    """Quantiles of each prediction's IoP with the ground truth it lies most inside."""
-    if len(pred_masks) == 0 or len(gt_masks) == 0:
+def iop_quantiles(best_iop: np.ndarray, quantiles: tuple[float, ...] = (0.05, 0.25, 0.5)
+                  ) -> list[float]:
+    """Quantiles of the predictions' IoP with the ground truth each lies most inside (the
+    second output of `best_overlaps`, pooled over images); nan without predictions."""
+    if len(best_iop) == 0:
         return [math.nan] * len(quantiles)
-    return [float(q) for q in np.quantile(best_overlaps(pred_masks, gt_masks)[1], quantiles)]
+    return [float(q) for q in np.quantile(best_iop, quantiles)]
 
 
 def set_distance(a: np.ndarray, b: np.ndarray) -> float:

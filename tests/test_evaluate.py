@@ -85,7 +85,7 @@ def test_eval_draws_the_samples_the_robots_segmenter_draws(data, tmp_path, monke
     save(tmp_path / "l.pt", "latent", LatentConfig(), build_latent(LatentConfig()))
     dataset = ToteDataset(data, "val")
     cached = predict_split(dataset, "latent", tmp_path / "l.pt", 2, 7, tmp_path / "c.jsonl",
-                           progress=False, cup_radius_m=CUP_RADIUS)
+                           progress=False)
     color, height = dataset.arrays(0)
     segmenter = LatentSegmenter(load(tmp_path / "l.pt", "latent")[0], "union", samples=2, seed=7)
     robot = segmenter.predict(SimpleNamespace(color=color, height=height)).samples

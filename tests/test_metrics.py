@@ -12,7 +12,9 @@ from pycocotools.coco import COCO
 from pycocotools.cocoeval import COCOeval
 
 from segmentation.metrics import (
+    CORRECT_IOU,
     _overlap_matrix,
+    best_overlaps,
     circle_double_pick_rate,
     double_pick_sites,
     generalized_energy_distance,
@@ -20,7 +22,6 @@ from segmentation.metrics import (
     pickable_area,
     roc_auc,
     sample_diversity,
-    score_correctness,
     set_distance,
     summarize,
 )
@@ -132,22 +133,36 @@ def test_circle_dpr_on_merged_perfect_and_empty_predictions():
     assert circle_double_pick_rate(perfect, gt, 4.0).rate == 0.0
     empty = circle_double_pick_rate(np.zeros((0, H, W), bool), gt, 4.0)
     assert empty.inside_one == 0 and math.isnan(empty.rate)
-    assert pickable_area(perfect, gt) == 1.0
 
 
-def test_roc_auc_and_correctness():
+
+def test_pickable_area_pools_areas_over_images():
+    truths = [np.stack([box(0, 10, 0, 10), box(0, 10, 10, 20)]), np.stack([box(0, 20, 0, 20)])]
+    halves = [truths[0][:1], np.stack([box(0, 20, 0, 10)])]  # 100 + 200 of 200 + 400 px
+    assert pickable_area(truths, truths) == 1.0
+    assert pickable_area(halves, truths) == pytest.approx(0.5)
+    twice = [np.concatenate([t, t]) for t in truths]  # overlapping masks count twice
+    assert pickable_area(twice, truths) == pytest.approx(2.0)
+    assert math.isnan(pickable_area([np.zeros((0, H, W), bool)], [np.zeros((0, H, W), bool)]))
+
+
+def test_roc_auc_and_best_overlaps():
     assert roc_auc(np.array([0.9, 0.8, 0.3, 0.1]), np.array([1, 1, 0, 0], bool)) == 1.0
     assert roc_auc(np.array([0.1, 0.2, 0.8, 0.9]), np.array([1, 1, 0, 0], bool)) == 0.0
     assert math.isnan(roc_auc(np.array([0.5]), np.array([True])))
     a, b = box(0, 10, 0, 10), box(20, 30, 20, 30)
-    correct = score_correctness(np.stack([a, box(0, 10, 40, 50)]), np.stack([a, b]))
-    assert correct.tolist() == [True, False]
+    iou, iop = best_overlaps(np.stack([a, box(0, 10, 5, 15), box(0, 10, 40, 50)]),
+                             np.stack([a, b]))
+    assert iou.tolist() == pytest.approx([1.0, 50 / 150, 0.0])
+    assert iop.tolist() == pytest.approx([1.0, 0.5, 0.0])
+    assert (iou >= CORRECT_IOU).tolist() == [True, False, False]
 
 
 def test_iop_quantiles():
     gt = np.stack([box(0, 20, 0, 20)])
     preds = np.stack([box(0, 10, 0, 10), box(0, 20, 10, 30)])  # IoP 1.0 and 0.5
-    assert iop_quantiles(preds, gt, (0.0, 1.0)) == [0.5, 1.0]
+    assert iop_quantiles(best_overlaps(preds, gt)[1], (0.0, 1.0)) == [0.5, 1.0]
+    assert all(math.isnan(q) for q in iop_quantiles(np.zeros(0)))
 
 
 def test_set_distance_and_diversity():
