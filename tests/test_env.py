@@ -4,22 +4,21 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import picksim  # noqa: F401  (registers the env)
-from picksim.config import SceneConfig
 from picksim.env import FlatActionWrapper, TotePickEnv
+from picksim.gripper import CUPS
 
-SMALL = SceneConfig(bags_min=6, bags_max=7)
-CENTRE_ALL = {"pose": np.zeros(3, np.float32), "cups": np.ones(9, np.int8)}
+CENTRE_ALL = {"pose": np.zeros(3, np.float32), "cups": np.ones(CUPS, np.int8)}
 
 
 @pytest.mark.slow
-def test_check_env_passes():
-    env = gym.make("picksim/TotePick-v0", scene_config=SMALL)
+def test_check_env_passes(small_config):
+    env = gym.make("picksim/TotePick-v0", scene_config=small_config)
     check_env(env.unwrapped, skip_render_check=True)
     env.close()
 
 
-def test_reset_rebuilds_the_same_tote_from_the_same_seed():
-    env = TotePickEnv(SMALL)
+def test_reset_rebuilds_the_same_tote_from_the_same_seed(small_config):
+    env = TotePickEnv(small_config)
     first, info = env.reset(seed=5)
     env.step(CENTRE_ALL)
     again, info_again = env.reset(seed=5)  # after a pick changed the tote
@@ -31,26 +30,25 @@ def test_reset_rebuilds_the_same_tote_from_the_same_seed():
     env.close()
 
 
-def test_a_scripted_policy_over_a_few_steps():
-    env = gym.make("picksim/TotePick-v0", scene_config=SMALL, render_mode="rgb_array")
+def test_a_scripted_policy_over_a_few_steps(small_config):
+    env = gym.make("picksim/TotePick-v0", scene_config=small_config, render_mode="rgb_array")
     obs, info = env.reset(seed=1)
     assert obs["color"].shape == (160, 240, 3) and obs["height"].dtype == np.float32
-    total = 0.0
+    outcomes = []
     for _ in range(3):
         obs, reward, terminated, truncated, info = env.step(CENTRE_ALL)
-        assert info["outcome"]["outcome"] in ("single", "double", "miss")
-        assert reward == {"single": 1.0, "double": -5.0, "miss": 0.0}[info["outcome"]["outcome"]]
-        total += reward
+        outcomes.append(info["outcome"]["outcome"])
+        assert reward == {"single": 1.0, "double": -5.0, "miss": 0.0}[outcomes[-1]]
         if terminated:
             break
-    assert sum(info["counts"].values()) >= 1
+    assert info["counts"] == {k: outcomes.count(k) for k in ("single", "double", "miss")}
     frame = env.render()
     assert frame.shape == (480, 720, 3) and frame.dtype == np.uint8
     env.close()
 
 
-def test_flat_action_wrapper():
-    env = FlatActionWrapper(TotePickEnv(SMALL))
+def test_flat_action_wrapper(small_config):
+    env = FlatActionWrapper(TotePickEnv(small_config))
     assert env.action_space.shape == (12,)
     action = env.action(np.array([0.1, -0.1, 0.5] + [0.9, 0.1] * 4 + [0.6], np.float32))
     np.testing.assert_allclose(action["pose"], [0.1, -0.1, 0.5])
@@ -58,9 +56,9 @@ def test_flat_action_wrapper():
 
 
 @pytest.mark.slow
-def test_async_vector_env_has_one_client_per_worker():
+def test_async_vector_env_has_one_client_per_worker(small_config):
     envs = gym.vector.AsyncVectorEnv(
-        [lambda: gym.make("picksim/TotePick-v0", scene_config=SMALL) for _ in range(2)])
+        [lambda: gym.make("picksim/TotePick-v0", scene_config=small_config) for _ in range(2)])
     obs, _ = envs.reset(seed=[3, 3])
     np.testing.assert_array_equal(obs["color"][0], obs["color"][1])
     actions = {"pose": np.zeros((2, 3), np.float32), "cups": np.ones((2, 9), np.int8)}

@@ -14,8 +14,6 @@ from picksim.registry import WEIGHTS_DIR
 from picksim.results import compare, read_records
 from segmentation.checkpoint import load, save
 
-SMALL = SceneConfig(bags_min=6, bags_max=6)
-
 
 def strip(records):
     return [{k: v for k, v in r.items() if k != "timings"} for r in records]
@@ -26,9 +24,10 @@ def records_of(folder):
 
 
 @pytest.fixture(scope="module")
-def baseline(tmp_path_factory):
+def baseline(tmp_path_factory, small_config):
     out = tmp_path_factory.mktemp("run")
-    summary = run(RunSpec(grasps=8, seed=3), out, workers=1, scene_config=SMALL, progress=False)
+    summary = run(RunSpec(grasps=8, seed=3), out, workers=1, scene_config=small_config,
+                  progress=False)
     return out, summary
 
 
@@ -44,7 +43,7 @@ def test_summary_fields_and_records(baseline):
     assert json.loads((out / "summary.json").read_text())["attempts"] == summary["attempts"]
 
 
-def test_resume_after_a_killed_run_loses_and_duplicates_nothing(baseline, tmp_path):
+def test_resume_after_a_killed_run_loses_and_duplicates_nothing(baseline, tmp_path, small_config):
     out, _ = baseline
     lines = (out / "records.jsonl").read_text().splitlines()
     first_final = next(i for i, line in enumerate(lines) if json.loads(line)["final"])
@@ -52,29 +51,44 @@ def test_resume_after_a_killed_run_loses_and_duplicates_nothing(baseline, tmp_pa
     # Killed mid-episode: the first episode finished, half of the next one and a torn line.
     kept = lines[:first_final + 1] + lines[first_final + 1:first_final + 2]
     (tmp_path / "records.jsonl").write_text("\n".join(kept) + "\n" + lines[-1][:30])
-    run(RunSpec(grasps=8, seed=3), tmp_path, workers=1, scene_config=SMALL, progress=False)
+    run(RunSpec(grasps=8, seed=3), tmp_path, workers=1, scene_config=small_config, progress=False)
     assert strip(records_of(tmp_path)) == strip(records_of(out))
 
 
 @pytest.mark.slow
-def test_one_and_two_workers_give_the_same_records(baseline, tmp_path):
+def test_one_and_two_workers_give_the_same_records(baseline, tmp_path, small_config):
     out, _ = baseline
-    run(RunSpec(grasps=8, seed=3), tmp_path, workers=2, scene_config=SMALL, progress=False)
+    run(RunSpec(grasps=8, seed=3), tmp_path, workers=2, scene_config=small_config, progress=False)
     assert strip(records_of(tmp_path)) == strip(records_of(out))
 
 
-def test_other_settings_in_the_same_folder_are_refused(baseline):
+def test_other_settings_in_the_same_folder_are_refused(baseline, small_config):
     out, _ = baseline
     before = (out / "records.jsonl").read_text()
     with pytest.raises(UsageError, match="other settings"):
-        run(RunSpec(grasps=8, seed=4), out, workers=1, scene_config=SMALL, progress=False)
+        run(RunSpec(grasps=8, seed=4), out, workers=1, scene_config=small_config, progress=False)
     assert (out / "records.jsonl").read_text() == before
 
 
-def test_compare_marks_and_tests(baseline):
+def test_compare_marks_and_tests(baseline, tmp_path):
     out, _ = baseline
     text = compare([out, out])
     assert "Fisher p = 1.0000" in text and text.count("| oracle |") == 2
+    assert "]* |" not in text  # a run against itself is not marked
+
+    def with_counts(name, doubles, attempts):
+        folder = tmp_path / name
+        shutil.copytree(out, folder)
+        summary = json.loads((folder / "summary.json").read_text())
+        summary.update(model=name, double_picks=doubles, attempts=attempts,
+                       dpr=doubles / attempts)
+        (folder / "summary.json").write_text(json.dumps(summary))
+        return folder
+
+    text = compare([with_counts("few", 1, 500), with_counts("many", 30, 500),
+                    with_counts("same", 2, 500)])
+    assert "| many | 500 | 6.00 % " in text and text.count("]* |") == 1
+    assert "many vs few: Fisher p = 0.0000" in text
 
 
 def test_runs_of_two_protocol_versions_need_the_override(baseline, tmp_path):
@@ -181,16 +195,16 @@ def test_a_run_folder_of_one_weight_file_refuses_another_of_the_same_name(tmp_pa
 
 
 @pytest.mark.slow
-def test_a_local_worker_dying_mid_run_is_one_error_and_the_rerun_resumes(tmp_path):
-    small = SceneConfig(bags_min=6, bags_max=6)
+def test_a_local_worker_dying_mid_run_is_one_error_and_the_rerun_resumes(
+        tmp_path, small_config):
     marker = tmp_path / "die-once"
     marker.write_text("")
     spec = RunSpec(model="dying_segmenter:make", weights=str(marker), grasps=12, seed=4)
     with pytest.raises(UsageError, match="a worker process died"):
-        run(spec, tmp_path / "run", workers=2, scene_config=small, progress=False)
+        run(spec, tmp_path / "run", workers=2, scene_config=small_config, progress=False)
     assert not marker.exists()
-    run(spec, tmp_path / "run", workers=2, scene_config=small, progress=False)
-    run(spec, tmp_path / "clean", workers=1, scene_config=small, progress=False)
+    run(spec, tmp_path / "run", workers=2, scene_config=small_config, progress=False)
+    run(spec, tmp_path / "clean", workers=1, scene_config=small_config, progress=False)
 
     def steps(folder):
         records, _ = read_records(folder / "records.jsonl")

@@ -3,7 +3,6 @@
 
 import pytest
 
-from picksim.config import SceneConfig
 from picksim.dataset import generate
 from picksim.errors import UsageError
 from picksim.harness import RunSpec, run
@@ -12,7 +11,6 @@ from picksim.workers import Backend
 
 ray = pytest.importorskip("ray")
 RAY = Backend("ray")
-SMALL = SceneConfig(bags_min=6, bags_max=6)
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -35,33 +33,34 @@ def without_timings(path):
 
 
 @pytest.mark.slow
-def test_generate_on_ray_writes_the_local_backends_bytes(tmp_path):
-    generate(tmp_path / "local", 4, None, 7, SMALL, workers=2, progress=False)
-    generate(tmp_path / "ray", 4, None, 7, SMALL, workers=2, progress=False, backend=RAY)
+def test_generate_on_ray_writes_the_local_backends_bytes(tmp_path, small_config):
+    generate(tmp_path / "local", 4, None, 7, small_config, workers=2, progress=False)
+    generate(tmp_path / "ray", 4, None, 7, small_config, workers=2, progress=False, backend=RAY)
     assert files(tmp_path / "local") == files(tmp_path / "ray")
 
 
 @pytest.mark.slow
-def test_a_run_on_ray_records_what_the_local_backend_records(tmp_path):
+def test_a_run_on_ray_records_what_the_local_backend_records(tmp_path, small_config):
     spec = RunSpec(model="oracle", grasps=10, seed=4)
-    run(spec, tmp_path / "local", workers=2, scene_config=SMALL, progress=False)
-    run(spec, tmp_path / "ray", workers=2, scene_config=SMALL, progress=False, backend=RAY)
+    run(spec, tmp_path / "local", workers=2, scene_config=small_config, progress=False)
+    run(spec, tmp_path / "ray", workers=2, scene_config=small_config, progress=False, backend=RAY)
     local = without_timings(tmp_path / "local" / "records.jsonl")
     assert local == without_timings(tmp_path / "ray" / "records.jsonl") and len(local) >= 10
 
 
 @pytest.mark.slow
 def test_a_worker_dying_mid_run_is_one_error_and_the_rerun_resumes_without_duplicates(
-        tmp_path):
+        tmp_path, small_config):
     marker = tmp_path / "die-once"
     marker.write_text("")
     spec = RunSpec(model="dying_segmenter:make", weights=str(marker), grasps=12, seed=4)
     with pytest.raises(UsageError, match="a Ray worker died"):
-        run(spec, tmp_path / "run", workers=2, scene_config=SMALL, progress=False, backend=RAY)
+        run(spec, tmp_path / "run", workers=2, scene_config=small_config, progress=False,
+            backend=RAY)
     assert not marker.exists()
-    run(spec, tmp_path / "run", workers=2, scene_config=SMALL, progress=False, backend=RAY)
+    run(spec, tmp_path / "run", workers=2, scene_config=small_config, progress=False, backend=RAY)
     resumed = without_timings(tmp_path / "run" / "records.jsonl")
-    run(spec, tmp_path / "clean", workers=1, scene_config=SMALL, progress=False)
+    run(spec, tmp_path / "clean", workers=1, scene_config=small_config, progress=False)
     assert resumed == without_timings(tmp_path / "clean" / "records.jsonl")
     steps = [(r["episode"], r["step"]) for r in resumed]
     assert len(steps) == len(set(steps))

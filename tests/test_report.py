@@ -8,19 +8,16 @@ import cv2
 import numpy as np
 import pytest
 
-from picksim.config import SceneConfig
 from picksim.harness import RunSpec, run
 from picksim.replay import attempt_picture, replay
 from picksim.report import build_report, gallery_indices
 from segmentation.prediction import Prediction, SampleSet
 
-SMALL = SceneConfig(bags_min=6, bags_max=6)
-
 
 @pytest.fixture(scope="module")
-def small_run(tmp_path_factory):
+def small_run(tmp_path_factory, small_config):
     out = tmp_path_factory.mktemp("run")
-    run(RunSpec(grasps=6, seed=2), out, workers=1, scene_config=SMALL, progress=False)
+    run(RunSpec(grasps=6, seed=2), out, workers=1, scene_config=small_config, progress=False)
     return out
 
 
@@ -45,14 +42,19 @@ def test_replay_gives_the_recorded_outcome(small_run):
 
 
 @pytest.mark.slow
-def test_report_has_an_entry_per_double_and_images_decode(small_run, tmp_path):
+def test_report_has_an_entry_per_double_and_images_decode(tmp_path):
     import json
-    records = [json.loads(line) for line in
-               (small_run / "records.jsonl").read_text().splitlines()]
-    out = tmp_path / "report.html"
-    entries = build_report([small_run], out, sample=2, progress=False)
-    text = out.read_text()
+    # Every touching pair merged, on the protocol's tote: episode 0 of seed 0 double-picks
+    # from its sixth attempt on (a flush layer's merged masks).
+    merged = tmp_path / "merged"
+    run(RunSpec(model="oracle-merge", merge=1.0, grasps=6, seed=0), merged, workers=1,
+        progress=False)
+    records = [json.loads(line) for line in (merged / "records.jsonl").read_text().splitlines()]
     doubles = sum(r["outcome"] == "double" for r in records)
+    assert doubles >= 1
+    out = tmp_path / "report.html"
+    entries = build_report([merged], out, sample=2, progress=False)
+    text = out.read_text()
     assert text.count("data-outcome='double'") == doubles
     assert entries == len(gallery_indices(records, 2))
     images = re.findall(r"src='data:image/png;base64,([^']+)'", text)

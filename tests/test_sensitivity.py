@@ -2,10 +2,7 @@ import json
 
 import pytest
 
-from picksim.config import SceneConfig
 from picksim.sensitivity import cells, format_sheet, sensitivity
-
-SMALL = SceneConfig(bags_min=6, bags_max=6)
 
 
 def test_the_sheet_holds_the_oracle_then_each_grid():
@@ -17,8 +14,9 @@ def test_the_sheet_holds_the_oracle_then_each_grid():
 
 
 @pytest.mark.slow
-def test_merging_every_pair_double_picks_more_than_the_oracle_and_the_sheet_resumes(tmp_path):
-    doc = sensitivity(tmp_path, grasps=40, seed=1, workers=1, scene_config=SMALL,
+def test_merging_every_pair_double_picks_more_than_the_oracle_and_the_sheet_resumes(
+        tmp_path, small_config):
+    doc = sensitivity(tmp_path, grasps=40, seed=1, workers=1, scene_config=small_config,
                       merges=(1.0,), bleeds=(2,), progress=False)
     rows = {r["run"]: r for r in doc["rows"]}
     assert rows["oracle"]["double_picks"] == 0 and rows["oracle"]["circle_dpr"] == 0.0
@@ -29,7 +27,7 @@ def test_merging_every_pair_double_picks_more_than_the_oracle_and_the_sheet_resu
     assert (tmp_path / "sensitivity.png").read_bytes()[:4] == b"\x89PNG"
     assert "merge Q = 1" in format_sheet(doc["rows"])
     before = (tmp_path / "merge-1" / "records.jsonl").read_text()
-    again = sensitivity(tmp_path, grasps=40, seed=1, workers=1, scene_config=SMALL,
+    again = sensitivity(tmp_path, grasps=40, seed=1, workers=1, scene_config=small_config,
                         merges=(1.0,), bleeds=(2,), progress=False)
     assert again["rows"] == doc["rows"]  # nothing rerun, same sheet
     assert (tmp_path / "merge-1" / "records.jsonl").read_text() == before
