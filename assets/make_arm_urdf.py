@@ -4,7 +4,7 @@
 
 Built from primitive shapes. Kinematics follow ABB's convention: at zero the upper arm
 stands vertical and the forearm points forward along the base's x axis; axis 2 and 3
-turn about y, positive forward and down. Axis ranges are the IRB 1300-11/0.9's (DESIGN);
+turn about y, positive forward and down. Axis ranges are the IRB 1300-11/0.9's (ABB's data sheet);
 link lengths give a 0.9 m reach to the wrist; masses are plausible for an 11 kg-class arm.
 The tool frame `tool0` sits at the centre of the cup lips with z along the approach axis.
 """

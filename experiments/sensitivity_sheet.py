@@ -40,7 +40,8 @@ def main() -> None:
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); protocol "
           f"{doc['protocol']}, default `SceneConfig`, seed {doc['seed']}, at least "
           f"{doc['grasps']} attempts per cell.", "", format_sheet(doc["rows"]), "",
-          "Circle DPR: the data-set double-pick rate (DESIGN, 'Metrics') of the masks each "
+          "Circle DPR: the data-set double-pick rate (README, 'Data-set evaluation') of the "
+          "masks each "
           "attempt was planned on, 2000 circles of the cup's radius per observation. "
           "'Grasps on a merge': planned on a mask covering >= 30 % of two bags; 'cups on two "
           "bags': of those, open cups wholly on two different bags.", "",

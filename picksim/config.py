@@ -1,6 +1,6 @@
 """Scene configuration: every knob of the tote generator, with the calibrated defaults.
 
-The defaults follow ../shared/DESIGN.md ("Defaults everything is calibrated to"). A
+The defaults are the protocol's (docs/PROTOCOL.md, "The tote"; README, "The ambiguity knobs"). A
 change to one of them needs a measured reason, written next to the field.
 """
 
@@ -41,14 +41,12 @@ class SceneConfig:
     hinge_limit_deg: float = 80.0
     friction: float = 0.6  # plastic on plastic
 
-    # Ambiguity knobs (see DESIGN, "Why the scenes must be ambiguous"). The defaults are
-    # protocol 2.0's tote (docs/PROTOCOL.md): one product, laid flat in flush rows and
-    # layers, faint rims, folds as bright as rims: what a replenishment tote of apparel
-    # holds when a person or a conveyor fills it, and the case where a model must tell
-    # two flush bags of one look apart. Measured on protocol 1.0's mixed tote
-    # (assets/totes/mixed.json: 0.6 / 0.35 / 0.5 / 0.6), merged masks mostly spilled from
-    # a top bag onto a lower one, a height step no grasp lifts across, so even every
-    # touching pair merged gave 2 double picks in 154 attempts.
+    # Ambiguity knobs (README, "The ambiguity knobs"). The defaults are the protocol's
+    # tote (docs/PROTOCOL.md, "The tote"): one product, laid flat in flush rows and whole
+    # layers, faint rims, folds as bright as rims: a replenishment tote of apparel, and
+    # the case where a model must tell two flush bags of one look apart. On the mixed tote
+    # (assets/totes/mixed.json) merged masks mostly spill from a top bag onto a lower
+    # one, a height step no grasp lifts across.
     same_sku_share: float = 1.0  # share of bags of the main product; each other bag is unique
     rim_contrast: float = 0.1  # 0: the rim looks like the bag; 1: a bright, clear rim
     fold_contrast: float = 1.0  # 0: folds invisible; 1: folds as bright as a rim
@@ -56,8 +54,8 @@ class SceneConfig:
     packing_tightness: float = 1.0  # 0: random drop; 1: aligned rows laid flush
     # Share of totes filled with whole layers of the main product (the count moved to the
     # nearest whole layers within bags_min..bags_max): a tote filled from a case pack holds
-    # complete layers, so picking starts on a full flush top layer. Measured at 0 (protocol
-    # 2.0): only 16 % of the touching pairs near the top were flush (results/flush_pairs.md).
+    # complete layers, so picking starts on a full flush top layer. Without it 17 % of the
+    # touching pairs near the top are flush, with it 37 % (results/flush_pairs*.md).
     whole_layers: float = 1.0
     label_probability: float = 0.3  # share of products with a printed label
     color_noise: float = 3.0  # std of colour noise, 0-255 units, per camera pixel

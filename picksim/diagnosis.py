@@ -1,5 +1,5 @@
 """What the ground truth says of each attempt: the record's `truth`, and the summary's
-account of how masks became double picks (DESIGN, "The robot is an instrument").
+account of how masks became double picks (docs/PROTOCOL.md, "Calibration: perturbed oracles").
 
 Diagnosis only: nothing here decides an outcome.
 """

@@ -1,7 +1,7 @@
 """Perturbed oracles: the true masks, wrong on purpose, to calibrate the robot as a sensor.
 
 A benchmark's double-pick rate means something only if it moves when the masks go wrong
-(DESIGN, "The robot is an instrument"). These segmenters make the three errors a real
+(docs/PROTOCOL.md, "Calibration: perturbed oracles"). These segmenters make the three errors a real
 model makes, by a known amount, on the ground truth of the visible surface:
 
 - merge: touching bags joined into one mask (each touching pair with probability q),

@@ -29,7 +29,7 @@ RAY_BOTTOM = -0.05
 class PickConfig:
     lift_height: float = 0.30
     lift_speed: float = 0.5  # m/s
-    lifted_rise: float = 0.10  # DESIGN: lifted if it rose at least this much
+    lifted_rise: float = 0.10  # docs/PROTOCOL.md, "Lift": lifted if it rose this much
     # Per sealed cup: a 12 mm cup at about 55 kPa of vacuum holds pi r^2 dP = 25 N.
     cup_force: float = 25.0
     # Share of its thickness a bagged garment gives under the pressing tool, beyond the
@@ -37,9 +37,8 @@ class PickConfig:
     # the bag under it this far. Folded garments are layers of fabric with air between
     # them; textile compression tests (Kawabata KES-FB3, at about 5 kPa, the pressure of a
     # suction plate pushed in with a few tens of newtons) find knits compressible by
-    # 30-60 %, and a folded stack sits at the upper end. Protocol 1.0 used a fixed 10 mm:
-    # a 50 mm bag then gave as little as a 15 mm one, and on tilted top bags (oracle,
-    # one-product flush totes) the low cups missed their reach by 1-3 mm.
+    # 30-60 %, and a folded stack sits at the upper end. A fixed give left the low cups of
+    # tilted top bags 1-3 mm short (docs/PROTOCOL.md, "What changed from 1.0").
     give_share: float = 0.5
     hold_steps: int = 12  # steps at the top before counting, so loose passengers can drop
     resettle_steps: int = 360  # cap on letting the tote settle after a pick

@@ -3,7 +3,7 @@
 For each mask, the cup-centre map (pixels where a whole cup disc fits inside the mask)
 is correlated with the footprint's nine cup offsets at every candidate yaw; the best
 placement opens as many cups as possible. Among masks, the top-most item wins, then the
-one with the most cups (DESIGN, "Planner"). Everything is vectorised numpy and
+one with the most cups (docs/PROTOCOL.md, "The planner"). Everything is vectorised numpy and
 deterministic: ties go to the smaller yaw index, then the first pixel in raster order.
 """
 
@@ -23,9 +23,8 @@ from segmentation.prediction import Prediction
 
 MARGIN_WEIGHT = 1e-4  # the distance-to-edge tie-break never outweighs one more cup
 # Metres added to the cup radius when asking whether a cup fits inside a mask: the lip's
-# own wall, and one 2.5 mm pixel. With the bare radius the 16 seal rays, which lie exactly
-# on the 12 mm circle, fell on the neighbouring pixel's bag in 20 of 116 open cups of the
-# oracle's misses (protocol 1.0, one-product flush totes).
+# own wall, and one 2.5 mm pixel (with the bare radius the seal rays, which lie on the
+# 12 mm circle, fell on the neighbour's pixel: docs/PROTOCOL.md, "What changed from 1.0").
 LIP_CLEARANCE = 0.0025
 
 
@@ -42,10 +41,7 @@ class PlannerConfig:
     # stops the plate, and a cup whose surface lies further down than the cell reaches
     # cannot seal. 18 mm is that reach for a thin bag: the bellows' 8 mm plus the 10 mm a
     # 20 mm bag gives (PickConfig.give_share); the planner cannot see a bag's thickness.
-    # Measured on one-product flush totes (oracle): protocol 1.0 missed 36 of 164, nearly
-    # all with a cup on the high side of a tilted bag leaving every other cup out of
-    # reach; with the 2.0 seal, give and lip clearance, a 10 mm band missed 12 of 150 and
-    # 18 mm 5 of 163 (and merge Q = 1 double-picked 3.2 % against 6.5 %).
+    # Oracle misses with a 10 mm band 12 of 150, with 18 mm 5 of 163 (docs/PROTOCOL.md).
     height_band: float | None = 0.018
 
 

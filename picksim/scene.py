@@ -170,8 +170,8 @@ def _layout_xy(config: SceneConfig, plans: list[BagPlan], rng: np.random.Generat
     poses: list[tuple[float, float, float] | None] = [None] * len(plans)
     packed = [i for i in range(len(plans)) if rng.random() < t]
     # Every layer starts in one corner, chosen per tote: a packer fills from a corner and
-    # lays each layer on the one below (layers mirrored at random, protocol 2.0, left
-    # staggered stacks that tilted and showed the lower layer in the slack).
+    # lays each layer on the one below (layers mirrored at random stacked staggered, tilted,
+    # and showed the lower layer in the slack).
     x_sign, y_sign = rng.choice([-1.0, 1.0], size=2)
     i = 0
     while i < len(packed):  # one layer of rows per pass

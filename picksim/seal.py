@@ -1,4 +1,5 @@
-"""Does a suction cup seal? The per-cup test of DESIGN, on ray-cast surface points.
+"""Does a suction cup seal? The per-cup test of docs/PROTOCOL.md ("Terms": sealed cup), on
+ray-cast surface points.
 
 Points are given in a frame whose z axis points back along the approach (for the
 top-down grasps of this benchmark: world z). Anchors: Dex-Net 3.0's ring of springs
@@ -19,13 +20,12 @@ INTERIOR_RAYS = 9  # the centre and a ring at half the radius
 
 @dataclass(frozen=True)
 class SealLimits:
-    """The calibrated thresholds (DESIGN, "Seal test per open cup")."""
+    """The calibrated thresholds (docs/PROTOCOL.md, "Terms": sealed cup)."""
 
     # Metres the rim may depart from its best-fit plane: the bellows takes up a tilt (up
     # to tilt_deg) by bending its folds, which is what bellows cups are for, and 8 mm of
-    # warp on top of it. Protocol 1.0 measured the spread of the raw rim heights, so a flat
-    # bag tilted 30 deg (13.9 mm across a 24 mm cup) failed as "rim_spread" although its
-    # tilt was allowed: on one-product flush totes that was the oracle's main reason to miss.
+    # warp on top of it. The spread of the raw rim heights failed a flat bag tilted 30 deg
+    # (13.9 mm across a 24 mm cup) although its tilt was allowed.
     rim_spread: float = 0.008
     bump: float = 0.005  # metres an interior point may stand above the rim plane
     tilt_deg: float = 30.0  # surface tilt from the approach axis

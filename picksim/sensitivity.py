@@ -3,8 +3,9 @@
 Runs the oracle and the perturbed oracles (picksim.perturb) over a grid of error sizes
 and puts the robot's double-pick rate beside the circle double-pick rate of the same
 masks. A benchmark whose robot rate does not rise with the merge probability cannot
-tell two segmentation models apart (DESIGN, "The robot is an instrument"). Each cell is
-an ordinary run folder, so an interrupted sheet resumes cell by cell, episode by episode.
+tell two segmentation models apart (docs/PROTOCOL.md, "Calibration: perturbed
+oracles"). Each cell is an ordinary run folder, so an interrupted sheet resumes cell by
+cell, episode by episode.
 """
 
 from __future__ import annotations

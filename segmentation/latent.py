@@ -53,7 +53,7 @@ class LatentConfig(ModelConfig):
     # for the decoder to notice z before it learns to do without it.
     injection_z_std: float = 1.0
     injection_init_std: float = 0.01  # "bias" only: of the z part of its 1 x 1 conv
-    posterior_logvar_init: float = -4.0  # DESIGN: started at 0 the latent collapsed
+    posterior_logvar_init: float = -4.0  # started at 0, the posterior collapsed in the first probe
 
 
 def gaussian_kl(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor) -> Tensor:

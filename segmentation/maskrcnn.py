@@ -1,9 +1,9 @@
 """The MaskRCNN baseline: torchvision's Mask R-CNN, small, trained from scratch.
 
 ResNet-18 with GroupNorm (no downloadable weights exist here, and frozen random
-BatchNorm is the pitfall DESIGN warns of), a narrow FPN, narrow heads, a 4-channel input
+BatchNorm trains badly on batches of 4), a narrow FPN, narrow heads, a 4-channel input
 (RGB + height) at its native size (no resize to 800 px), and anchors sized for bags at
-2.5 mm per pixel (48-144 px long). Sizes follow DESIGN's budget probe (64 FPN channels,
+2.5 mm per pixel (48-144 px long). Sizes follow the first budget probe (64 FPN channels,
 heads of 64/256), with fewer training proposals than torchvision's defaults (see below).
 
 The body stops after ResNet-18's third stage (`body_layers = 3`; the FPN adds the stride-32

@@ -1,7 +1,7 @@
 """From K sample sets of a latent model to one set of masks: confidence masks (paper,
 Algorithm 1 and section IV-B) for high precision, Union-NMS (Algorithm 2) for high recall.
 
-Matching works on masks average-pooled by `POOL` (DESIGN: 8x), which makes the pairwise
+Matching works on masks average-pooled by `POOL` (8 x 8 cells), which makes the pairwise
 overlaps of a few hundred masks a pair of small matrix products; the masks returned are
 built at full resolution.
 """
@@ -191,7 +191,7 @@ def union_nms(samples: list[SampleSet], iou: float = 0.3, threshold: float = 0.1
               ) -> tuple[Prediction, tuple[tuple[int, ...], ...]]:
     """Union-NMS over all sample masks: greedy NMS by score at mask IoU >= iou; each kept
     mask gathers what it suppressed, and the cluster's mask is the pixels covered by more
-    than `threshold` of its members (DESIGN) plus the top member itself, scored as the
+    than `threshold` of its members plus the top member itself, scored as the
     top member.
 
     Returns the prediction and each cluster's members (indices into the stacked masks,

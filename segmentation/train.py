@@ -8,7 +8,7 @@ and `model.pt` (the model checkpoint that `picksim run` loads).
 
 Latent-MaskRCNN adds beta * KL(q || p) to the MaskRCNN loss. beta is 0 until `kl_start`,
 then ramps linearly to `kl_weight` over `kl_ramp` steps (0: the reference recipe's second
-stage, a small constant switched on at once). Because DESIGN's probe saw the latent
+stage, a small constant switched on at once). Because the first probe saw the latent
 collapse, every `val_every` steps the trainer draws samples on validation scenes and logs
 how much they differ.
 """
