@@ -318,41 +318,62 @@ def escaped_bodies(sim: BulletSim, config: SceneConfig, bodies: list[int]) -> li
     return out
 
 
-def _try_build(sim: BulletSim, config: SceneConfig, rng: np.random.Generator
-               ) -> tuple[str | None, int, list[Product], list[BagPlan], list[int]]:
-    sim.reset()
+@dataclass(frozen=True)
+class ScenePlan:
+    """A tote before it exists: its products, its bags and where each starts. Pure data,
+    sampled from (config, seed) without a simulation, so it can be tested and pictured."""
+
+    products: list[Product]
+    bags: list[BagPlan]
+    poses: list[Pose2D]
+
+
+def plan_scene(config: SceneConfig, rng: np.random.Generator) -> ScenePlan:
+    """Sample a tote's contents and their spawn poses."""
     products, plans = sample_contents(config, rng)
-    poses = spawn_poses(config, plans, rng)
+    return ScenePlan(products=products, bags=plans, poses=spawn_poses(config, plans, rng))
+
+
+@dataclass(frozen=True)
+class Drop:
+    """What became of a plan dropped into the tote: the bodies made, the physics steps
+    taken, and why the drop cannot be kept (None: settled inside the tote)."""
+
+    bodies: list[int]
+    settle_steps: int
+    failure: str | None
+
+
+def drop_scene(sim: BulletSim, config: SceneConfig, plan: ScenePlan) -> Drop:
+    """Build the tote and the planned bags in a reset simulation and let them settle."""
+    sim.reset()
     build_tote(sim, config)
-    textures = {}
+    product_images = [product_texture(p) for p in plan.products]
     bodies = []
-    product_images = [product_texture(p) for p in products]
-    for plan, pose in zip(plans, poses, strict=True):
-        image = bag_texture(product_images[plan.product], plan.shape, config.rim_contrast,
-                            config.fold_contrast)
-        textures[len(bodies)] = sim.load_texture(image)
-        bodies.append(create_bag(sim, config, plan, textures[len(bodies)], pose))
+    for bag, pose in zip(plan.bags, plan.poses, strict=True):
+        texture = sim.load_texture(bag_texture(product_images[bag.product], bag.shape,
+                                               config.rim_contrast, config.fold_contrast))
+        bodies.append(create_bag(sim, config, bag, texture, pose))
     settled, steps = settle(sim, config, bodies)
-    if escaped_bodies(sim, config, bodies):
-        return "escaped", steps, products, plans, bodies
-    if not settled:
-        return "unsettled", steps, products, plans, bodies
-    return None, steps, products, plans, bodies
+    failure = ("escaped" if escaped_bodies(sim, config, bodies)
+               else None if settled else "unsettled")
+    return Drop(bodies=bodies, settle_steps=steps, failure=failure)
 
 
 def build_scene(sim: BulletSim, config: SceneConfig, seed: int) -> Scene:
     """Build a settled tote from (config, seed) in `sim`, resampling failed drops."""
     resamples: Counter = Counter()
     for attempt in range(config.max_resamples + 1):
-        rng = np.random.default_rng(np.random.SeedSequence([seed, attempt]))
-        failure, steps, products, plans, bodies = _try_build(sim, config, rng)
-        if failure is None:
+        plan = plan_scene(config, np.random.default_rng(np.random.SeedSequence([seed, attempt])))
+        drop = drop_scene(sim, config, plan)
+        if drop.failure is None:
             tote = 0  # the tote is the first body created after a reset
             bags = [Bag(body=b, instance=k + 1, plan=p)
-                    for k, (b, p) in enumerate(zip(bodies, plans, strict=True))]
+                    for k, (b, p) in enumerate(zip(drop.bodies, plan.bags, strict=True))]
             return Scene(sim=sim, config=config, seed=seed, attempt=attempt, tote=tote,
-                         bags=bags, products=products, settle_steps=steps, resamples=resamples)
-        resamples[failure] += 1
+                         bags=bags, products=plan.products, settle_steps=drop.settle_steps,
+                         resamples=resamples)
+        resamples[drop.failure] += 1
     raise SceneError(f"scene seed {seed} failed {config.max_resamples + 1} drops in a row "
                      f"({dict(resamples)})")
 

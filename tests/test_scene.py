@@ -17,6 +17,7 @@ from picksim.scene import (
     build_scene,
     escaped_bodies,
     layer_capacity,
+    plan_scene,
     sample_contents,
     spawn_poses,
     whole_layer_count,
@@ -106,6 +107,14 @@ def test_same_sku_share_sets_the_main_product():
     _, plans = sample_contents(SceneConfig(bags_min=10, bags_max=10, same_sku_share=0.0),
                                np.random.default_rng(0))
     assert sorted(p.product for p in plans) == list(range(10))
+
+
+def test_a_scene_plan_needs_no_simulation_and_is_what_gets_built(sim, small_config):
+    first = plan_scene(small_config, np.random.default_rng(np.random.SeedSequence([6, 0])))
+    again = plan_scene(small_config, np.random.default_rng(np.random.SeedSequence([6, 0])))
+    assert first.bags == again.bags and first.poses == again.poses
+    scene = build_scene(sim, small_config, 6)
+    assert scene.attempt == 0 and [bag.plan for bag in scene.bags] == first.bags
 
 
 def test_layer_capacity_turns_bags_when_more_fit():
