@@ -17,10 +17,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from picksim.bench.harness import RunSpec, run
 from picksim.config import SceneConfig
-from picksim.dataset import generate
-from picksim.harness import RunSpec, run
 from picksim.provenance import ROOT, provenance
+from picksim.sim.dataset import generate
 from picksim.workers import LOCAL, Backend, ordered_map
 
 SETUPS = (("local", 1, LOCAL), ("local", 2, LOCAL), ("ray", 2, Backend("ray")))

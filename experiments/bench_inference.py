@@ -55,9 +55,9 @@ def observation_and_truth(data: str) -> tuple[SimpleNamespace, np.ndarray, str]:
     except DataError:
         pass
     try:
-        from picksim.bullet import BulletSim
         from picksim.config import SceneConfig
-        from picksim.dataset import render_scene
+        from picksim.sim.bullet import BulletSim
+        from picksim.sim.dataset import render_scene
     except ImportError:
         print(f"bench_inference: needs a data set at {data} (picksim generate --scenes 10 "
               f"--out {data}) or pybullet to render a scene", file=sys.stderr)

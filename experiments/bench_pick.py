@@ -14,7 +14,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from picksim.harness import RunSpec, run
+from picksim.bench.harness import RunSpec, run
 from picksim.provenance import provenance
 
 GOAL_PER_CORE = 2.0

@@ -16,14 +16,20 @@ import tempfile
 import time
 from pathlib import Path
 
-from picksim.bullet import BulletSim
-from picksim.camera import camera_rig
 from picksim.config import SceneConfig
-from picksim.dataset import encode_png, generate, height_to_png, instance_annotations, scene_seed
-from picksim.fusion import TopDownGrid
-from picksim.observation import observe
 from picksim.provenance import provenance
-from picksim.scene import build_scene
+from picksim.sim.bullet import BulletSim
+from picksim.sim.camera import camera_rig
+from picksim.sim.dataset import (
+    encode_png,
+    generate,
+    height_to_png,
+    instance_annotations,
+    scene_seed,
+)
+from picksim.sim.fusion import TopDownGrid
+from picksim.sim.observation import observe
+from picksim.sim.scene import build_scene
 
 GOAL_SCENES, GOAL_MINUTES = 5000, 20.0
 

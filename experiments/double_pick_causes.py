@@ -31,9 +31,9 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from picksim.figures import label_map, overlay_instances
-from picksim.gripper import cup_radius_px
+from picksim.bench.figures import label_map, overlay_instances
 from picksim.provenance import ROOT, provenance
+from picksim.robot.gripper import cup_radius_px
 from segmentation.checkpoint import load
 from segmentation.data import ToteDataset
 from segmentation.evaluate import instance_ids

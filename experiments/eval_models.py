@@ -19,8 +19,8 @@ from pathlib import Path
 
 import torch
 
-from picksim.gripper import CUP_RADIUS
 from picksim.provenance import ROOT, provenance
+from picksim.robot.gripper import CUP_RADIUS
 from segmentation.eval_figures import write_report
 from segmentation.evaluate import evaluate
 

@@ -14,10 +14,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from picksim.bullet import BulletSim
+from picksim.bench.figures import overlay_instances
 from picksim.config import SceneConfig
-from picksim.dataset import render_scene
-from picksim.figures import overlay_instances
+from picksim.sim.bullet import BulletSim
+from picksim.sim.dataset import render_scene
 
 # (knob, low, high): high is always the more ambiguous end.
 KNOBS = [

@@ -21,8 +21,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from picksim.figures import label_map, overlay_instances
-from picksim.gripper import cup_radius_px
+from picksim.bench.figures import label_map, overlay_instances
+from picksim.robot.gripper import cup_radius_px
 from segmentation.data import ToteDataset
 from segmentation.evaluate import instance_ids, read_cache
 from segmentation.metrics import circle_double_pick_rate

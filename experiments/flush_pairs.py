@@ -19,12 +19,12 @@ import numpy as np
 from scipy import ndimage
 from tqdm import tqdm
 
-from picksim.bullet import BulletSim
+from picksim.bench.perturb import touching_pairs
 from picksim.config import SceneConfig
-from picksim.dataset import render_scene
-from picksim.perturb import touching_pairs
-from picksim.planner import PlannerConfig
 from picksim.provenance import ROOT, provenance
+from picksim.robot.planner import PlannerConfig
+from picksim.sim.bullet import BulletSim
+from picksim.sim.dataset import render_scene
 
 FLUSH = 0.010  # metres: a step under this the planner's height band and the bellows bridge
 

@@ -32,8 +32,8 @@ import torch
 from pycocotools.coco import COCO
 from tqdm import tqdm
 
-from picksim.gripper import cup_radius_px
 from picksim.provenance import provenance
+from picksim.robot.gripper import cup_radius_px
 from segmentation.checkpoint import load
 from segmentation.data import ToteDataset
 from segmentation.evaluate import EROSION_PX, row_metrics

@@ -15,9 +15,9 @@ import time
 from collections import Counter
 from pathlib import Path
 
-from picksim.harness import RunSpec, run
+from picksim.bench.harness import RunSpec, run
+from picksim.bench.results import format_table, read_records
 from picksim.provenance import provenance
-from picksim.results import format_table, read_records
 
 
 def main() -> None:

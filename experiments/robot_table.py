@@ -16,10 +16,10 @@ import argparse
 import json
 from pathlib import Path
 
-from picksim.harness import RunSpec, run
+from picksim.bench.harness import RunSpec, run
+from picksim.bench.results import compare
 from picksim.protocol import NAMED_RUNS
 from picksim.provenance import ROOT, provenance
-from picksim.results import compare
 
 
 def main() -> None:

@@ -14,9 +14,9 @@ import json
 import shutil
 from pathlib import Path
 
+from picksim.bench.results import read_records
+from picksim.bench.sensitivity import format_sheet, sensitivity
 from picksim.provenance import ROOT, provenance
-from picksim.results import read_records
-from picksim.sensitivity import format_sheet, sensitivity
 
 
 def main() -> None:

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from picksim.harness import RunSpec, run
+from picksim.bench.harness import RunSpec, run
 from picksim.provenance import ROOT, provenance
 
 

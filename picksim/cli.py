@@ -9,9 +9,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
+from picksim.bench.registry import BUILTINS, MODES, builtin_help
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
-from picksim.registry import BUILTINS, MODES, builtin_help
 
 if TYPE_CHECKING:
     from picksim.workers import Backend
@@ -50,10 +50,10 @@ def _check_writable_file(path: Path) -> None:
 
 
 def cmd_scene(args: argparse.Namespace) -> int:
-    from picksim.bullet import BulletSim
-    from picksim.dataset import render_scene
-    from picksim.figures import scene_figure
+    from picksim.bench.figures import scene_figure
     from picksim.outdir import write_atomic
+    from picksim.sim.bullet import BulletSim
+    from picksim.sim.dataset import render_scene
 
     if args.seed < 0:
         raise UsageError(f"--seed must be non-negative, got {args.seed}")
@@ -72,7 +72,7 @@ def cmd_scene(args: argparse.Namespace) -> int:
 
 
 def cmd_generate(args: argparse.Namespace) -> int:
-    from picksim.dataset import generate
+    from picksim.sim.dataset import generate
 
     config = _load_config(args.config)
     paths = generate(Path(args.out), args.scenes, args.split, args.seed, config,
@@ -83,8 +83,8 @@ def cmd_generate(args: argparse.Namespace) -> int:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from picksim.harness import RunSpec, run
-    from picksim.results import format_table
+    from picksim.bench.harness import RunSpec, run
+    from picksim.bench.results import format_table
 
     spec = RunSpec(model=args.model, mode=args.mode, p=args.p, samples=args.samples,
                    erode=args.erode, merge=args.merge, bleed=args.px, weights=args.weights,
@@ -110,7 +110,7 @@ def _names(text: str | None) -> list[str] | None:
 
 
 def cmd_sensitivity(args: argparse.Namespace) -> int:
-    from picksim.sensitivity import format_sheet, sensitivity
+    from picksim.bench.sensitivity import format_sheet, sensitivity
 
     merges = _numbers(args.merge, float, "--merge")
     bleeds = _numbers(args.px, int, "--px")
@@ -128,7 +128,7 @@ def cmd_sensitivity(args: argparse.Namespace) -> int:
 
 
 def cmd_regress(args: argparse.Namespace) -> int:
-    from picksim.regress import DEFAULT_BASELINE, format_verdicts, regress
+    from picksim.bench.regress import DEFAULT_BASELINE, format_verdicts, regress
 
     baseline = Path(args.baseline) if args.baseline else DEFAULT_BASELINE
     verdicts, _ = regress(baseline, Path(args.out), _names(args.only), args.update,
@@ -177,7 +177,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 def cmd_eval(args: argparse.Namespace) -> int:
     import torch
 
-    from picksim.gripper import CUP_RADIUS
+    from picksim.robot.gripper import CUP_RADIUS
     from segmentation.checkpoint import CheckpointError
     from segmentation.data import DataError
     from segmentation.eval_figures import write_report
@@ -215,7 +215,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
-    from picksim.results import compare
+    from picksim.bench.results import compare
 
     print(compare([Path(d) for d in args.runs],
                   allow_protocol_mismatch=args.allow_protocol_mismatch))
@@ -223,7 +223,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from picksim.report import build_report
+    from picksim.bench.report import build_report
 
     out = Path(args.out)
     _check_writable_file(out)
@@ -233,7 +233,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def cmd_replay(args: argparse.Namespace) -> int:
-    from picksim.replay import attempt_picture, replay, write_png
+    from picksim.bench.replay import attempt_picture, replay, write_png
 
     out = Path(args.out)
     try:

@@ -195,7 +195,7 @@ def evaluate(data: Path, split: str, model: str, out: Path, weights: Path | None
              ) -> dict[str, Any]:
     """Run (or reuse) the model on the split, add its rows to OUT/metrics.json, write
     predictions, tables and plots; returns the updated metrics document. `cup_radius_m`:
-    the robot's suction cup (picksim.gripper), the circle of the circle double-pick rate."""
+    the robot's suction cup (picksim.robot.gripper), the circle of the circle double-pick rate."""
     dataset = ToteDataset(data, split)
     coco = COCO(str(Path(data) / "annotations" / f"{split}.json"))
     key = model if model == "oracle" else f"{model}-{weights_key(weights)}"

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import pytest
 
-from picksim.bullet import BulletSim
 from picksim.config import SceneConfig
+from picksim.sim.bullet import BulletSim
 
 
 @pytest.fixture(scope="session")

@@ -3,7 +3,7 @@ after `--weights MARKER` names an existing file deletes it and exits the worker.
 
 import os
 
-from picksim.segmenter import OracleSegmenter
+from picksim.bench.segmenter import OracleSegmenter
 
 
 class DyingOnce(OracleSegmenter):

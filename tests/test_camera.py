@@ -3,8 +3,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from picksim.bullet import pybullet
-from picksim.camera import (
+from picksim.config import SceneConfig
+from picksim.sim.bullet import pybullet
+from picksim.sim.camera import (
     Camera,
     back_project,
     body_of_segmentation,
@@ -14,7 +15,6 @@ from picksim.camera import (
     projection_matrix,
     view_matrix,
 )
-from picksim.config import SceneConfig
 
 
 def tilted_camera() -> Camera:

@@ -5,10 +5,10 @@ import pytest
 from pycocotools import mask as mask_utils
 from pycocotools.coco import COCO
 
+from picksim.bench.harness import episode_seed
 from picksim.config import SceneConfig
-from picksim.dataset import generate, parse_split, scene_seed
 from picksim.errors import UsageError
-from picksim.harness import episode_seed
+from picksim.sim.dataset import generate, parse_split, scene_seed
 
 CONFIG = SceneConfig(bags_min=6, bags_max=7)
 

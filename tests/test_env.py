@@ -4,8 +4,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import picksim  # noqa: F401  (registers the env)
-from picksim.env import FlatActionWrapper, TotePickEnv
-from picksim.gripper import CUPS
+from picksim.bench.env import FlatActionWrapper, TotePickEnv
+from picksim.robot.gripper import CUPS
 
 CENTRE_ALL = {"pose": np.zeros(3, np.float32), "cups": np.ones(CUPS, np.int8)}
 

@@ -8,8 +8,8 @@ import pytest
 import torch
 
 from picksim.config import SceneConfig
-from picksim.dataset import generate
-from picksim.gripper import CUP_RADIUS
+from picksim.robot.gripper import CUP_RADIUS
+from picksim.sim.dataset import generate
 from segmentation.checkpoint import load, save
 from segmentation.data import ToteDataset
 from segmentation.eval_figures import tables, write_report

@@ -3,7 +3,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from picksim.config import SceneConfig
-from picksim.fusion import TopDownGrid, fuse, heightmap
+from picksim.sim.fusion import TopDownGrid, fuse, heightmap
 
 GRID = TopDownGrid(x_min=0.0, y_max=0.03, pixel_size=0.01, rows=3, cols=4)
 

@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 
-from picksim.gripper import CUP_PITCH, CUPS, TOOL_HALF_WIDTH, cup_offsets, cup_radius_px
+from picksim.robot.gripper import CUP_PITCH, CUPS, TOOL_HALF_WIDTH, cup_offsets, cup_radius_px
 
 
 def test_cups_sit_on_a_centred_square_grid_that_turns_with_the_tool():

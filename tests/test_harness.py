@@ -6,12 +6,12 @@ from pathlib import Path
 
 import pytest
 
+from picksim.bench.harness import RunSpec, run
+from picksim.bench.registry import WEIGHTS_DIR
+from picksim.bench.results import compare, read_records
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
-from picksim.harness import RunSpec, run
 from picksim.protocol import PROTOCOL_VERSION
-from picksim.registry import WEIGHTS_DIR
-from picksim.results import compare, read_records
 from segmentation.checkpoint import load, save
 
 
@@ -146,10 +146,10 @@ def test_compare_of_a_folder_that_is_no_run(tmp_path):
 def test_grasp_truth_names_the_bags_under_a_merged_mask_and_its_cups():
     import numpy as np
 
-    from picksim.diagnosis import grasp_truth
-    from picksim.fusion import TopDownGrid
-    from picksim.gripper import CUPS, Grasp
-    from picksim.observation import Observation
+    from picksim.bench.diagnosis import grasp_truth
+    from picksim.robot.gripper import CUPS, Grasp
+    from picksim.sim.fusion import TopDownGrid
+    from picksim.sim.observation import Observation
 
     grid = TopDownGrid.from_config(SceneConfig())
     ids = np.zeros((grid.rows, grid.cols), np.int32)
@@ -166,7 +166,7 @@ def test_grasp_truth_names_the_bags_under_a_merged_mask_and_its_cups():
 
 
 def test_conversion_counts_merged_grasps_that_became_double_picks():
-    from picksim.diagnosis import conversion
+    from picksim.bench.diagnosis import conversion
 
     def record(mask_bags, cup_bags, outcome, circle):
         return {"outcome": outcome, "truth": {"circle": circle, "mask_bags": mask_bags,

@@ -3,10 +3,16 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from picksim.bench.perturb import (
+    PerturbedOracle,
+    bled_masks,
+    merged_masks,
+    split_masks,
+    touching_pairs,
+)
 from picksim.config import SceneConfig
-from picksim.fusion import TopDownGrid
-from picksim.observation import Observation
-from picksim.perturb import PerturbedOracle, bled_masks, merged_masks, split_masks, touching_pairs
+from picksim.sim.fusion import TopDownGrid
+from picksim.sim.observation import Observation
 
 GRID = TopDownGrid.from_config(SceneConfig())
 

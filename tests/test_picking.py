@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from picksim.config import SceneConfig
-from picksim.gripper import CUPS, Grasp, cup_offsets
-from picksim.picking import PickConfig, classify, execute
-from picksim.polybag import BagShape
-from picksim.robot import Arm
-from picksim.scene import Pose2D, scripted_scene
+from picksim.robot.arm import Arm
+from picksim.robot.gripper import CUPS, Grasp, cup_offsets
+from picksim.robot.picking import PickConfig, classify, execute
+from picksim.sim.polybag import BagShape
+from picksim.sim.scene import Pose2D, scripted_scene
 
 CONFIG = SceneConfig()
 ALL = (True,) * CUPS

@@ -3,10 +3,10 @@ import math
 import numpy as np
 
 from picksim.config import SceneConfig
-from picksim.fusion import TopDownGrid
-from picksim.gripper import cup_offsets
-from picksim.observation import Observation
-from picksim.planner import GraspPlanner, PlannerConfig, disc, pixel_offsets
+from picksim.robot.gripper import cup_offsets
+from picksim.robot.planner import GraspPlanner, PlannerConfig, disc, pixel_offsets
+from picksim.sim.fusion import TopDownGrid
+from picksim.sim.observation import Observation
 from segmentation.prediction import Prediction
 
 GRID = TopDownGrid.from_config(SceneConfig())

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 from examples.height_edges import HeightEdgeSegmenter
-from picksim import registry
+from picksim.bench import registry
+from picksim.bench.harness import RunSpec, make_segmenter
 from picksim.errors import UsageError
-from picksim.harness import RunSpec, make_segmenter
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -4,7 +4,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from picksim.config import SceneConfig
-from picksim.polybag import (
+from picksim.sim.polybag import (
     BagShape,
     collision_points,
     half_thickness,

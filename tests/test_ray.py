@@ -3,10 +3,10 @@
 
 import pytest
 
-from picksim.dataset import generate
+from picksim.bench.harness import RunSpec, run
+from picksim.bench.results import read_records
 from picksim.errors import UsageError
-from picksim.harness import RunSpec, run
-from picksim.results import read_records
+from picksim.sim.dataset import generate
 from picksim.workers import Backend
 
 ray = pytest.importorskip("ray")

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from picksim import registry
+from picksim.bench import registry
+from picksim.bench.perturb import PerturbedOracle
+from picksim.bench.regress import FixedSet, judge, read_baseline, regress
+from picksim.bench.stats import detectable_rate, fisher_power
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
-from picksim.perturb import PerturbedOracle
-from picksim.planner import GraspPlanner
 from picksim.protocol import PROTOCOL_VERSION
-from picksim.regress import FixedSet, judge, read_baseline, regress
-from picksim.stats import detectable_rate, fisher_power
+from picksim.robot.planner import GraspPlanner
 
 
 def counts(double, attempts, cups):

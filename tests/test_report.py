@@ -8,9 +8,9 @@ import cv2
 import numpy as np
 import pytest
 
-from picksim.harness import RunSpec, run
-from picksim.replay import attempt_picture, replay
-from picksim.report import build_report, gallery_indices
+from picksim.bench.harness import RunSpec, run
+from picksim.bench.replay import attempt_picture, replay
+from picksim.bench.report import build_report, gallery_indices
 from segmentation.prediction import Prediction, SampleSet
 
 

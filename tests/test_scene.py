@@ -7,12 +7,12 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-import picksim.scene as scene_module
-from picksim.camera import back_project, body_of_segmentation, camera_rig
+import picksim.sim.scene as scene_module
 from picksim.config import SceneConfig
-from picksim.dataset import render_scene
-from picksim.fusion import TopDownGrid
-from picksim.scene import (
+from picksim.sim.camera import back_project, body_of_segmentation, camera_rig
+from picksim.sim.dataset import render_scene
+from picksim.sim.fusion import TopDownGrid
+from picksim.sim.scene import (
     SceneError,
     build_scene,
     escaped_bodies,
@@ -34,9 +34,9 @@ def digest(observation) -> str:
 
 DIGEST_SCRIPT = """
 import hashlib, numpy as np
-from picksim.bullet import BulletSim
+from picksim.sim.bullet import BulletSim
 from picksim.config import SceneConfig
-from picksim.dataset import render_scene
+from picksim.sim.dataset import render_scene
 with BulletSim(1 / 120) as sim:
     obs, _ = render_scene(sim, SceneConfig(bags_min=6, bags_max=8), 11)
 h = hashlib.sha256()

@@ -5,7 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from picksim.seal import SealLimits, cup_ray_pattern, fit_plane, seal_test
+from picksim.robot.seal import SealLimits, cup_ray_pattern, fit_plane, seal_test
 
 RIM, INTERIOR = cup_ray_pattern(0.012)
 

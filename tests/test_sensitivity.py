@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from picksim.sensitivity import cells, format_sheet, sensitivity
+from picksim.bench.sensitivity import cells, format_sheet, sensitivity
 
 
 def test_the_sheet_holds_the_oracle_then_each_grid():

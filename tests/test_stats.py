@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from picksim.stats import mean_interval, wilson_interval
+from picksim.bench.stats import mean_interval, wilson_interval
 
 
 def test_wilson_by_hand():
@@ -27,7 +27,7 @@ def test_mean_interval():
 def test_fisher_on_known_tables():
     from scipy import stats
 
-    from picksim.stats import fisher_exact, mann_whitney
+    from picksim.bench.stats import fisher_exact, mann_whitney
     # Fisher's tea-tasting table: 3 of 4 right against 1 of 4, p = 0.486.
     assert fisher_exact(3, 4, 1, 4) == pytest.approx(0.4857142857)
     assert fisher_exact(11, 250, 2, 244) == pytest.approx(

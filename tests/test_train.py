@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from picksim.config import SceneConfig
-from picksim.dataset import generate
+from picksim.sim.dataset import generate
 from segmentation.checkpoint import load
 from segmentation.data import DataError, ToteDataset
 from segmentation.train import TrainConfig, batch_plan, kl_beta, train

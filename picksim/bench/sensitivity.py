@@ -1,6 +1,6 @@
 """`picksim sensitivity`: the robot's calibration sheet.
 
-Runs the oracle and the perturbed oracles (picksim.perturb) over a grid of error sizes
+Runs the oracle and the perturbed oracles (picksim.bench.perturb) over a grid of error sizes
 and puts the robot's double-pick rate beside the circle double-pick rate of the same
 masks. A benchmark whose robot rate does not rise with the merge probability cannot
 tell two segmentation models apart (docs/PROTOCOL.md, "Calibration: perturbed
@@ -18,8 +18,8 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
+from picksim.bench.harness import RunSpec, run
 from picksim.config import SceneConfig
-from picksim.harness import RunSpec, run
 from picksim.outdir import write_atomic
 from picksim.protocol import PROTOCOL_VERSION
 from picksim.workers import LOCAL, Backend

@@ -28,13 +28,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from picksim.bench.harness import RunSpec, run
+from picksim.bench.stats import detectable_rate, fisher_greater
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
-from picksim.harness import RunSpec, run
 from picksim.outdir import write_atomic
 from picksim.protocol import NAMED_RUNS, PROTOCOL_VERSION
 from picksim.provenance import ROOT, commit, machine
-from picksim.stats import detectable_rate, fisher_greater
 from picksim.workers import LOCAL, Backend
 
 DEFAULT_BASELINE = ROOT / "experiments" / "baselines" / "dpr.json"

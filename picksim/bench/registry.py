@@ -31,10 +31,10 @@ from typing import TYPE_CHECKING, Any
 from picksim.errors import UsageError
 
 if TYPE_CHECKING:
-    from picksim.harness import RunSpec
-    from picksim.segmenter import Segmenter
+    from picksim.bench.harness import RunSpec
+    from picksim.bench.segmenter import Segmenter
 
-WEIGHTS_DIR = Path(__file__).resolve().parents[1] / "assets" / "weights"
+WEIGHTS_DIR = Path(__file__).resolve().parents[2] / "assets" / "weights"
 PLUGIN_GROUP = "picksim.segmenters"
 MODES = ("confidence", "mean", "union")  # how the latent model turns K samples into masks
 
@@ -71,14 +71,14 @@ def _load(entry_name: str, spec: RunSpec) -> Any:
 
 
 def _oracle(spec: RunSpec) -> Segmenter:
-    from picksim.segmenter import OracleSegmenter
+    from picksim.bench.segmenter import OracleSegmenter
 
     return OracleSegmenter()
 
 
 def _perturbed(kind: str) -> Callable[[RunSpec], Segmenter]:
     def build(spec: RunSpec) -> Segmenter:
-        from picksim.perturb import PerturbedOracle
+        from picksim.bench.perturb import PerturbedOracle
 
         return PerturbedOracle(kind, spec.merge, spec.bleed, spec.seed)
     return build

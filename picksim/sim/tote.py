@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from picksim.bullet import BulletSim
 from picksim.config import SceneConfig
+from picksim.sim.bullet import BulletSim
 
 TOTE_RGBA = (0.42, 0.45, 0.50, 1.0)  # grey-blue polypropylene
 

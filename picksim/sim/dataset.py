@@ -26,14 +26,14 @@ from pycocotools import mask as mask_utils
 from tqdm import tqdm
 
 from picksim import __version__
-from picksim.bullet import BulletSim
-from picksim.camera import camera_rig
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
-from picksim.fusion import TopDownGrid
-from picksim.observation import Observation, observe
 from picksim.outdir import claim_folder, write_atomic
-from picksim.scene import build_scene
+from picksim.sim.bullet import BulletSim
+from picksim.sim.camera import camera_rig
+from picksim.sim.fusion import TopDownGrid
+from picksim.sim.observation import Observation, observe
+from picksim.sim.scene import build_scene
 from picksim.workers import LOCAL, Backend, ordered_map
 
 HEIGHT_SCALE = 1e-4  # metres per unit of the 16-bit height PNG: 0.1 mm, up to 6.5 m

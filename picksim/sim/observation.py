@@ -7,9 +7,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from picksim.bullet import BulletSim
-from picksim.camera import Camera, CameraImage, back_project, body_of_segmentation, render
-from picksim.fusion import TopDownGrid, fuse, heightmap
+from picksim.sim.bullet import BulletSim
+from picksim.sim.camera import Camera, CameraImage, back_project, body_of_segmentation, render
+from picksim.sim.fusion import TopDownGrid, fuse, heightmap
 
 # Points this close to a wall's inner face are dropped: a camera sees the faces edge-on, and
 # their points, at any height up to the rim, would otherwise fill the grid's outer ring.

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-from picksim.bullet import BulletSim
-from picksim.camera import camera_rig
 from picksim.config import SceneConfig
-from picksim.fusion import TopDownGrid
-from picksim.observation import Observation, observe
-from picksim.robot import Arm, ArmConfig
-from picksim.scene import Scene, build_scene
+from picksim.robot.arm import Arm, ArmConfig
+from picksim.sim.bullet import BulletSim
+from picksim.sim.camera import camera_rig
+from picksim.sim.fusion import TopDownGrid
+from picksim.sim.observation import Observation, observe
+from picksim.sim.scene import Scene, build_scene
 
 
 class PickCell:

@@ -9,7 +9,7 @@ from matplotlib.colors import hsv_to_rgb
 from matplotlib.figure import Figure
 from scipy import ndimage
 
-from picksim.observation import Observation
+from picksim.sim.observation import Observation
 
 
 def instance_colors(n: int, seed: int = 0) -> np.ndarray:
@@ -48,7 +48,7 @@ def draw_footprint(image: np.ndarray, grid, grasp, cups, scale: int) -> None:
     dicts or objects with `open` and `sealed`."""
     import cv2
 
-    from picksim.gripper import CUP_RADIUS, cup_offsets
+    from picksim.robot.gripper import CUP_RADIUS, cup_offsets
 
     centres = np.array([grasp.x, grasp.y]) + cup_offsets(grasp.yaw)
     radius = max(1, round(CUP_RADIUS / grid.pixel_size * scale))

@@ -19,13 +19,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from picksim.bullet import BulletSim
+from picksim.bench.episode import PickCell
+from picksim.bench.figures import draw_footprint
 from picksim.config import SceneConfig
-from picksim.episode import PickCell
-from picksim.figures import draw_footprint
-from picksim.gripper import CUPS, Grasp
-from picksim.observation import Observation
-from picksim.picking import PickConfig, PickOutcome, execute
+from picksim.robot.gripper import CUPS, Grasp
+from picksim.robot.picking import PickConfig, PickOutcome, execute
+from picksim.sim.bullet import BulletSim
+from picksim.sim.observation import Observation
 
 MAX_HEIGHT = 2.0  # metres: bound of the height channel (the cameras hang at 1.2 m)
 RENDER_SCALE = 3

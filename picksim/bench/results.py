@@ -8,10 +8,10 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from picksim.diagnosis import conversion
+from picksim.bench.diagnosis import conversion
+from picksim.bench.stats import fisher_exact, mann_whitney, mean_interval, wilson_interval
 from picksim.errors import UsageError
 from picksim.protocol import PROTOCOL_VERSION
-from picksim.stats import fisher_exact, mann_whitney, mean_interval, wilson_interval
 
 
 def read_records(path: Path) -> tuple[list[dict[str, Any]], bool]:

@@ -16,9 +16,9 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from picksim.fusion import TopDownGrid
-from picksim.gripper import CUP_PITCH, CUP_RADIUS, TOOL_HALF_WIDTH, Grasp, cup_offsets
-from picksim.observation import Observation
+from picksim.robot.gripper import CUP_PITCH, CUP_RADIUS, TOOL_HALF_WIDTH, Grasp, cup_offsets
+from picksim.sim.fusion import TopDownGrid
+from picksim.sim.observation import Observation
 from segmentation.prediction import Prediction
 
 MARGIN_WEIGHT = 1e-4  # the distance-to-edge tie-break never outweighs one more cup

@@ -24,17 +24,17 @@ import numpy as np
 from tqdm import tqdm
 
 from picksim import __version__
+from picksim.bench.diagnosis import attempt_truth
+from picksim.bench.env import TotePickEnv
+from picksim.bench.registry import MODES, resolve
+from picksim.bench.results import read_records, summarize
+from picksim.bench.segmenter import Segmenter
 from picksim.config import SceneConfig
-from picksim.diagnosis import attempt_truth
-from picksim.env import TotePickEnv
 from picksim.errors import UsageError
-from picksim.gripper import CUPS, Grasp
-from picksim.observation import Observation
 from picksim.outdir import claim_folder, write_atomic
-from picksim.planner import GraspPlanner, PlannerConfig
-from picksim.registry import MODES, resolve
-from picksim.results import read_records, summarize
-from picksim.segmenter import Segmenter
+from picksim.robot.gripper import CUPS, Grasp
+from picksim.robot.planner import GraspPlanner, PlannerConfig
+from picksim.sim.observation import Observation
 from picksim.workers import LOCAL, Backend, ordered_map
 
 

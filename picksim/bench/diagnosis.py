@@ -11,9 +11,9 @@ from typing import Any
 
 import numpy as np
 
-from picksim.gripper import Grasp, cup_offsets, cup_radius_px
-from picksim.observation import Observation
-from picksim.planner import disc
+from picksim.robot.gripper import Grasp, cup_offsets, cup_radius_px
+from picksim.robot.planner import disc
+from picksim.sim.observation import Observation
 from segmentation.metrics import circle_double_pick_rate
 from segmentation.prediction import Prediction
 

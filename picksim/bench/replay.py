@@ -14,14 +14,14 @@ from typing import Any
 import cv2
 import numpy as np
 
+from picksim.bench.env import TotePickEnv
+from picksim.bench.figures import draw_footprint, label_map, overlay_instances
+from picksim.bench.harness import RunSpec, episode_seed, grasp_action, make_segmenter
+from picksim.bench.results import read_records
 from picksim.config import SceneConfig
-from picksim.env import TotePickEnv
 from picksim.errors import UsageError
-from picksim.figures import draw_footprint, label_map, overlay_instances
-from picksim.gripper import Grasp
-from picksim.harness import RunSpec, episode_seed, grasp_action, make_segmenter
-from picksim.observation import Observation
-from picksim.results import read_records
+from picksim.robot.gripper import Grasp
+from picksim.sim.observation import Observation
 from segmentation.prediction import Prediction
 
 COMPARED = ("outcome", "lifted", "sealed_cups", "failure")

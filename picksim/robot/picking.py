@@ -16,10 +16,10 @@ from typing import Any
 
 import numpy as np
 
-from picksim.gripper import BELLOWS_COMPLIANCE, CUP_RADIUS, CUPS, Grasp, cup_offsets
-from picksim.robot import Arm
-from picksim.scene import Scene, settle
-from picksim.seal import SealLimits, cup_ray_pattern, seal_test
+from picksim.robot.arm import Arm
+from picksim.robot.gripper import BELLOWS_COMPLIANCE, CUP_RADIUS, CUPS, Grasp, cup_offsets
+from picksim.robot.seal import SealLimits, cup_ray_pattern, seal_test
+from picksim.sim.scene import Scene, settle
 
 RAY_TOP = 1.0  # metres: rays start above anything in the tote
 RAY_BOTTOM = -0.05

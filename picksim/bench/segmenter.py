@@ -6,7 +6,7 @@ from typing import Protocol
 
 import numpy as np
 
-from picksim.observation import Observation
+from picksim.sim.observation import Observation
 from segmentation.prediction import Prediction
 
 

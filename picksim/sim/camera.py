@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from picksim.bullet import BulletSim, pybullet
 from picksim.config import SceneConfig
+from picksim.sim.bullet import BulletSim, pybullet
 
 LIGHT_DIRECTION = (0.4, 0.25, 1.0)  # a high, slightly oblique key light over the cell
 # No shadow pass: it doubles render time (85 vs 47 ms at 320 x 240) and picking cells light

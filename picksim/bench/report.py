@@ -1,7 +1,7 @@
 """`picksim report`: one self-contained HTML page per set of runs, to look at failures.
 
 The summary table of the runs, then a gallery per run: every double pick, and a seeded
-sample of misses and single picks. Each entry is re-simulated (`picksim.replay`) to draw
+sample of misses and single picks. Each entry is re-simulated (`picksim.bench.replay`) to draw
 what the policy saw and did, and says whether the replay ended as recorded.
 """
 
@@ -17,10 +17,10 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from picksim.env import TotePickEnv
+from picksim.bench.env import TotePickEnv
+from picksim.bench.replay import attempt_picture, load_run_settings, replay
+from picksim.bench.results import load_run
 from picksim.outdir import write_atomic
-from picksim.replay import attempt_picture, load_run_settings, replay
-from picksim.results import load_run
 
 STYLE = """
 body { font-family: sans-serif; margin: 2em; max-width: 1400px; color: #222; }

@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from picksim.bullet import BulletSim
-from picksim.gripper import CUP_PITCH
+from picksim.robot.gripper import CUP_PITCH
+from picksim.sim.bullet import BulletSim
 
-ARM_URDF = Path(__file__).resolve().parents[1] / "assets" / "irb1300_suction.urdf"
+ARM_URDF = Path(__file__).resolve().parents[2] / "assets" / "irb1300_suction.urdf"
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from picksim.observation import Observation
+from picksim.sim.observation import Observation
 from segmentation.inference import image_seed
 from segmentation.metrics import dilate
 from segmentation.prediction import Prediction

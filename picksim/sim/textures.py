@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from picksim.polybag import FOLD_HALF_WIDTH, BagShape
+from picksim.sim.polybag import FOLD_HALF_WIDTH, BagShape
 
 TEXTURE_SIZE = 128  # texels along each side: <= 2.8 mm a texel, finer than a camera pixel
 RIM_COLOR = np.array([235.0, 238.0, 240.0])  # the clear welded plastic over the tote's grey

@@ -13,16 +13,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from picksim.bullet import BulletSim
 from picksim.config import SceneConfig
-from picksim.polybag import (
+from picksim.sim.bullet import BulletSim
+from picksim.sim.polybag import (
     BagShape,
     collision_points,
     sample_bag_shape,
     segment_mesh,
 )
-from picksim.textures import Product, bag_texture, product_texture, sample_product
-from picksim.tote import build_tote
+from picksim.sim.textures import Product, bag_texture, product_texture, sample_product
+from picksim.sim.tote import build_tote
 
 SPAWN_CLEARANCE = 0.004  # metres between bags when they are spawned, so none starts in contact
 # Metres past the inner walls that a bag's bounding box may reach: PyBullet pads AABBs by
