@@ -34,7 +34,7 @@ import numpy as np
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-from picksim.provenance import ROOT, provenance
+from picksim.provenance import ROOT, provenance, repository_path
 from segmentation.checkpoint import KINDS, load
 from segmentation.data import DataError, ToteDataset
 from segmentation.postprocess import confidence_masks, union_nms
@@ -67,14 +67,6 @@ def observation_and_truth(data: str) -> tuple[SimpleNamespace, np.ndarray, str]:
     ids = [i for i in np.unique(observation.instances) if i > 0]
     masks = np.stack([observation.instances == i for i in ids])
     return observation, masks, "protocol scene, seed 0 (rendered, no data set)"
-
-
-def repository_path(path: Path) -> str:
-    """A path as result files write it: relative to the repository when inside it."""
-    try:
-        return str(path.resolve().relative_to(ROOT))
-    except ValueError:
-        return str(path)
 
 
 def model(kind: str, path: str | None, device: str) -> tuple[torch.nn.Module, str]:

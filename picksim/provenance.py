@@ -23,6 +23,14 @@ def commit() -> str:
                                  ":!experiments/results").strip() else "")
 
 
+def repository_path(path: str | Path) -> str:
+    """A path as result files write it: relative to the repository when inside it."""
+    try:
+        return Path(path).resolve().relative_to(ROOT).as_posix()
+    except ValueError:
+        return str(path)
+
+
 def cpu_model() -> str:
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():

@@ -1,0 +1,151 @@
+"""Does the latent model put its spread where the bags are ambiguous? Per seam between two
+touching bags, how often its K prior samples split them, and how often MaskRCNN does.
+
+    python experiments/spread_where_ambiguous.py [--data data/a5k] [--split val]
+        [--images 100] [--samples 16] [--name spread_where_ambiguous]
+
+A seam pixel is a pixel of one bag with a 4-neighbour of another. A seam is *flush* when
+the two bags' median heights differ by less than 10 mm (the pairs a merged mask turns
+into double picks, and the ones colour and height cannot tell apart when the rims are
+faint), else a *step*. At each seam pixel, `split` is the share of samples that put an
+instance boundary within 1 px of it, and the spread 4 split (1 - split) is 1 where half
+the samples split and half merge, 0 where they all agree. Interior pixels (3 px or more
+from any boundary of the ground truth) get the same spread: there, a boundary is a false
+split (a fold taken for a seam). A latent model that knows where it is unsure has more
+spread at flush seams than at steps, and splits flush seams where MaskRCNN merges them.
+Writes experiments/results/<name>.{json,md}; needs a data set and the shipped weights.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+from scipy import ndimage
+from tqdm import tqdm
+
+from picksim.provenance import ROOT, provenance, repository_path
+from segmentation.checkpoint import load
+from segmentation.data import DataError, ToteDataset
+from segmentation.evaluate import instance_ids
+from segmentation.inference import detect, draw_samples, prepare, sample_generator
+from segmentation.maskrcnn import image_tensor
+
+FLUSH = 0.010  # metres between two bags' median heights under which their seam is flush
+NEAR_PX = 1  # a boundary this close to a seam pixel splits the seam there
+INTERIOR_PX = 3  # pixels this far from every ground-truth boundary are interior
+WEIGHTS = ROOT / "assets" / "weights"
+
+
+def boundaries(labels: np.ndarray) -> np.ndarray:
+    """(H, W) bool: pixels with a 4-neighbour of another label (background counts)."""
+    edge = np.zeros(labels.shape, bool)
+    edge[:, 1:] |= labels[:, 1:] != labels[:, :-1]
+    edge[:, :-1] |= labels[:, 1:] != labels[:, :-1]
+    edge[1:] |= labels[1:] != labels[:-1]
+    edge[:-1] |= labels[1:] != labels[:-1]
+    return edge
+
+
+def label_map(masks: np.ndarray, scores: np.ndarray) -> np.ndarray:
+    """Masks to one id map, the higher score on top where two overlap."""
+    labels = np.zeros(masks.shape[1:], np.int32)
+    for k in np.argsort(scores):
+        labels[masks[k]] = k + 1
+    return labels
+
+
+def seam_pixels(truth: np.ndarray, height: np.ndarray) -> dict[str, np.ndarray]:
+    """(H, W) bool maps of flush and step seam pixels, and of interior pixels."""
+    medians = {int(i): float(np.median(height[truth == i])) for i in np.unique(truth) if i > 0}
+    flush = np.zeros(truth.shape, bool)
+    step = np.zeros(truth.shape, bool)
+    for shift in ((0, 1), (1, 0)):
+        a = truth[: truth.shape[0] - shift[0], : truth.shape[1] - shift[1]]
+        b = truth[shift[0]:, shift[1]:]
+        touching = (a > 0) & (b > 0) & (a != b)
+        for r, c in zip(*np.nonzero(touching), strict=True):
+            is_flush = abs(medians[int(a[r, c])] - medians[int(b[r, c])]) < FLUSH
+            target = flush if is_flush else step
+            target[r, c] = target[r + shift[0], c + shift[1]] = True
+    interior = (truth > 0) & ~ndimage.binary_dilation(boundaries(truth), iterations=INTERIOR_PX)
+    return {"flush": flush, "step": step, "interior": interior}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--data", default="data/a5k")
+    parser.add_argument("--split", default="val")
+    parser.add_argument("--images", type=int, default=100)
+    parser.add_argument("--samples", type=int, default=16)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--latent", default=str(WEIGHTS / "latent.pt"))
+    parser.add_argument("--maskrcnn", default=str(WEIGHTS / "maskrcnn.pt"))
+    parser.add_argument("--threads", type=int, default=torch.get_num_threads())
+    parser.add_argument("--name", default="spread_where_ambiguous")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    try:
+        dataset = ToteDataset(args.data, args.split)
+    except DataError as exc:
+        print(f"{exc}: make the data set first, `picksim generate --scenes 5124 --split "
+              "train=4198,val=463,test=463 --out data/a5k --workers 2`", file=sys.stderr)
+        sys.exit(2)
+    latent = prepare(load(Path(args.latent), "latent")[0])
+    baseline = prepare(load(Path(args.maskrcnn), "maskrcnn")[0])
+    sums = {k: {"pixels": 0, "latent_split": 0.0, "latent_spread": 0.0, "maskrcnn_split": 0}
+            for k in ("flush", "step", "interior")}
+    count = min(args.images, len(dataset))
+    for index in tqdm(range(count), desc="images", unit="img"):
+        color, height = dataset.arrays(index)
+        image = image_tensor(torch.from_numpy(color), torch.from_numpy(height))
+        truths = dataset.truth_masks(index).astype(bool)
+        places = seam_pixels(instance_ids(truths, truths.shape[1:]), height)
+        draws = draw_samples(latent, image, args.samples,
+                             sample_generator(args.seed, color, height))
+        near = [ndimage.binary_dilation(boundaries(label_map(d.masks, d.scores)),
+                                        iterations=NEAR_PX) for d in draws]
+        split = np.mean(near, axis=0)
+        found = detect(baseline, image)
+        plain = ndimage.binary_dilation(boundaries(label_map(found.masks, found.scores)),
+                                        iterations=NEAR_PX)
+        for kind, where in places.items():
+            s = sums[kind]
+            s["pixels"] += int(where.sum())
+            s["latent_split"] += float(split[where].sum())
+            s["latent_spread"] += float((4 * split * (1 - split))[where].sum())
+            s["maskrcnn_split"] += int(plain[where].sum())
+    rows = {kind: {"pixels": s["pixels"],
+                   **{k: s[k] / s["pixels"] if s["pixels"] else float("nan")
+                      for k in ("latent_split", "latent_spread", "maskrcnn_split")}}
+            for kind, s in sums.items()}
+    result = {**provenance(), "data": args.data, "split": args.split, "images": count,
+              "K": args.samples, "seed": args.seed,
+              "weights": {"latent": repository_path(args.latent),
+                          "maskrcnn": repository_path(args.maskrcnn)},
+              "rows": rows}
+    out = ROOT / "experiments" / "results"
+    (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
+    md = [f"# Where the latent model's samples disagree ({count} {args.split} images, "
+          f"K = {args.samples})", "",
+          f"`{result['command']}` at `{result['commit']}` ({result['machine']}).", "",
+          "| pixels | count | latent: share of samples splitting there | latent spread "
+          "4 s (1 - s) | MaskRCNN splits there |", "|---|---|---|---|---|"]
+    names = {"flush": "seam of a flush pair (< 10 mm)", "step": "seam across a height step",
+             "interior": "inside a bag (>= 3 px from a seam)"}
+    for kind, r in rows.items():
+        md.append(f"| {names[kind]} | {r['pixels']} | {r['latent_split']:.3f} | "
+                  f"{r['latent_spread']:.3f} | {r['maskrcnn_split']:.3f} |")
+    md += ["", "At a seam, splitting is right; inside a bag it is a false split. Spread 1: "
+           "half the samples split, half merge; 0: all agree."]
+    (out / f"{args.name}.md").write_text("\n".join(md) + "\n")
+    print("\n".join(md))
+
+
+if __name__ == "__main__":
+    main()
