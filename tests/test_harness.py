@@ -5,13 +5,15 @@ import sys
 from pathlib import Path
 
 import pytest
+from dying_segmenter import check_a_death_is_one_error_and_the_rerun_resumes
 
 from picksim.bench.harness import RunSpec, run
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.bench.results import compare, read_records
+from picksim.bench.results import compare
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.protocol import PROTOCOL_VERSION
+from picksim.workers import LOCAL
 from segmentation.checkpoint import load, save
 
 
@@ -197,19 +199,5 @@ def test_a_run_folder_of_one_weight_file_refuses_another_of_the_same_name(tmp_pa
 @pytest.mark.slow
 def test_a_local_worker_dying_mid_run_is_one_error_and_the_rerun_resumes(
         tmp_path, small_config):
-    marker = tmp_path / "die-once"
-    marker.write_text("")
-    spec = RunSpec(model="dying_segmenter:make", weights=str(marker), grasps=12, seed=4)
-    with pytest.raises(UsageError, match="a worker process died"):
-        run(spec, tmp_path / "run", workers=2, scene_config=small_config, progress=False)
-    assert not marker.exists()
-    run(spec, tmp_path / "run", workers=2, scene_config=small_config, progress=False)
-    run(spec, tmp_path / "clean", workers=1, scene_config=small_config, progress=False)
-
-    def steps(folder):
-        records, _ = read_records(folder / "records.jsonl")
-        return [{k: v for k, v in r.items() if k != "timings"} for r in records]
-
-    resumed = steps(tmp_path / "run")
-    assert resumed == steps(tmp_path / "clean")
-    assert len({(r["episode"], r["step"]) for r in resumed}) == len(resumed)
+    check_a_death_is_one_error_and_the_rerun_resumes(tmp_path, small_config, LOCAL,
+                                                     "a worker process died")

@@ -2,6 +2,7 @@
 
 
 import pytest
+from dying_segmenter import check_a_death_is_one_error_and_the_rerun_resumes
 
 from picksim.bench.harness import RunSpec, run
 from picksim.bench.results import read_records
@@ -51,19 +52,8 @@ def test_a_run_on_ray_records_what_the_local_backend_records(tmp_path, small_con
 @pytest.mark.slow
 def test_a_worker_dying_mid_run_is_one_error_and_the_rerun_resumes_without_duplicates(
         tmp_path, small_config):
-    marker = tmp_path / "die-once"
-    marker.write_text("")
-    spec = RunSpec(model="dying_segmenter:make", weights=str(marker), grasps=12, seed=4)
-    with pytest.raises(UsageError, match="a Ray worker died"):
-        run(spec, tmp_path / "run", workers=2, scene_config=small_config, progress=False,
-            backend=RAY)
-    assert not marker.exists()
-    run(spec, tmp_path / "run", workers=2, scene_config=small_config, progress=False, backend=RAY)
-    resumed = without_timings(tmp_path / "run" / "records.jsonl")
-    run(spec, tmp_path / "clean", workers=1, scene_config=small_config, progress=False)
-    assert resumed == without_timings(tmp_path / "clean" / "records.jsonl")
-    steps = [(r["episode"], r["step"]) for r in resumed]
-    assert len(steps) == len(set(steps))
+    check_a_death_is_one_error_and_the_rerun_resumes(tmp_path, small_config, RAY,
+                                                     "a Ray worker died")
 
 
 def test_an_unreachable_address_and_a_missing_ray_are_usage_errors(tmp_path, monkeypatch):
