@@ -4,9 +4,10 @@ import numpy as np
 
 from picksim.config import SceneConfig
 from picksim.robot.gripper import cup_offsets
-from picksim.robot.planner import GraspPlanner, PlannerConfig, disc, pixel_offsets
+from picksim.robot.planner import GraspPlanner, PlannerConfig, pixel_offsets
 from picksim.sim.fusion import TopDownGrid
 from picksim.sim.observation import Observation
+from segmentation.metrics import disc
 from segmentation.prediction import Prediction
 
 GRID = TopDownGrid.from_config(SceneConfig())

@@ -12,9 +12,8 @@ from typing import Any
 import numpy as np
 
 from picksim.robot.gripper import Grasp, cup_offsets, cup_radius_px
-from picksim.robot.planner import disc
 from picksim.sim.observation import Observation
-from segmentation.metrics import circle_double_pick_rate
+from segmentation.metrics import circle_double_pick_rate, disc
 from segmentation.prediction import Prediction
 
 CIRCLE_SAMPLES = 2000  # circles per observation for the data-set double-pick rate beside it

@@ -19,6 +19,7 @@ from scipy import ndimage
 from picksim.robot.gripper import CUP_PITCH, CUP_RADIUS, TOOL_HALF_WIDTH, Grasp, cup_offsets
 from picksim.sim.fusion import TopDownGrid
 from picksim.sim.observation import Observation
+from segmentation.metrics import disc, erode
 from segmentation.prediction import Prediction
 
 MARGIN_WEIGHT = 1e-4  # the distance-to-edge tie-break never outweighs one more cup
@@ -43,13 +44,6 @@ class PlannerConfig:
     # 20 mm bag gives (PickConfig.give_share); the planner cannot see a bag's thickness.
     # Oracle misses with a 10 mm band 12 of 150, with 18 mm 5 of 163 (docs/PROTOCOL.md).
     height_band: float | None = 0.018
-
-
-def disc(radius_px: float) -> np.ndarray:
-    """Boolean disc of pixel centres within radius_px of the centre pixel."""
-    r = int(math.floor(radius_px))
-    yy, xx = np.mgrid[-r:r + 1, -r:r + 1]
-    return xx * xx + yy * yy <= radius_px * radius_px
 
 
 def pixel_offsets(yaw: float, pixel_size: float) -> np.ndarray:
@@ -109,8 +103,9 @@ def plate_inside(cx: np.ndarray, cy: np.ndarray, yaw: float, grid: TopDownGrid,
 def _best_in(mask: np.ndarray, cx: np.ndarray, cy: np.ndarray, grid: TopDownGrid,
              config: PlannerConfig, height: np.ndarray | None
              ) -> tuple[int, int, int, float, np.ndarray] | None:
-    stencil = disc((CUP_RADIUS + LIP_CLEARANCE) / grid.pixel_size)
-    allowed = ndimage.binary_erosion(mask, structure=stencil, border_value=0)
+    radius = (CUP_RADIUS + LIP_CLEARANCE) / grid.pixel_size
+    stencil = disc(radius)
+    allowed = erode(mask[None], radius)[0]
     if not allowed.any():
         return None
     depth = np.minimum(ndimage.distance_transform_edt(mask), 50.0)
@@ -193,7 +188,7 @@ class GraspPlanner:
             if any(0 <= r < grid.rows and 0 <= c < grid.cols and mask[r, c] for r, c in avoid_px):
                 continue
             if cfg.erode_px > 0:
-                mask = ndimage.binary_erosion(mask, structure=disc(cfg.erode_px), border_value=0)
+                mask = erode(mask[None], cfg.erode_px)[0]
             if not mask.any():
                 continue
             placement = best_placement(mask, grid, cfg, observation.height)
