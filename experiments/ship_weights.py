@@ -16,7 +16,7 @@ import json
 import sys
 from pathlib import Path
 
-from picksim.provenance import ROOT, provenance
+from picksim.provenance import ROOT, provenance, repository_path
 from segmentation.checkpoint import load, read, save, weights_key
 
 LIMIT_BYTES = 25 * 10**6
@@ -76,7 +76,7 @@ def main() -> None:
     log = [json.loads(line) for line in (train / "train.jsonl").read_text().splitlines()]
     last = [r for r in log if "loss" in r][-1]
     card = {"kind": args.kind, "file": f"assets/weights/{args.kind}.pt",
-            "data_set": {"path": str(data), "seed": generated["seed"],
+            "data_set": {"path": repository_path(data), "seed": generated["seed"],
                          "splits": generated["splits"], "scene_config": generated["scene_config"]},
             "iterations": meta["iterations"], "batch": meta["train_config"]["batch"],
             "train_config": meta["train_config"], "init": meta.get("init"),
