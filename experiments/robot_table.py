@@ -1,7 +1,7 @@
 """The paper's robot table on the protocol's scenes, written down.
 
     python experiments/robot_table.py [--grasps 500] [--workers 2] [--out runs/robot]
-        [--runs maskrcnn latent-p0.9 ...] [--name robot_table]
+        [--runs maskrcnn latent-p0.9 ...] [--config FILE] [--name robot_table]
 
 Runs (or resumes) each run through `picksim run`'s code on the shipped weights, the same
 seed and starting totes for all, then writes experiments/results/<name>.{json,md}: the
@@ -18,6 +18,7 @@ from pathlib import Path
 
 from picksim.bench.harness import RunSpec, run
 from picksim.bench.results import compare
+from picksim.config import SceneConfig
 from picksim.protocol import NAMED_RUNS
 from picksim.provenance import ROOT, provenance
 
@@ -31,13 +32,15 @@ def main() -> None:
     parser.add_argument("--out", default="runs/robot")
     parser.add_argument("--runs", nargs="+", default=["maskrcnn", "latent-p0.9"],
                         choices=sorted(NAMED_RUNS))
+    parser.add_argument("--config", help="JSON file of SceneConfig overrides (a named tote)")
     parser.add_argument("--name", default="robot_table")
     args = parser.parse_args()
+    scene = SceneConfig.load(args.config) if args.config else SceneConfig()
     folders, rows = [], []
     for name in args.runs:
         folder = Path(args.out) / name
         summary = run(RunSpec(grasps=args.grasps, seed=args.seed, **NAMED_RUNS[name]), folder,
-                      workers=args.workers)
+                      workers=args.workers, scene_config=scene)
         folders.append(folder)
         rows.append({"run": name, **{k: v for k, v in summary.items() if k != "config"}})
     table = compare(folders)
@@ -51,8 +54,9 @@ def main() -> None:
                    f"| {r['merge_cups_on_two_bags']} | {r['merge_cups_on_two_bags_double']} "
                    f"| {r['miss_reasons']} |")
     md = [f"# Robot table, protocol {rows[0]['protocol']}", "",
-          f"`{result['command']}` at `{result['commit']}` ({result['machine']}); default "
-          f"`SceneConfig`, seed {args.seed}, shipped weights.", "", table, "",
+          f"`{result['command']}` at `{result['commit']}` ({result['machine']}); "
+          f"{'`SceneConfig` with ' + args.config if args.config else 'default `SceneConfig`'}, "
+          f"seed {args.seed}, shipped weights.", "", table, "",
           "How the double picks came about:", "", *how]
     (results / f"{args.name}.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))

@@ -9,6 +9,7 @@ PROTOCOL_VERSION = "2.1"
 # name -> the RunSpec fields that make it (seed and attempts come from the table or set).
 NAMED_RUNS: dict[str, dict[str, Any]] = {
     "oracle": {"model": "oracle"},
+    "oracle-merge": {"model": "oracle-merge", "merge": 1.0},  # every touching pair merged
     "maskrcnn": {"model": "maskrcnn"},
     "maskrcnn-erode3": {"model": "maskrcnn", "erode": 3},
     "latent-p0.9": {"model": "latent", "mode": "confidence", "p": 0.9},
