@@ -173,3 +173,18 @@ def test_bad_workers_are_refused_before_earlier_runs_are_removed(tmp_path):
     with pytest.raises(UsageError, match="--workers must be at least 1"):
         regress(baseline, tmp_path / "runs", workers=0, progress=False)
     assert (earlier / "run.json").exists()
+
+
+def test_update_remakes_a_baseline_of_another_protocol_on_this_protocols_set(
+        tmp_path, small_config):
+    baseline = write(tmp_path / "b.json", {"protocol": "1.0", "set": {
+        "seed": 0, "grasps": 10, "scene": {}}, "models": {
+        "oracle": {"spec": {"model": "oracle"}, **counts(9, 10, 1.0)}}})
+    with pytest.raises(UsageError, match="made under protocol 1.0"):
+        regress(baseline, tmp_path / "runs", progress=False)
+    verdicts, _ = regress(baseline, tmp_path / "runs", update=True, progress=False,
+                          new_set=FixedSet(seed=5, grasps=3, scene=small_config))
+    assert verdicts == []  # nothing is judged against another protocol's counts
+    doc = read_baseline(baseline)
+    assert doc["protocol"] == PROTOCOL_VERSION and doc["set"]["seed"] == 5
+    assert set(doc["models"]) == {"oracle"} and doc["models"]["oracle"]["attempts"] >= 3

@@ -107,8 +107,9 @@ def format_verdicts(verdicts: list[Verdict]) -> str:
     return "\n".join(lines)
 
 
-def read_baseline(path: Path) -> dict[str, Any]:
-    """A baseline file, checked to be one and to belong to this protocol."""
+def read_baseline(path: Path, any_protocol: bool = False) -> dict[str, Any]:
+    """A baseline file, checked to be one and (unless `any_protocol`: --update remakes it)
+    to belong to this protocol."""
     try:
         doc = json.loads(path.read_text())
     except FileNotFoundError:
@@ -119,7 +120,7 @@ def read_baseline(path: Path) -> dict[str, Any]:
     if not isinstance(doc, dict) or not isinstance(doc.get("models"), dict) \
             or not isinstance(doc.get("set"), dict):
         raise UsageError(f"baseline {path} is malformed: it needs 'set' and 'models'")
-    if doc.get("protocol") != PROTOCOL_VERSION:
+    if doc.get("protocol") != PROTOCOL_VERSION and not any_protocol:
         raise UsageError(f"baseline {path} was made under protocol {doc.get('protocol')}, this "
                          f"is {PROTOCOL_VERSION}; remake it with --update")
     if not {"seed", "grasps", "scene"} <= set(doc["set"]):
@@ -168,13 +169,16 @@ def regress(baseline_path: Path, out: Path, only: list[str] | None = None,
     if workers < 1:  # before _start_over removes anything
         raise UsageError(f"--workers must be at least 1, got {workers}")
     backend.validate()
-    old = read_baseline(baseline_path) if (baseline_path.exists() or not update) else None
+    old = (read_baseline(baseline_path, any_protocol=update)
+           if (baseline_path.exists() or not update) else None)
+    entries = {name: e["spec"] for name, e in old["models"].items()} if old else {}
+    if old is not None and old["protocol"] != PROTOCOL_VERSION:
+        old = None  # --update under a new protocol: its models, on this protocol's set
     if old is not None:
         seed, grasps = old["set"]["seed"], old["set"]["grasps"]
         scene = SceneConfig.from_dict(old["set"]["scene"])
-        entries = {name: e["spec"] for name, e in old["models"].items()}
     else:
-        seed, grasps, scene, entries = new_set.seed, new_set.grasps, new_set.scene, {}
+        seed, grasps, scene = new_set.seed, new_set.grasps, new_set.scene
     if models or not entries:
         entries = {name: NAMED_RUNS.get(name, {"model": name})
                    for name in (models or STANDARD_RUNS)}
