@@ -31,15 +31,14 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from picksim.bench.figures import label_map, overlay_instances
+from picksim.bench.figures import overlay_instances
 from picksim.provenance import ROOT, provenance
 from picksim.robot.gripper import cup_radius_px
 from segmentation.checkpoint import load
 from segmentation.data import ToteDataset
-from segmentation.evaluate import instance_ids
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
-from segmentation.metrics import double_pick_sites, erode
+from segmentation.metrics import double_pick_sites, erode, label_map
 from segmentation.postprocess import confidence_masks
 
 K, P, ERODE_PX = 16, 0.9, 3
@@ -123,7 +122,7 @@ def main() -> None:
         color, height = dataset.arrays(index)
         image = image_tensor(torch.from_numpy(color), torch.from_numpy(height))
         truths = dataset.truth_masks(index).astype(bool)
-        gt = instance_ids(truths, truths.shape[1:])
+        gt = label_map(truths)
         image_id = dataset.images[index]["id"]
         draws = list(draw_samples(latent, image, K, sample_generator(args.seed, color, height)))
         mean = detect(latent, image).masks

@@ -21,11 +21,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from picksim.bench.figures import label_map, overlay_instances
+from picksim.bench.figures import overlay_instances
 from picksim.robot.gripper import cup_radius_px
 from segmentation.data import ToteDataset
-from segmentation.evaluate import instance_ids, read_cache
-from segmentation.metrics import circle_double_pick_rate
+from segmentation.evaluate import read_cache
+from segmentation.metrics import circle_double_pick_rate, label_map
 from segmentation.postprocess import confidence_masks, union_nms
 from segmentation.prediction import SampleSet
 
@@ -51,7 +51,7 @@ def main() -> None:
     for index, info in enumerate(dataset.images):
         truth = dataset.truth_masks(index).astype(bool)
         dpr = circle_double_pick_rate(plain[info["id"]].detections.masks,
-                                      instance_ids(truth, shape), radius, 2000, seed=index)
+                                      label_map(truth), radius, 2000, seed=index)
         doubles.append(dpr.double)
     chosen = list(np.argsort(doubles)[::-1][: args.images])
     titles = ["colour", "ground truth", "MaskRCNN", "latent prior mean",

@@ -31,9 +31,9 @@ from tqdm import tqdm
 from picksim.provenance import ROOT, provenance, repository_path
 from segmentation.checkpoint import load
 from segmentation.data import DataError, ToteDataset
-from segmentation.evaluate import instance_ids
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
+from segmentation.metrics import label_map
 
 FLUSH = 0.010  # metres between two bags' median heights under which their seam is flush
 NEAR_PX = 1  # a boundary this close to a seam pixel splits the seam there
@@ -49,14 +49,6 @@ def boundaries(labels: np.ndarray) -> np.ndarray:
     edge[1:] |= labels[1:] != labels[:-1]
     edge[:-1] |= labels[1:] != labels[:-1]
     return edge
-
-
-def label_map(masks: np.ndarray, scores: np.ndarray) -> np.ndarray:
-    """Masks to one id map, the higher score on top where two overlap."""
-    labels = np.zeros(masks.shape[1:], np.int32)
-    for k in np.argsort(scores):
-        labels[masks[k]] = k + 1
-    return labels
 
 
 def seam_pixels(truth: np.ndarray, height: np.ndarray) -> dict[str, np.ndarray]:
@@ -105,15 +97,15 @@ def main() -> None:
         color, height = dataset.arrays(index)
         image = image_tensor(torch.from_numpy(color), torch.from_numpy(height))
         truths = dataset.truth_masks(index).astype(bool)
-        places = seam_pixels(instance_ids(truths, truths.shape[1:]), height)
+        places = seam_pixels(label_map(truths), height)
         draws = draw_samples(latent, image, args.samples,
                              sample_generator(args.seed, color, height))
-        near = [ndimage.binary_dilation(boundaries(label_map(d.masks, d.scores)),
+        near = [ndimage.binary_dilation(boundaries(label_map(d.masks[np.argsort(-d.scores)])),
                                         iterations=NEAR_PX) for d in draws]
         split = np.mean(near, axis=0)
         found = detect(baseline, image)
-        plain = ndimage.binary_dilation(boundaries(label_map(found.masks, found.scores)),
-                                        iterations=NEAR_PX)
+        best_first = found.masks[np.argsort(-found.scores)]
+        plain = ndimage.binary_dilation(boundaries(label_map(best_first)), iterations=NEAR_PX)
         for kind, where in places.items():
             s = sums[kind]
             s["pixels"] += int(where.sum())

@@ -36,6 +36,7 @@ from segmentation.metrics import (
     erode,
     generalized_energy_distance,
     iop_quantiles,
+    label_map,
     pickable_area,
     roc_auc,
     sample_diversity,
@@ -128,14 +129,6 @@ def predict_split(dataset: ToteDataset, model: str, weights: Path | None, sample
     return [done[info["id"]] for info in dataset.images]
 
 
-def instance_ids(masks: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
-    """(N, H, W) masks -> (H, W) map of instance ids 1..N, 0 background."""
-    gt = np.zeros(shape, np.int32)
-    for k, m in enumerate(masks):
-        gt[m] = k + 1
-    return gt
-
-
 def row_metrics(coco: COCO, truths: list[np.ndarray], image_ids: list[int],
                 predictions: list[SampleSet], cup_radius_px: float, full: bool = True,
                 label: str = "", progress: bool = False) -> dict[str, Any]:
@@ -149,7 +142,7 @@ def row_metrics(coco: COCO, truths: list[np.ndarray], image_ids: list[int],
                   desc=f"metrics: {label}", unit="img", disable=not progress, leave=False)
     for index, (gt, found, image_id) in enumerate(images):
         shape = gt.shape[1:]
-        dpr = circle_double_pick_rate(found.masks, instance_ids(gt, shape), cup_radius_px,
+        dpr = circle_double_pick_rate(found.masks, label_map(gt), cup_radius_px,
                                       samples=CIRCLES_PER_IMAGE, seed=index)
         double, inside = double + dpr.double, inside + dpr.inside_one
         iou, iop = best_overlaps(found.masks, gt)

@@ -112,6 +112,15 @@ def dilate(masks: np.ndarray, radius_px: float) -> np.ndarray:
                     ) if len(masks) else masks.copy()
 
 
+def label_map(masks: np.ndarray) -> np.ndarray:
+    """(N, H, W) masks as one (H, W) id map 1..N, 0 where none is; where masks overlap the
+    earlier one keeps the pixel (give predictions best first)."""
+    labels = np.zeros(masks.shape[1:], np.int32)
+    for k, mask in enumerate(masks):
+        labels[mask & (labels == 0)] = k + 1
+    return labels
+
+
 @dataclass(frozen=True)
 class CircleDPR:
     inside_one: int  # N: sampled circles inside exactly one predicted mask

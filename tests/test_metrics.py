@@ -19,6 +19,7 @@ from segmentation.metrics import (
     double_pick_sites,
     generalized_energy_distance,
     iop_quantiles,
+    label_map,
     pickable_area,
     roc_auc,
     sample_diversity,
@@ -212,3 +213,10 @@ def test_double_pick_sites_lie_along_the_seam_of_a_merge_only():
     cols = np.flatnonzero(double.any(axis=0))
     assert double.any() and (double <= one).all()
     assert cols.min() >= 30 - 5 and cols.max() <= 30 + 5  # within a cup radius of the seam
+
+
+def test_label_map_gives_an_overlap_to_the_earlier_mask():
+    a, b = box(0, 10, 0, 10), box(5, 15, 5, 15)
+    labels = label_map(np.stack([a, b]))
+    assert labels[7, 7] == 1 and labels[12, 12] == 2 and labels[0, 0] == 1
+    assert labels[30, 30] == 0 and label_map(np.zeros((0, H, W), bool)).shape == (H, W)

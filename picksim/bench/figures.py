@@ -21,15 +21,6 @@ def instance_colors(n: int, seed: int = 0) -> np.ndarray:
     return np.concatenate([np.zeros((1, 3)), rgb]).__mul__(255).astype(np.uint8)
 
 
-def label_map(masks: np.ndarray) -> np.ndarray:
-    """Possibly overlapping (N, H, W) masks as one id map 1..N; an earlier mask keeps its
-    pixels where masks overlap."""
-    labels = np.zeros(masks.shape[1:], np.int32)
-    for k, mask in enumerate(masks):
-        labels[mask & (labels == 0)] = k + 1
-    return labels
-
-
 def overlay_instances(color: np.ndarray, instances: np.ndarray, alpha: float = 0.5) -> np.ndarray:
     """Colour image with every instance tinted and its outline drawn in white."""
     palette = instance_colors(int(instances.max()))

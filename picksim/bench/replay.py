@@ -15,13 +15,14 @@ import cv2
 import numpy as np
 
 from picksim.bench.env import TotePickEnv
-from picksim.bench.figures import draw_footprint, label_map, overlay_instances
+from picksim.bench.figures import draw_footprint, overlay_instances
 from picksim.bench.harness import RunSpec, episode_seed, grasp_action, make_segmenter
 from picksim.bench.results import read_records
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.robot.gripper import Grasp
 from picksim.sim.observation import Observation
+from segmentation.metrics import label_map
 from segmentation.prediction import Prediction
 
 COMPARED = ("outcome", "lifted", "sealed_cups", "failure")
