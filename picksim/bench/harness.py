@@ -34,6 +34,7 @@ from picksim.errors import UsageError
 from picksim.outdir import claim_folder, write_atomic
 from picksim.robot.gripper import CUPS, Grasp
 from picksim.robot.planner import GraspPlanner, PlannerConfig
+from picksim.seeds import child_seed
 from picksim.sim.observation import Observation
 from picksim.workers import LOCAL, Backend, ordered_map
 
@@ -105,7 +106,7 @@ class SegmentationPolicy:
 
 def episode_seed(seed: int, episode: int) -> int:
     """The tote seed of an episode (data sets draw theirs from another stream)."""
-    return int(np.random.SeedSequence([seed, episode]).generate_state(1)[0])
+    return child_seed(seed, episode)
 
 
 def grasp_action(grasp: Grasp | None) -> dict[str, np.ndarray]:

@@ -29,6 +29,7 @@ from picksim import __version__
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.outdir import claim_folder, write_atomic
+from picksim.seeds import child_seed
 from picksim.sim.bullet import BulletSim
 from picksim.sim.camera import camera_rig
 from picksim.sim.fusion import TopDownGrid
@@ -56,7 +57,7 @@ DATASET_STREAM = 1
 
 def scene_seed(seed: int, index: int) -> int:
     """The seed of scene `index` of a data set generated with `seed`."""
-    return int(np.random.SeedSequence([seed, index, DATASET_STREAM]).generate_state(1)[0])
+    return child_seed(seed, index, DATASET_STREAM)
 
 
 def parse_split(text: str | None, scenes: int) -> dict[str, int]:

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from picksim.config import SceneConfig
+from picksim.seeds import child_rng
 from picksim.sim.bullet import BulletSim
 from picksim.sim.polybag import (
     BagShape,
@@ -87,7 +88,7 @@ class Scene:
 
     def noise_rng(self) -> np.random.Generator:
         """The generator of this scene's sensor noise (a stream separate from its contents)."""
-        return np.random.default_rng(np.random.SeedSequence([self.seed, self.attempt, 1]))
+        return child_rng(self.seed, self.attempt, 1)
 
 
 def layer_capacity(config: SceneConfig, length: float, width: float) -> tuple[int, bool]:
@@ -364,7 +365,7 @@ def build_scene(sim: BulletSim, config: SceneConfig, seed: int) -> Scene:
     """Build a settled tote from (config, seed) in `sim`, resampling failed drops."""
     resamples: Counter = Counter()
     for attempt in range(config.max_resamples + 1):
-        plan = plan_scene(config, np.random.default_rng(np.random.SeedSequence([seed, attempt])))
+        plan = plan_scene(config, child_rng(seed, attempt))
         drop = drop_scene(sim, config, plan)
         if drop.failure is None:
             tote = 0  # the tote is the first body created after a reset
