@@ -5,9 +5,7 @@ from __future__ import annotations
 from picksim.config import SceneConfig
 from picksim.robot.arm import Arm, ArmConfig
 from picksim.sim.bullet import BulletSim
-from picksim.sim.camera import camera_rig
-from picksim.sim.fusion import TopDownGrid
-from picksim.sim.observation import Observation, observe
+from picksim.sim.observation import Observation, Viewer
 from picksim.sim.scene import Scene, build_scene
 
 
@@ -18,12 +16,10 @@ class PickCell:
                  arm_config: ArmConfig | None = None) -> None:
         self.scene: Scene = build_scene(sim, config, seed)
         self.arm = Arm(sim, arm_config or ArmConfig())
-        self.cameras = camera_rig(config)
-        self.grid = TopDownGrid.from_config(config)
+        self.viewer = Viewer.from_config(config)
         self.noise = self.scene.noise_rng()
 
     def observe(self) -> Observation:
         """Park the arm out of view, render both cameras, fuse."""
         self.arm.park()
-        return observe(self.scene.sim, self.cameras, self.grid, self.scene.instance_of_body,
-                       self.noise)
+        return self.viewer.observe(self.scene, self.noise)

@@ -31,9 +31,7 @@ from picksim.errors import UsageError
 from picksim.outdir import claim_folder, write_atomic
 from picksim.seeds import child_seed
 from picksim.sim.bullet import BulletSim
-from picksim.sim.camera import camera_rig
-from picksim.sim.fusion import TopDownGrid
-from picksim.sim.observation import Observation, observe
+from picksim.sim.observation import Observation, Viewer
 from picksim.sim.scene import build_scene
 from picksim.workers import LOCAL, Backend, ordered_map
 
@@ -128,18 +126,14 @@ def _init_worker(config: SceneConfig, out: Path) -> None:
     _worker["sim"] = BulletSim(config.time_step)
     _worker["config"] = config
     _worker["out"] = out
-    _worker["cameras"] = camera_rig(config)
-    _worker["grid"] = TopDownGrid.from_config(config)
+    _worker["viewer"] = Viewer.from_config(config)
 
 
-def render_scene(sim: BulletSim, config: SceneConfig, seed: int,
-                 cameras: tuple | None = None, grid: TopDownGrid | None = None
+def render_scene(sim: BulletSim, config: SceneConfig, seed: int, viewer: Viewer | None = None
                  ) -> tuple[Observation, dict[str, Any]]:
     """Build and observe one scene; returns the observation and facts about the drop."""
     scene = build_scene(sim, config, seed)
-    observation = observe(sim, cameras or camera_rig(config),
-                          grid or TopDownGrid.from_config(config),
-                          scene.instance_of_body, scene.noise_rng())
+    observation = (viewer or Viewer.from_config(config)).observe(scene, scene.noise_rng())
     facts = {"bags": len(scene.bags), "attempt": scene.attempt,
              "resamples": dict(scene.resamples), "settle_steps": scene.settle_steps,
              "observed_share": float(observation.observed.mean())}
@@ -149,7 +143,7 @@ def render_scene(sim: BulletSim, config: SceneConfig, seed: int,
 def _make_scene(task: SceneTask) -> dict[str, Any]:
     config, out = _worker["config"], _worker["out"]
     observation, facts = render_scene(_worker["sim"], config, task.scene_seed,
-                                      _worker["cameras"], _worker["grid"])
+                                      _worker["viewer"])
     folder = out / "images" / task.split
     stem = f"{task.index + 1:06d}"
     color_name, height_name = f"{task.split}/{stem}_color.png", f"{task.split}/{stem}_height.png"

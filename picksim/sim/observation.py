@@ -4,12 +4,24 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from picksim.sim.bullet import BulletSim
-from picksim.sim.camera import Camera, CameraImage, back_project, body_of_segmentation, render
+from picksim.sim.camera import (
+    Camera,
+    CameraImage,
+    back_project,
+    body_of_segmentation,
+    camera_rig,
+    render,
+)
 from picksim.sim.fusion import TopDownGrid, fuse, heightmap
+
+if TYPE_CHECKING:
+    from picksim.config import SceneConfig
+    from picksim.sim.scene import Scene
 
 # Points this close to a wall's inner face are dropped: a camera sees the faces edge-on, and
 # their points, at any height up to the rim, would otherwise fill the grid's outer ring.
@@ -59,3 +71,20 @@ def observe(sim: BulletSim, cameras: Sequence[Camera], grid: TopDownGrid,
                        height=np.clip(view.height, 0.0, None).astype(np.float32),
                        instances=np.maximum(view.labels, 0).astype(np.int32),
                        observed=view.observed, cameras=tuple(images), grid=grid)
+
+
+@dataclass(frozen=True)
+class Viewer:
+    """What observes a tote: the two overhead cameras and the top-down grid they are fused
+    into (the data set and the pick cell both look through one)."""
+
+    cameras: tuple[Camera, ...]
+    grid: TopDownGrid
+
+    @classmethod
+    def from_config(cls, config: SceneConfig) -> Viewer:
+        return cls(tuple(camera_rig(config)), TopDownGrid.from_config(config))
+
+    def observe(self, scene: Scene, rng: np.random.Generator) -> Observation:
+        """Render the scene's simulation from both cameras and fuse, `rng` drawing noise."""
+        return observe(scene.sim, self.cameras, self.grid, scene.instance_of_body, rng)
