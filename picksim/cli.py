@@ -62,11 +62,9 @@ def cmd_scene(args: argparse.Namespace) -> int:
     _check_writable_file(out)
     with BulletSim(config.time_step) as sim:
         observation, facts = render_scene(sim, config, args.seed)
-    tmp = out.with_name(f".{out.stem}.tmp.png")
-    scene_figure(observation, f"scene seed {args.seed}: {facts['bags']} bags, "
-                 f"{sum(facts['resamples'].values())} resampled drops", tmp)
-    write_atomic(out, tmp.read_bytes())
-    tmp.unlink()
+    title = (f"scene seed {args.seed}: {facts['bags']} bags, "
+             f"{sum(facts['resamples'].values())} resampled drops")
+    write_atomic(out, lambda tmp: scene_figure(observation, title, tmp))
     print(f"wrote {out} ({facts['bags']} bags, settled in {facts['settle_steps']} steps)")
     return 0
 

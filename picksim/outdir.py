@@ -11,11 +11,18 @@ from typing import Any
 from picksim.errors import UsageError
 
 
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write a file so that readers see the old one or the whole new one, never a part."""
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_bytes(data)
-    os.replace(tmp, path)
+def write_atomic(path: Path, data: bytes | Callable[[Path], None]) -> None:
+    """Write a file so that readers see the old one or the whole new one, never a part:
+    `data`, or what `data(tmp)` writes to a temporary path beside it (a figure's savefig)."""
+    tmp = path.with_name(f".{path.stem}.tmp{os.getpid()}{path.suffix}")
+    try:
+        if isinstance(data, bytes):
+            tmp.write_bytes(data)
+        else:
+            data(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def claim_folder(out: Path, marker: str, request: dict[str, Any], what: str,

@@ -128,7 +128,4 @@ def plot_sheet(rows: list[dict[str, Any]], path: Path) -> None:
         axis.legend()
     figure.suptitle(f"picksim {PROTOCOL_VERSION}: robot response to mask errors "
                     f"(oracle at 0)")
-    tmp = path.with_name(f".{path.stem}.tmp.png")
-    figure.savefig(tmp, dpi=110)
-    write_atomic(path, tmp.read_bytes())
-    tmp.unlink()
+    write_atomic(path, lambda tmp: figure.savefig(tmp, dpi=110))
