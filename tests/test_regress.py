@@ -81,7 +81,12 @@ def test_a_bad_baseline_is_a_usage_error(tmp_path, doc, words):
 
 
 # Totes of 12-14 bags: enough touching pairs that merging them all shows in 80 attempts.
-SET = FixedSet(seed=3, grasps=80, scene=SceneConfig(bags_min=12, bags_max=14))
+# Bags too small for the whole footprint (assets/totes/small_bags.json): on the protocol's
+# larger bags a merged mask's best placement stays on one bag (issue 12's note), so a
+# merging model would do no harm there that 80 attempts could show.
+SET = FixedSet(seed=3, grasps=80, scene=SceneConfig(bags_min=12, bags_max=14,
+                                                    bag_length_range=(0.12, 0.24),
+                                                    bag_width_range=(0.08, 0.17)))
 
 
 @pytest.fixture(scope="module")
