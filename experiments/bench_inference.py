@@ -34,7 +34,8 @@ import numpy as np
 import torch
 from torch.utils.flop_counter import FlopCounterMode
 
-from picksim.provenance import ROOT, provenance, repository_path
+from picksim.bench.registry import WEIGHTS_DIR
+from picksim.provenance import provenance, repository_path
 from segmentation.checkpoint import KINDS, load
 from segmentation.data import DataError, ToteDataset
 from segmentation.postprocess import confidence_masks, union_nms
@@ -70,7 +71,7 @@ def observation_and_truth(data: str) -> tuple[SimpleNamespace, np.ndarray, str]:
 
 
 def model(kind: str, path: str | None, device: str) -> tuple[torch.nn.Module, str]:
-    weights = Path(path) if path else ROOT / "assets" / "weights" / f"{kind}.pt"
+    weights = Path(path) if path else WEIGHTS_DIR / f"{kind}.pt"
     if weights.exists():
         found, _, _ = load(weights, kind)
         source = repository_path(weights)

@@ -32,7 +32,8 @@ import torch
 from tqdm import tqdm
 
 from picksim.bench.figures import overlay_instances
-from picksim.provenance import ROOT, provenance
+from picksim.bench.registry import WEIGHTS_DIR
+from picksim.provenance import provenance
 from picksim.robot.gripper import cup_radius_px
 from segmentation.checkpoint import load
 from segmentation.data import ToteDataset
@@ -100,8 +101,8 @@ def main() -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--data", default="data/main")
     parser.add_argument("--images", type=int, default=60)
-    parser.add_argument("--maskrcnn", default=str(ROOT / "assets" / "weights" / "maskrcnn.pt"))
-    parser.add_argument("--latent", default=str(ROOT / "assets" / "weights" / "latent.pt"))
+    parser.add_argument("--maskrcnn", default=str(WEIGHTS_DIR / "maskrcnn.pt"))
+    parser.add_argument("--latent", default=str(WEIGHTS_DIR / "latent.pt"))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     parser.add_argument("--json", default="experiments/results/double_pick_causes.json")

@@ -19,12 +19,11 @@ from pathlib import Path
 
 import torch
 
+from picksim.bench.registry import WEIGHTS_DIR
 from picksim.provenance import ROOT, provenance
 from picksim.robot.gripper import CUP_RADIUS
 from segmentation.eval_figures import write_report
 from segmentation.evaluate import evaluate
-
-WEIGHTS = ROOT / "assets" / "weights"
 
 
 def main() -> None:
@@ -41,8 +40,9 @@ def main() -> None:
     out, data = Path(args.out), Path(args.data)
     out.mkdir(parents=True, exist_ok=True)
     evaluate(data, args.split, "oracle", out, cup_radius_m=CUP_RADIUS)
-    evaluate(data, args.split, "maskrcnn", out, WEIGHTS / "maskrcnn.pt", cup_radius_m=CUP_RADIUS)
-    doc = evaluate(data, args.split, "latent", out, WEIGHTS / "latent.pt",
+    evaluate(data, args.split, "maskrcnn", out, WEIGHTS_DIR / "maskrcnn.pt",
+             cup_radius_m=CUP_RADIUS)
+    doc = evaluate(data, args.split, "latent", out, WEIGHTS_DIR / "latent.pt",
                    samples=args.samples, cup_radius_m=CUP_RADIUS)
     text, figures = write_report(doc, out)
     info = provenance()

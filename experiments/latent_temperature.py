@@ -32,7 +32,8 @@ import torch
 from pycocotools.coco import COCO
 from tqdm import tqdm
 
-from picksim.provenance import provenance
+from picksim.bench.registry import WEIGHTS_DIR
+from picksim.provenance import provenance, repository_path
 from picksim.robot.gripper import cup_radius_px
 from segmentation.checkpoint import load
 from segmentation.data import ToteDataset
@@ -120,8 +121,8 @@ def main() -> None:
     parser.add_argument("--images", type=int, default=120)
     parser.add_argument("--temperatures", type=floats, default=[1.0, 2.0, 4.0, 8.0])
     parser.add_argument("--p", type=floats, default=[0.5, 0.7, 0.8, 0.9, 1.0])
-    parser.add_argument("--maskrcnn", default="assets/weights/maskrcnn.pt")
-    parser.add_argument("--latent", default="assets/weights/latent.pt")
+    parser.add_argument("--maskrcnn", default=str(WEIGHTS_DIR / "maskrcnn.pt"))
+    parser.add_argument("--latent", default=str(WEIGHTS_DIR / "latent.pt"))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     parser.add_argument("--json", default="experiments/results/latent_temperature.json")
@@ -162,7 +163,8 @@ def main() -> None:
 
     result: dict[str, Any] = {
         **provenance(), "images": count, "K": K, "p": args.p, "seed": args.seed,
-        "weights": {"maskrcnn": args.maskrcnn, "latent": args.latent},
+        "weights": {"maskrcnn": repository_path(args.maskrcnn),
+                    "latent": repository_path(args.latent)},
         "maskrcnn": score(plain, True), "maskrcnn_eroded": eroded(plain),
         "latent_prior_mean": score(mean, True), "latent_prior_mean_eroded": eroded(mean),
         "temperatures": {}}

@@ -19,7 +19,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from picksim.provenance import provenance
+from picksim.bench.registry import WEIGHTS_DIR
+from picksim.provenance import provenance, repository_path
 from segmentation.checkpoint import load
 from segmentation.data import ToteDataset
 from segmentation.latent import gaussian_kl
@@ -29,7 +30,7 @@ from segmentation.latent import gaussian_kl
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--weights", default="assets/weights/latent.pt")
+    parser.add_argument("--weights", default=str(WEIGHTS_DIR / "latent.pt"))
     parser.add_argument("--data", default="data/main")
     parser.add_argument("--images", type=int, default=32)
     parser.add_argument("--json", default="experiments/results/latent_usage.json")
@@ -56,7 +57,7 @@ def main() -> None:
             losses[name].append(float(sum(parts.values())))
         kl.append(float(gaussian_kl(mu_q, logvar_q, mu_p, logvar_p).sum()))
         spread.append(float(((mu_q - other) / (0.5 * logvar_p).exp()).norm()))
-    result = {**provenance(), "weights": args.weights, "images": len(encoded),
+    result = {**provenance(), "weights": repository_path(args.weights), "images": len(encoded),
               **{f"loss_{k}": round(float(np.mean(v)), 4) for k, v in losses.items()},
               "own_minus_other": round(float(np.mean(np.subtract(losses["own_posterior"],
                                                                  losses["other_posterior"]))), 4),

@@ -16,7 +16,8 @@ import json
 import sys
 from pathlib import Path
 
-from picksim.provenance import ROOT, provenance, repository_path
+from picksim.bench.registry import WEIGHTS_DIR
+from picksim.provenance import provenance, repository_path
 from segmentation.checkpoint import load, read, save, weights_key
 
 LIMIT_BYTES = 25 * 10**6
@@ -37,7 +38,7 @@ def training_seconds(log: Path) -> float:
 
 def add_metrics(kind: str, folder: Path) -> None:
     """Put the evaluation rows of the shipped file (matched by its content hash) in its card."""
-    weights = ROOT / "assets" / "weights" / f"{kind}.pt"
+    weights = WEIGHTS_DIR / f"{kind}.pt"
     card_path = weights.with_suffix(".json")
     card = json.loads(card_path.read_text())
     metrics = json.loads((folder / "metrics.json").read_text())
@@ -69,7 +70,7 @@ def main() -> None:
         parser.error("--train or --eval is needed")
     train = Path(args.train)
     model, config, meta = load(train / "model.pt", args.kind)
-    out = ROOT / "assets" / "weights" / f"{args.kind}.pt"
+    out = WEIGHTS_DIR / f"{args.kind}.pt"
     out.parent.mkdir(parents=True, exist_ok=True)
     data = Path(meta["data"])
     generated = json.loads((data / "generate.json").read_text())

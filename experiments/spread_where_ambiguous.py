@@ -28,6 +28,7 @@ import torch
 from scipy import ndimage
 from tqdm import tqdm
 
+from picksim.bench.registry import WEIGHTS_DIR
 from picksim.provenance import ROOT, provenance, repository_path
 from segmentation.checkpoint import load
 from segmentation.data import DataError, ToteDataset
@@ -38,7 +39,6 @@ from segmentation.metrics import label_map
 FLUSH = 0.010  # metres between two bags' median heights under which their seam is flush
 NEAR_PX = 1  # a boundary this close to a seam pixel splits the seam there
 INTERIOR_PX = 3  # pixels this far from every ground-truth boundary are interior
-WEIGHTS = ROOT / "assets" / "weights"
 
 
 def boundaries(labels: np.ndarray) -> np.ndarray:
@@ -76,8 +76,8 @@ def main() -> None:
     parser.add_argument("--images", type=int, default=100)
     parser.add_argument("--samples", type=int, default=16)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--latent", default=str(WEIGHTS / "latent.pt"))
-    parser.add_argument("--maskrcnn", default=str(WEIGHTS / "maskrcnn.pt"))
+    parser.add_argument("--latent", default=str(WEIGHTS_DIR / "latent.pt"))
+    parser.add_argument("--maskrcnn", default=str(WEIGHTS_DIR / "maskrcnn.pt"))
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     parser.add_argument("--name", default="spread_where_ambiguous")
     args = parser.parse_args()
