@@ -12,7 +12,7 @@ import ctypes
 import os
 import sys
 import tempfile
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from pathlib import Path
 from types import TracebackType
 
@@ -97,16 +97,12 @@ class BulletSim:
         corners = np.asarray(faces).reshape(-1, 3) + 1
         lines.append("\n".join("f " + " ".join(f"{k}/{k}/{k}" for k in face)
                                 for face in corners.tolist()))
-        return self._from_obj(lines, lambda path: self.client.createVisualShape(
-            self.client.GEOM_MESH, fileName=path, rgbaColor=[1, 1, 1, 1]))
-
-    def _from_obj(self, lines: list[str], create: Callable[[str], int]) -> int:
-        """Write the lines to a mesh file that lives until the next reset (PyBullet reads
-        a visual shape's file again when the body is made)."""
+        # The file lives until the next reset: PyBullet reads it again when the body is made.
         self._meshes += 1
         path = Path(self._scratch.name) / f"mesh{self._meshes}.obj"
         path.write_text("\n".join(lines) + "\n")
-        return create(str(path))
+        return self.client.createVisualShape(self.client.GEOM_MESH, fileName=str(path),
+                                             rgbaColor=[1, 1, 1, 1])
 
     def close(self) -> None:
         if self.client is not None:
