@@ -121,7 +121,7 @@ def main() -> None:
     count = min(args.images, len(dataset))
     for index in tqdm(range(count), desc="images", unit="img"):
         color, height = dataset.arrays(index)
-        image = image_tensor(torch.from_numpy(color), torch.from_numpy(height))
+        image = image_tensor(color, height)
         truths = dataset.truth_masks(index).astype(bool)
         gt = label_map(truths)
         image_id = dataset.images[index]["id"]

@@ -141,7 +141,7 @@ def main() -> None:
     spread = {t: {"diversity": [], "count_std": []} for t in args.temperatures}
     for index in tqdm(range(count), desc="images", unit="img"):
         color, height = dataset.arrays(index)
-        image = image_tensor(torch.from_numpy(color), torch.from_numpy(height))
+        image = image_tensor(color, height)
         plain.append(detect(baseline, image))
         mean.append(detect(latent, image))
         for t in args.temperatures:

@@ -95,8 +95,7 @@ class ToteDataset(torch.utils.data.Dataset):
         for m in masks:
             rows, cols = np.nonzero(m)
             boxes.append([cols.min(), rows.min(), cols.max() + 1, rows.max() + 1])
-        image = image_tensor(torch.from_numpy(np.ascontiguousarray(color)),
-                             torch.from_numpy(np.ascontiguousarray(height)))
+        image = image_tensor(color, height)
         target = {"boxes": torch.tensor(boxes, dtype=torch.float32).reshape(-1, 4),
                   "labels": torch.ones(len(masks), dtype=torch.int64),
                   "masks": torch.from_numpy(masks)}

@@ -20,7 +20,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import torch
 from pycocotools import mask as mask_utils
 from pycocotools.coco import COCO
 from tqdm import tqdm
@@ -115,7 +114,7 @@ def predict_split(dataset: ToteDataset, model: str, weights: Path | None, sample
                 found = SampleSet(masks, np.ones(len(masks)))
             else:
                 color, height = dataset.arrays(index)
-                image = image_tensor(torch.from_numpy(color), torch.from_numpy(height))
+                image = image_tensor(color, height)
                 found = detect(network, image)
                 if model == "latent":
                     draws = draw_samples(network, image, samples,

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
 import torch
 from torch import nn
 from torchvision.models import resnet18
@@ -107,7 +108,11 @@ def build_maskrcnn(config: ModelConfig = ModelConfig()) -> MaskRCNN:
     return model
 
 
-def image_tensor(color: torch.Tensor, height: torch.Tensor) -> torch.Tensor:
-    """(H, W, 3) uint8 colour and (H, W) height in metres -> (4, H, W) float input."""
+def image_tensor(color: torch.Tensor | np.ndarray, height: torch.Tensor | np.ndarray
+                 ) -> torch.Tensor:
+    """(H, W, 3) uint8 colour and (H, W) height in metres, as tensors or arrays (an
+    observation's, a data set's) -> (4, H, W) float input."""
+    color, height = (x if isinstance(x, torch.Tensor) else torch.from_numpy(np.ascontiguousarray(x))
+                     for x in (color, height))
     rgb = color.permute(2, 0, 1).float() / 255.0
     return torch.cat([rgb, height[None].float()], dim=0)

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
 import torch
 
 from segmentation.inference import LATENT_MODES, predict, prepare, sample_generator
@@ -16,8 +15,7 @@ from segmentation.prediction import Prediction
 def observation_tensor(observation: Any, model: torch.nn.Module) -> torch.Tensor:
     """`observation` needs `color` (H, W, 3) uint8 and `height` (H, W) metres; the tensor
     lands on the model's device."""
-    x = image_tensor(torch.from_numpy(np.ascontiguousarray(observation.color)),
-                     torch.from_numpy(np.ascontiguousarray(observation.height)))
+    x = image_tensor(observation.color, observation.height)
     return x.to(next(model.parameters()).device)
 
 

@@ -116,7 +116,7 @@ def latent_check(model: torch.nn.Module, dataset: ToteDataset, config: TrainConf
     diversities, count_std, sigmas = [], [], []
     for index in range(min(config.val_images, len(dataset))):
         color, height = dataset.arrays(index)
-        image = image_tensor(torch.from_numpy(color), torch.from_numpy(height))
+        image = image_tensor(color, height)
         sets = [s.masks for s in draw_samples(model, image, config.val_samples,
                                               sample_generator(config.seed, color, height))]
         diversities.append(sample_diversity(sets))
