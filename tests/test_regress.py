@@ -80,13 +80,11 @@ def test_a_bad_baseline_is_a_usage_error(tmp_path, doc, words):
         read_baseline(path)
 
 
-# Totes of 12-14 bags: enough touching pairs that merging them all shows in 80 attempts.
-# Bags too small for the whole footprint (assets/totes/small_bags.json): on the protocol's
-# larger bags a merged mask's best placement stays on one bag (issue 12's note), so a
-# merging model would do no harm there that 80 attempts could show.
-SET = FixedSet(seed=3, grasps=80, scene=SceneConfig(bags_min=12, bags_max=14,
-                                                    bag_length_range=(0.12, 0.24),
-                                                    bag_width_range=(0.08, 0.17)))
+# Totes of 12-14 of the protocol's bags, which cannot all hold the whole footprint: enough
+# touching pairs that merging them all shows in 80 attempts. (On protocol 2.1's larger
+# bags a merged mask's best placement stayed on one bag, and a merging model did no harm
+# that 80 attempts could show: issue 12's note.)
+SET = FixedSet(seed=3, grasps=80, scene=SceneConfig(bags_min=12, bags_max=14))
 
 
 @pytest.fixture(scope="module")
