@@ -48,11 +48,13 @@ def main() -> None:
     results = ROOT / "experiments" / "results"
     (results / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
     how = ["| run | circle DPR | grasps on a merge | of those, cups on two bags | of those, "
-           "double | misses by reason |", "|---|---|---|---|---|---|"]
+           "double | misses by reason | DPR per grasp that opened a cup |",
+           "|---|---|---|---|---|---|---|"]
     for r in rows:
         how.append(f"| {r['model']} | {100 * r['circle_dpr']:.2f} % | {r['planned_on_merge']} "
                    f"| {r['merge_cups_on_two_bags']} | {r['merge_cups_on_two_bags_double']} "
-                   f"| {r['miss_reasons']} |")
+                   f"| {r['miss_reasons']} | {r['double_picks']}/{r['grasps_with_open_cups']} "
+                   f"= {100 * r['dpr_per_open_grasp']:.2f} % |")
     md = [f"# Robot table, protocol {rows[0]['protocol']}", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); "
           f"{'`SceneConfig` with ' + args.config if args.config else 'default `SceneConfig`'}, "

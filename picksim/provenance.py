@@ -3,6 +3,7 @@ experiments' results and `picksim regress`'s baseline)."""
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
 import subprocess
@@ -13,6 +14,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@functools.cache
 def commit() -> str:
     """The checked-out commit, with '+dirty' when tracked code differs from it (result
     files written by an earlier script of the same run do not count)."""
@@ -21,6 +23,9 @@ def commit() -> str:
     sha = git("rev-parse", "HEAD").strip() or "unknown"
     return sha + ("+dirty" if git("status", "--porcelain", "--untracked-files=no", "--", ".",
                                  ":!experiments/results").strip() else "")
+
+
+commit()  # read at import: a long run records the code it started from, not the checkout it ended on
 
 
 def repository_path(path: str | Path) -> str:

@@ -9,7 +9,7 @@ from dying_segmenter import check_a_death_is_one_error_and_the_rerun_resumes
 
 from picksim.bench.harness import RunSpec, run
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.bench.results import compare
+from picksim.bench.results import compare, summarize
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.protocol import PROTOCOL_VERSION
@@ -201,3 +201,15 @@ def test_a_local_worker_dying_mid_run_is_one_error_and_the_rerun_resumes(
         tmp_path, small_config):
     check_a_death_is_one_error_and_the_rerun_resumes(tmp_path, small_config, LOCAL,
                                                      "a worker process died")
+
+
+def test_refusals_count_as_attempts_but_not_as_grasps_that_opened_a_cup():
+    def record(outcome, failure=None):
+        return {"episode": 0, "outcome": outcome, "failure": failure, "timings": {},
+                "lifted": [1, 2] if outcome == "double" else [1] if outcome == "single" else [],
+                "sealed_cups": 0 if outcome == "miss" else 6, "grasp": None, "truth": {}}
+    records = ([record("double")] + [record("single")] * 5 + [record("miss", "no_open_cup")] * 4
+               + [record("miss", "no_seal")])
+    row = summarize(records, "m", seed=0, config={})
+    assert row["attempts"] == 11 and row["dpr"] == pytest.approx(1 / 11)
+    assert row["grasps_with_open_cups"] == 7 and row["dpr_per_open_grasp"] == pytest.approx(1 / 7)

@@ -35,6 +35,7 @@ def summarize(records: list[dict[str, Any]], label: str, seed: int, config: dict
     attempts = len(records)
     counts = Counter(r["outcome"] for r in records)
     sealed = [r["sealed_cups"] for r in records if r["lifted"]]
+    refusals = sum(r["failure"] == "no_open_cup" for r in records)
     mean, lo, hi = mean_interval(sealed)
     phases: Counter = Counter()
     for r in records:
@@ -44,6 +45,11 @@ def summarize(records: list[dict[str, Any]], label: str, seed: int, config: dict
             "singles": counts["single"], "double_picks": counts["double"],
             "misses": counts["miss"], "dpr": counts["double"] / attempts if attempts else 0.0,
             "dpr_ci95": list(wilson_interval(counts["double"], attempts)),
+            # A model that finds no cup it trusts "attempts" without moving; per grasp that
+            # opened a cup its double-pick rate does not gain from those refusals.
+            "grasps_with_open_cups": attempts - refusals,
+            "dpr_per_open_grasp": counts["double"] / (attempts - refusals)
+            if attempts > refusals else 0.0,
             "mean_sealed_cups": mean, "sealed_cups_ci95": [lo, hi],
             "miss_reasons": dict(Counter(r["failure"] for r in records
                                          if r["outcome"] == "miss")),
