@@ -152,13 +152,15 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise UsageError("--iters and --batch must be at least 1")
     if args.threads is not None and args.threads < 1:
         raise UsageError(f"--threads must be at least 1, got {args.threads}")
-    if args.kl_weight < 0 or args.kl_start < 0 or args.kl_ramp < 0 or args.val_every < 0:
-        raise UsageError("--kl-weight, --kl-start, --kl-ramp and --val-every must be >= 0")
+    if min(args.kl_weight, args.prior_kl_weight, args.kl_start, args.kl_ramp, args.val_every) < 0:
+        raise UsageError("--kl-weight, --prior-kl-weight, --kl-start, --kl-ramp and --val-every "
+                         "must be >= 0")
     if not 0.0 <= args.posterior_share <= 1.0:
         raise UsageError(f"--posterior-share must lie in [0, 1], got {args.posterior_share}")
     config = TrainConfig(iters=args.iters, batch=args.batch, threads=args.threads,
                          seed=args.seed, kl_weight=args.kl_weight, kl_start=args.kl_start,
                          kl_ramp=args.kl_ramp, posterior_share=args.posterior_share,
+                         prior_kl_weight=args.prior_kl_weight,
                          val_every=args.val_every)
     out = Path(args.out or f"runs/train-{args.model}")
     try:
@@ -331,6 +333,9 @@ def build_parser() -> argparse.ArgumentParser:
     latent.add_argument("--kl-start", type=int, default=0, help="steps with beta = 0")
     latent.add_argument("--kl-ramp", type=int, default=0,
                         help="steps over which beta rises to --kl-weight (0: at once)")
+    latent.add_argument("--prior-kl-weight", type=float, default=0.0,
+                        help="KL balancing: weight on KL(sg(q) || p), which trains only the "
+                             "prior")
     latent.add_argument("--posterior-share", type=float, default=0.5,
                         help="share of images decoded from a posterior sample, not the prior mean")
     latent.add_argument("--val-every", type=int, default=200,

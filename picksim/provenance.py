@@ -25,7 +25,7 @@ def commit() -> str:
                                  ":!experiments/results").strip() else "")
 
 
-commit()  # read at import: a long run records the code it started from, not the checkout it ended on
+commit()  # read at import: a long run records the code it started from, not what it ended on
 
 
 def repository_path(path: str | Path) -> str:

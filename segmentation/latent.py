@@ -277,7 +277,11 @@ class LatentMaskRCNN(MaskRCNN):
         z = torch.where(use_posterior, posterior, mu_p)
         _, losses = self._decode(images, features, z, targets)
         kl = gaussian_kl(mu_q, logvar_q, mu_p, logvar_p)  # (B, d)
-        return {**losses, "kl": kl.sum(dim=1).mean(), "kl_per_dim": kl.detach().mean(dim=0)}
+        # The same KL with the posterior held fixed: its gradient moves only the prior (and
+        # the features it reads) toward the posterior, the prior's half of KL balancing.
+        kl_prior = gaussian_kl(mu_q.detach(), logvar_q.detach(), mu_p, logvar_p)
+        return {**losses, "kl": kl.sum(dim=1).mean(), "kl_prior": kl_prior.sum(dim=1).mean(),
+                "kl_per_dim": kl.detach().mean(dim=0)}
 
     @torch.no_grad()
     def sample(self, images: list[Tensor], k: int, generator: torch.Generator | None = None,

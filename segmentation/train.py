@@ -50,6 +50,10 @@ class TrainConfig:
     kl_start: int = 0  # steps with beta = 0 (the first stage)
     kl_ramp: int = 0  # steps over which beta rises to kl_weight; 0 = at once
     posterior_share: float = 0.5  # images decoded from a posterior sample, not the prior mean
+    # KL balancing: a weight on KL(sg(q) || p), which trains only the prior, on top of beta's
+    # KL(q || p), which also pulls the posterior toward the prior and so empties z at a weight
+    # the prior would need (1e-3 collapsed it: README "Measured"). 0: the reference recipe.
+    prior_kl_weight: float = 0.0
     val_every: int = 200  # steps between sample-diversity checks (0: never)
     val_images: int = 8
     val_samples: int = 8
@@ -193,6 +197,8 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
             beta = kl_beta(step, config) if latent else 0.0
             if latent:
                 loss = loss + beta * outputs["kl"]
+                if config.prior_kl_weight > 0:
+                    loss = loss + config.prior_kl_weight * outputs["kl_prior"]
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()

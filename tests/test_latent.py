@@ -71,6 +71,16 @@ def test_gradient_reaches_encoder_prior_and_injection():
         assert sum(float(g.abs().sum()) for g in grads) > 0
 
 
+def test_the_balanced_kl_term_trains_the_prior_and_not_the_encoder():
+    model = latent_model()
+    images, targets = tiny_batch(2)
+    out = model(images, targets)
+    assert torch.allclose(out["kl_prior"], out["kl"])  # the same value, other gradients
+    out["kl_prior"].backward()
+    assert all(p.grad is None or not p.grad.any() for p in model.encoder.parameters())
+    assert sum(float(p.grad.abs().sum()) for p in model.prior.parameters()) > 0
+
+
 def test_a_maskrcnn_checkpoint_starts_the_bias_ablations_decoder_unchanged(tmp_path):
     torch.manual_seed(1)
     baseline = build_maskrcnn(TINY).eval()
