@@ -13,6 +13,12 @@ the samples split and half merge, 0 where they all agree. Interior pixels (3 px 
 from any boundary of the ground truth) get the same spread: there, a boundary is a false
 split (a fold taken for a seam). A latent model that knows where it is unsure has more
 spread at flush seams than at steps, and splits flush seams where MaskRCNN merges them.
+
+A sample that misses a bag altogether also puts a boundary at its seams, so the seams'
+spread holds detection drop-out as well. The second table counts it per bag (bags of at
+least 200 visible pixels): the share of samples that find the bag (a mask with IoU >= 0.5),
+for bags with a flush neighbour and the others, and how many bags are found by at least
+90 % of the samples (the ones a 0.9-confidence mask can keep).
 Writes experiments/results/<name>.{json,md}; needs a data set and the shipped weights.
 """
 
@@ -34,8 +40,10 @@ from segmentation.checkpoint import load
 from segmentation.data import DataError, ToteDataset
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
-from segmentation.metrics import label_map
+from segmentation.metrics import label_map, truths_found
 
+MIN_BAG_PX = 200  # visible pixels a bag needs to be counted (a cup's disc is about 100)
+FOUND_SHARE = 0.9  # samples that must find a bag for a 0.9-confidence mask to keep it
 FLUSH = 0.010  # metres between two bags' median heights under which their seam is flush
 NEAR_PX = 1  # a boundary this close to a seam pixel splits the seam there
 INTERIOR_PX = 3  # pixels this far from every ground-truth boundary are interior
@@ -92,6 +100,8 @@ def main() -> None:
     baseline = prepare(load(Path(args.maskrcnn), "maskrcnn")[0])
     sums = {k: {"pixels": 0, "latent_split": 0.0, "latent_spread": 0.0, "maskrcnn_split": 0}
             for k in ("flush", "step", "interior")}
+    bags = {k: {"bags": 0, "latent_found": 0.0, "latent_spread": 0.0, "latent_kept": 0,
+                "maskrcnn_found": 0} for k in ("flush_neighbour", "other")}
     count = min(args.images, len(dataset))
     for index in tqdm(range(count), desc="images", unit="img"):
         color, height = dataset.arrays(index)
@@ -104,6 +114,16 @@ def main() -> None:
                                         iterations=NEAR_PX) for d in draws]
         split = np.mean(near, axis=0)
         found = detect(baseline, image)
+        share = np.mean([truths_found(d.masks, truths) for d in draws], axis=0)
+        plain_found = truths_found(found.masks, truths)
+        flush_ids = set(np.unique(label_map(truths)[places["flush"]]).tolist())
+        for b in np.nonzero(truths.sum(axis=(1, 2)) >= MIN_BAG_PX)[0]:
+            t = bags["flush_neighbour" if b + 1 in flush_ids else "other"]
+            t["bags"] += 1
+            t["latent_found"] += float(share[b])
+            t["latent_spread"] += float(4 * share[b] * (1 - share[b]))
+            t["latent_kept"] += int(share[b] >= FOUND_SHARE)
+            t["maskrcnn_found"] += int(plain_found[b])
         best_first = found.masks[np.argsort(-found.scores)]
         plain = ndimage.binary_dilation(boundaries(label_map(best_first)), iterations=NEAR_PX)
         for kind, where in places.items():
@@ -120,7 +140,10 @@ def main() -> None:
               "K": args.samples, "seed": args.seed,
               "weights": {"latent": repository_path(args.latent),
                           "maskrcnn": repository_path(args.maskrcnn)},
-              "rows": rows}
+              "rows": rows,
+              "bags": {kind: {"bags": t["bags"], **{k: t[k] / t["bags"] if t["bags"] else
+                                                    float("nan") for k in t if k != "bags"}}
+                       for kind, t in bags.items()}}
     out = ROOT / "experiments" / "results"
     (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
     md = [f"# Where the latent model's samples disagree ({count} {args.split} images, "
@@ -134,7 +157,14 @@ def main() -> None:
         md.append(f"| {names[kind]} | {r['pixels']} | {r['latent_split']:.3f} | "
                   f"{r['latent_spread']:.3f} | {r['maskrcnn_split']:.3f} |")
     md += ["", "At a seam, splitting is right; inside a bag it is a false split. Spread 1: "
-           "half the samples split, half merge; 0: all agree."]
+           "half the samples split, half merge; 0: all agree.", "",
+           "| bags | count | latent: share of samples finding it | spread 4 s (1 - s) | "
+           f"found by >= {FOUND_SHARE:.0%} of samples | MaskRCNN finds it |",
+           "|---|---|---|---|---|---|"]
+    for kind, r in result["bags"].items():
+        md.append(f"| {kind.replace('_', ' ')} | {r['bags']} | {r['latent_found']:.3f} | "
+                  f"{r['latent_spread']:.3f} | {r['latent_kept']:.3f} | "
+                  f"{r['maskrcnn_found']:.3f} |")
     (out / f"{args.name}.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
 

@@ -206,6 +206,14 @@ def best_overlaps(pred_masks: np.ndarray, gt_masks: np.ndarray
     return iou.max(axis=1), _ratio(inter, size_p[:, None]).max(axis=1)
 
 
+def truths_found(pred_masks: np.ndarray, gt_masks: np.ndarray, iou: float = CORRECT_IOU
+                 ) -> np.ndarray:
+    """(G,) bool: whether some prediction overlaps each ground-truth mask by at least `iou`."""
+    if len(pred_masks) == 0 or len(gt_masks) == 0:
+        return np.zeros(len(gt_masks), bool)
+    return (_overlap_matrix(pred_masks, gt_masks, "iou") >= iou).any(axis=0)
+
+
 def roc_auc(scores: np.ndarray, correct: np.ndarray) -> float:
     """Area under the ROC curve of scores predicting `correct` (nan without both classes)."""
     scores, correct = np.asarray(scores, float), np.asarray(correct, bool)

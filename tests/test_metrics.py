@@ -25,6 +25,7 @@ from segmentation.metrics import (
     sample_diversity,
     set_distance,
     summarize,
+    truths_found,
 )
 
 H, W = 40, 60
@@ -220,3 +221,14 @@ def test_label_map_gives_an_overlap_to_the_earlier_mask():
     labels = label_map(np.stack([a, b]))
     assert labels[7, 7] == 1 and labels[12, 12] == 2 and labels[0, 0] == 1
     assert labels[30, 30] == 0 and label_map(np.zeros((0, H, W), bool)).shape == (H, W)
+
+
+def test_a_truth_is_found_by_a_mask_of_iou_at_least_a_half():
+    truths = np.zeros((3, 4, 8), bool)
+    truths[0, :, :4] = truths[1, :, 4:] = True  # two halves; the third truth is empty
+    half_of_first = np.zeros((1, 4, 8), bool)
+    half_of_first[0, :, :2] = True  # IoU 0.5 with the first
+    merged = truths[0:1] | truths[1:2]  # IoU 0.5 with each half
+    assert truths_found(half_of_first, truths).tolist() == [True, False, False]
+    assert truths_found(merged, truths).tolist() == [True, True, False]
+    assert truths_found(np.zeros((0, 4, 8), bool), truths).tolist() == [False] * 3
