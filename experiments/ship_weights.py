@@ -92,7 +92,9 @@ def main() -> None:
         card["note"] = args.note
     if card["init"]:  # what the starting checkpoint had been trained on
         started = read(card["init"]["checkpoint"])["meta"]
-        card["init"].update(iterations=started.get("iterations"), data=started.get("data"))
+        data_of_init = started.get("data")
+        card["init"].update(iterations=started.get("iterations"),
+                            data=data_of_init and repository_path(data_of_init))
     save(out, args.kind, config, model, {**meta, "card": f"{args.kind}.json"}, half=True)
     size = out.stat().st_size
     if size > LIMIT_BYTES:
