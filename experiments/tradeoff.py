@@ -72,7 +72,8 @@ def main() -> None:
         rows.append({"family": family, "point": name, "model": s["model"],
                      **{k: s[k] for k in ("attempts", "double_picks", "dpr", "dpr_ci95",
                                           "mean_sealed_cups", "sealed_cups_ci95", "misses",
-                                          "circle_dpr")}})
+                                          "circle_dpr", "grasps_with_open_cups",
+                                          "dpr_per_open_grasp")}})
     result = {**provenance(), "seed": args.seed, "rows": rows}
     results = ROOT / "experiments" / "results"
     (results / "tradeoff.json").write_text(json.dumps(result, indent=2) + "\n")
@@ -81,13 +82,14 @@ def main() -> None:
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); default "
           f"`SceneConfig`, seed {args.seed}, shipped weights.", "",
           "| run | attempts | double picks (95 % CI) | mean sealed cups (95 % CI) | misses | "
-          "circle DPR |", "|---|---|---|---|---|---|"]
+          "circle DPR | DPR per grasp that opened a cup |", "|---|---|---|---|---|---|---|"]
     for r in rows:
         lo, hi = r["dpr_ci95"]
         c_lo, c_hi = r["sealed_cups_ci95"]
         md.append(f"| {r['model']} | {r['attempts']} | {r['double_picks']} ({100 * r['dpr']:.2f}"
                   f" %, {100 * lo:.2f}-{100 * hi:.2f}) | {r['mean_sealed_cups']:.2f} "
-                  f"({c_lo:.2f}-{c_hi:.2f}) | {r['misses']} | {100 * r['circle_dpr']:.2f} % |")
+                  f"({c_lo:.2f}-{c_hi:.2f}) | {r['misses']} | {100 * r['circle_dpr']:.2f} % | "
+                  f"{r['double_picks']}/{r['grasps_with_open_cups']} |")
     (results / "tradeoff.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
 
