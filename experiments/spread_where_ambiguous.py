@@ -1,7 +1,7 @@
 """Does the latent model put its spread where the bags are ambiguous? Per seam between two
 touching bags, how often its K prior samples split them, and how often MaskRCNN does.
 
-    python experiments/spread_where_ambiguous.py [--data data/a5k] [--split val]
+    python experiments/spread_where_ambiguous.py [--data data/a22] [--split val]
         [--images 100] [--samples 16] [--name spread_where_ambiguous]
 
 A seam pixel is a pixel of one bag with a 4-neighbour of another. A seam is *flush* when
@@ -79,7 +79,7 @@ def seam_pixels(truth: np.ndarray, height: np.ndarray) -> dict[str, np.ndarray]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--data", default="data/a5k")
+    parser.add_argument("--data", default="data/a22")
     parser.add_argument("--split", default="val")
     parser.add_argument("--images", type=int, default=100)
     parser.add_argument("--samples", type=int, default=16)
@@ -94,7 +94,7 @@ def main() -> None:
         dataset = ToteDataset(args.data, args.split)
     except DataError as exc:
         print(f"{exc}: make the data set first, `picksim generate --scenes 5124 --split "
-              "train=4198,val=463,test=463 --out data/a5k --workers 2`", file=sys.stderr)
+              "train=4198,val=463,test=463 --out data/a22 --workers 2`", file=sys.stderr)
         sys.exit(2)
     latent = prepare(load(Path(args.latent), "latent")[0])
     baseline = prepare(load(Path(args.maskrcnn), "maskrcnn")[0])
