@@ -33,11 +33,12 @@ class SceneConfig:
     # up to about 9 x 12 in (underwear, socks, kids' wear, folded tops). The size of a bag
     # against the 10.4 cm footprint decides how many cups seal and whether a grasp on a
     # merged mask straddles the seam (docs/PROTOCOL.md, "What changed from 2.1 to 2.2").
-    # The paper's cell sealed 4.76 of 9 cups; the oracle seals 8.81 on 2.1's 0.18-0.36 x
-    # 0.12-0.26 m (assets/totes/large_bags.json), 8.44 on 0.12-0.36 x 0.08-0.26, 7.56 here,
-    # 5.47 on 0.10-0.18 x 0.07-0.12: the cell's items hold about half the footprint. The
-    # range is fitted toward that one measurement only as far as bags stay apparel-sized;
-    # the rest of the gap is seal loss this seal model lacks (film wrinkles under a lip).
+    # The paper's cell sealed 4.76 of 9 cups; the oracle seals 8.96 on 2.1's 0.18-0.36 x
+    # 0.12-0.26 m (assets/totes/large_bags.json), 8.47 on 0.12-0.36 x 0.08-0.26, 7.87 here,
+    # 5.38 on 0.10-0.18 x 0.07-0.12 (results/cups_by_bag_size.md): the cell's items hold
+    # about half the footprint. The range is fitted toward that one measurement only as far
+    # as bags stay apparel-sized; the rest of the gap is seal loss this seal model lacks
+    # (film wrinkles under a lip).
     bag_length_range: tuple[float, float] = (0.12, 0.24)
     bag_width_range: tuple[float, float] = (0.08, 0.17)
     bag_thickness_range: tuple[float, float] = (0.015, 0.050)
