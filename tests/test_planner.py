@@ -11,6 +11,11 @@ from segmentation.metrics import disc
 from segmentation.prediction import Prediction
 
 GRID = TopDownGrid.from_config(SceneConfig())
+BAG_TOP = 0.03  # metres above the floor: a mask's surface at a bag's height
+
+
+def flat() -> np.ndarray:
+    return np.full((GRID.rows, GRID.cols), BAG_TOP)
 
 
 def observation(height: np.ndarray) -> Observation:
@@ -35,7 +40,7 @@ def test_offsets_form_the_3x3_grid():
 
 def test_large_square_mask_opens_all_nine_cups_at_its_centre():
     m = masks((50, 110, 90, 150))  # 60 x 60 px = 150 mm square
-    grasp = GraspPlanner().plan(observation(np.zeros((GRID.rows, GRID.cols))),
+    grasp = GraspPlanner().plan(observation(flat()),
                                 Prediction(masks=m, scores=np.ones(1)))
     assert grasp.open_cups == 9 and grasp.yaw == 0.0
     x, y = GRID.pixel_to_tote(np.array(79.5), np.array(119.5))
@@ -44,7 +49,7 @@ def test_large_square_mask_opens_all_nine_cups_at_its_centre():
 
 def test_narrow_mask_opens_one_row_turned_along_it():
     m = masks((70, 82, 60, 180))  # 12 px tall, 120 px long: one row of cups along x
-    grasp = GraspPlanner().plan(observation(np.zeros((GRID.rows, GRID.cols))),
+    grasp = GraspPlanner().plan(observation(flat()),
                                 Prediction(masks=m, scores=np.ones(1)))
     assert grasp.open_cups == 3
     assert grasp.yaw == 0.0
@@ -54,16 +59,16 @@ def test_narrow_mask_opens_one_row_turned_along_it():
 
 def test_top_most_mask_wins_even_with_fewer_cups():
     m = masks((10, 70, 20, 80), (90, 102, 100, 200))
-    height = np.zeros((GRID.rows, GRID.cols))
-    height[90:102, 100:200] = 0.2  # the narrow mask is 20 cm higher
+    height = flat()
+    height[90:102, 100:200] += 0.2  # the narrow mask is 20 cm higher
     grasp = GraspPlanner().plan(observation(height), Prediction(masks=m, scores=np.ones(2)))
     assert grasp.mask == 1 and grasp.open_cups == 3
 
 
 def test_within_tolerance_the_most_cups_win_and_avoid_skips_a_mask():
     m = masks((10, 70, 20, 80), (90, 102, 100, 200))
-    height = np.zeros((GRID.rows, GRID.cols))
-    height[90:102, 100:200] = 0.02
+    height = flat()
+    height[90:102, 100:200] += 0.02
     planner = GraspPlanner()
     grasp = planner.plan(observation(height), Prediction(masks=m, scores=np.ones(2)))
     assert grasp.mask == 0 and grasp.open_cups == 9
@@ -74,27 +79,27 @@ def test_within_tolerance_the_most_cups_win_and_avoid_skips_a_mask():
 
 def test_plate_stays_off_the_walls_and_erosion_shrinks():
     m = masks((0, 60, 0, 60))  # a square in the tote's corner
-    grasp = GraspPlanner().plan(observation(np.zeros((GRID.rows, GRID.cols))),
+    grasp = GraspPlanner().plan(observation(flat()),
                                 Prediction(masks=m, scores=np.ones(1)))
     half = 0.06 * (abs(math.cos(grasp.yaw)) + abs(math.sin(grasp.yaw)))
     assert grasp.x - half >= -0.3 and grasp.y + half <= 0.2
     small = masks((50, 96, 90, 136))  # 46 px: nine cups fit only without erosion
-    plain = GraspPlanner().plan(observation(np.zeros((GRID.rows, GRID.cols))),
+    plain = GraspPlanner().plan(observation(flat()),
                                 Prediction(masks=small, scores=np.ones(1)))
     eroded = GraspPlanner(PlannerConfig(erode_px=3)).plan(
-        observation(np.zeros((GRID.rows, GRID.cols))), Prediction(masks=small, scores=np.ones(1)))
+        observation(flat()), Prediction(masks=small, scores=np.ones(1)))
     assert plain.open_cups == 9 and eroded.open_cups < 9
 
 
 def test_no_mask_no_grasp():
     empty = Prediction.empty((GRID.rows, GRID.cols))
-    assert GraspPlanner().plan(observation(np.zeros((GRID.rows, GRID.cols))), empty) is None
+    assert GraspPlanner().plan(observation(flat()), empty) is None
 
 
 def test_cups_open_on_one_side_of_a_step_deeper_than_the_band():
     m = masks((50, 110, 90, 150))  # 60 x 60 px: nine cups fit
-    height = np.zeros((GRID.rows, GRID.cols))
-    height[:, 120:] = 0.03  # the right half of the mask 30 mm higher (a bag on a bag)
+    height = flat()
+    height[:, 120:] += 0.03  # the right half of the mask 30 mm higher (a bag on a bag)
     obs = observation(height)
     grasp = GraspPlanner().plan(obs, Prediction(masks=m, scores=np.ones(1)))
     rows, cols = GRID.tote_to_pixel(*(np.array([grasp.x, grasp.y]) + cup_offsets(grasp.yaw)).T)
@@ -103,3 +108,13 @@ def test_cups_open_on_one_side_of_a_step_deeper_than_the_band():
     blind = GraspPlanner(PlannerConfig(height_band=None)).plan(
         obs, Prediction(masks=m, scores=np.ones(1)))
     assert blind.open_cups == 9
+
+
+def test_a_mask_of_bare_floor_is_not_an_item():
+    m = masks((10, 70, 20, 80), (90, 130, 100, 140))  # the floor's mask holds more cups
+    height = np.zeros((GRID.rows, GRID.cols))
+    height[90:130, 100:140] = 0.012  # a thin bag, within the top-most tolerance of the floor
+    grasp = GraspPlanner().plan(observation(height), Prediction(masks=m, scores=np.ones(2)))
+    assert grasp.mask == 1
+    floor_only = Prediction(masks=m[:1], scores=np.ones(1))
+    assert GraspPlanner().plan(observation(height), floor_only) is None

@@ -35,6 +35,11 @@ class PlannerConfig:
     erode_px: int = 0  # shrink every mask first: the naive baseline the paper argues against
     min_cups: int = 1
     height_tolerance: float = 0.03  # metres: masks this close to the highest count as top-most
+    # Metres above the tote floor that a mask's median surface must rise to be an item: the
+    # cell knows its floor, and the thinnest bag (15 mm) lies at least 8 mm high; depth noise
+    # is 1 mm. Without it MaskRCNN planned 67 of 1005 grasps on masks of bare floor (all
+    # cups `on_tote`), which a thin bag within `height_tolerance` let count as top-most.
+    min_item_height: float = 0.005
     wall_clearance: float = 0.005  # metres between the cup plate and the tote's inner walls
     # Metres below the highest open cup's top (the highest surface under its disc, in the
     # height map) that the lowest surface under another open cup's disc may lie; None: open
@@ -191,10 +196,12 @@ class GraspPlanner:
                 mask = erode(mask[None], cfg.erode_px)[0]
             if not mask.any():
                 continue
+            height = float(np.median(observation.height[mask]))
+            if height < cfg.min_item_height:
+                continue
             placement = best_placement(mask, grid, cfg, observation.height)
             if placement is None or placement[0] < cfg.min_cups:
                 continue
-            height = float(np.median(observation.height[mask]))
             candidates.append((index, height, placement))
         if not candidates:
             return None
