@@ -17,12 +17,13 @@ ROOT = Path(__file__).resolve().parents[1]
 @functools.cache
 def commit() -> str:
     """The checked-out commit, with '+dirty' when tracked code differs from it (result
-    files written by an earlier script of the same run do not count)."""
+    files and baselines written by an earlier script of the same run do not count)."""
     def git(*args: str) -> str:
         return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout
     sha = git("rev-parse", "HEAD").strip() or "unknown"
-    return sha + ("+dirty" if git("status", "--porcelain", "--untracked-files=no", "--", ".",
-                                 ":!experiments/results").strip() else "")
+    changed = git("status", "--porcelain", "--untracked-files=no", "--", ".",
+                  ":!experiments/results", ":!experiments/baselines").strip()
+    return sha + ("+dirty" if changed else "")
 
 
 commit()  # read at import: a long run records the code it started from, not what it ended on
