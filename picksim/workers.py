@@ -8,10 +8,12 @@ not depend on how many workers made it, nor on the backend. Ray is imported only
 
 from __future__ import annotations
 
+import ctypes
 import importlib.util
 import itertools
 import multiprocessing
 import os
+import signal
 import socket
 import sys
 from collections import deque
@@ -77,7 +79,8 @@ def ordered_map(work: Callable[[Any], Any], tasks: Iterable[Any],
                 cleanup()
         return
     pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=initializer, initargs=initargs,
+                               initializer=_start_worker,
+                               initargs=(os.getpid(), initializer, *initargs),
                                max_tasks_per_child=TASKS_PER_WORKER)
     try:
         # map submits its whole input at once (an endless one forever): hand it chunks.
@@ -89,6 +92,21 @@ def ordered_map(work: Callable[[Any], Any], tasks: Iterable[Any],
                          "is kept: run the same command again to resume") from None
     finally:
         _stop(pool)
+
+
+PR_SET_PDEATHSIG = 1  # prctl(2): the signal this process gets when its parent ends
+
+
+def _start_worker(parent: int, initializer: Callable[..., None], *initargs: Any) -> None:
+    """End with the run: a parent killed outright (SIGKILL, or SIGTERM, which skips the
+    pool's shutdown) left its workers computing episodes nobody would read. Linux only;
+    elsewhere the workers outlive such a parent as before."""
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+        if os.getppid() != parent:  # the parent ended before the call took effect
+            os._exit(1)
+    initializer(*initargs)
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:

@@ -1,0 +1,59 @@
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+# A run whose parent is killed outright: its two workers sleep through endless tasks.
+DRIVER = textwrap.dedent("""
+    import itertools, time
+    from picksim.workers import ordered_map
+
+    def nap(task):
+        time.sleep(0.5)
+        return task
+
+    if __name__ == "__main__":
+        for _ in ordered_map(nap, itertools.count(), print, (), workers=2):
+            pass
+""")
+
+
+def children(pid: int) -> list[int]:
+    found = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+    return [int(p) for p in found.split()]
+
+
+def alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as stat:
+            return stat.read().split(") ", 1)[1][0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="parent-death signal: Linux")
+def test_workers_end_when_their_run_is_killed(tmp_path):
+    script = tmp_path / "driver.py"
+    script.write_text(DRIVER)
+    parent = subprocess.Popen([sys.executable, str(script)], stdout=subprocess.DEVNULL)
+    deadline = time.monotonic() + 60
+    workers: list[int] = []
+    while len(workers) < 2 and time.monotonic() < deadline:
+        time.sleep(0.2)
+        # the pool's resource tracker is a child too; the workers run spawn_main
+        workers = [p for p in children(parent.pid)
+                   if b"spawn_main" in open(f"/proc/{p}/cmdline", "rb").read()]
+    assert len(workers) == 2, "the workers did not start"
+    os.kill(parent.pid, signal.SIGKILL)
+    parent.wait()
+    deadline = time.monotonic() + 10
+    while any(alive(p) for p in workers) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    left = [p for p in workers if alive(p)]
+    for p in left:  # do not leave orphans behind a failure
+        os.kill(p, signal.SIGKILL)
+    assert not left
