@@ -27,6 +27,7 @@ from tqdm import tqdm
 from segmentation.checkpoint import load, weights_key
 from segmentation.data import ToteDataset
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
+from segmentation.jsonl import read_jsonl
 from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import (
     CORRECT_IOU,
@@ -79,18 +80,10 @@ def _decode(items: list[list[Any]], shape: tuple[int, int]) -> SampleSet:
 
 
 def read_cache(path: Path, shape: tuple[int, int]) -> dict[int, Cached]:
-    found: dict[int, Cached] = {}
-    if not path.exists():
-        return found
-    for line in path.read_text().splitlines():
-        try:
-            r = json.loads(line)
-        except json.JSONDecodeError:
-            continue  # a torn last line: that image is done again
-        found[r["image_id"]] = Cached(r["image_id"], _decode(r["detections"], shape),
-                                      tuple(_decode(s, shape) for s in r["samples"]),
-                                      r["seconds"])
-    return found
+    """The cached images by id; an image on a torn last line is predicted again."""
+    return {r["image_id"]: Cached(r["image_id"], _decode(r["detections"], shape),
+                                  tuple(_decode(s, shape) for s in r["samples"]), r["seconds"])
+            for r in read_jsonl(path)[0]}
 
 
 def predict_split(dataset: ToteDataset, model: str, weights: Path | None, samples: int,

@@ -12,18 +12,12 @@ from picksim.bench.diagnosis import conversion
 from picksim.bench.stats import fisher_exact, mann_whitney, mean_interval, wilson_interval
 from picksim.errors import UsageError
 from picksim.protocol import PROTOCOL_VERSION
+from segmentation.jsonl import read_jsonl
 
 
 def read_records(path: Path) -> tuple[list[dict[str, Any]], bool]:
     """Records of finished episodes, and whether anything else (torn, unfinished) was there."""
-    if not path.exists():
-        return [], False
-    records, dirty = [], False
-    for line in path.read_text().splitlines():
-        try:
-            records.append(json.loads(line))
-        except json.JSONDecodeError:
-            dirty = True
+    records, dirty = read_jsonl(path)
     finished = {r["episode"] for r in records if r.get("final")}
     kept = [r for r in records if r["episode"] in finished]
     return kept, dirty or len(kept) != len(records)

@@ -34,6 +34,7 @@ from picksim.sim.bullet import BulletSim
 from picksim.sim.observation import Observation, Viewer
 from picksim.sim.scene import build_scene
 from picksim.workers import LOCAL, Backend, ordered_map
+from segmentation.jsonl import read_jsonl
 
 HEIGHT_SCALE = 1e-4  # metres per unit of the 16-bit height PNG: 0.1 mm, up to 6.5 m
 CATEGORY = {"id": 1, "name": "polybag", "supercategory": "item"}
@@ -157,16 +158,7 @@ def _make_scene(task: SceneTask) -> dict[str, Any]:
 
 def read_progress(path: Path) -> dict[int, dict[str, Any]]:
     """Finished scenes by index; a torn last line (a killed run) is ignored."""
-    done: dict[int, dict[str, Any]] = {}
-    if not path.exists():
-        return done
-    for line in path.read_text().splitlines():
-        try:
-            record = json.loads(line)
-        except json.JSONDecodeError:
-            continue
-        done[record["index"]] = record
-    return done
+    return {record["index"]: record for record in read_jsonl(path)[0]}
 
 
 def coco_split(records: list[dict[str, Any]], info: dict[str, Any]) -> dict[str, Any]:
