@@ -67,6 +67,15 @@ class SceneConfig:
     # complete layers, so picking starts on a full flush top layer. Without it 17 % of the
     # touching pairs near the top are flush, with it 37 % (results/flush_pairs*.md).
     whole_layers: float = 1.0
+    # Chance that a bag of the main product in a packed row is joined to its neighbour
+    # along its length: two bags welded at a shared seal and hinged there (a two-pack in
+    # one film, or bags left joined at their perforation). One item to pick, whose seal
+    # looks as the seam between two flush bags does: the same look carrying either truth,
+    # so a model cannot decide it from the image and must be unsure there. This is an
+    # ambiguity knob (DESIGN, "Why the scenes must be ambiguous"), not a physical
+    # calibration: its value is chosen so a seam along a row is about as often a seal as a
+    # gap (docs/PROTOCOL.md, "What changed from 2.2 to 2.3").
+    joined_pair_share: float = 0.6
     label_probability: float = 0.3  # share of products with a printed label
     color_noise: float = 3.0  # std of colour noise, 0-255 units, per camera pixel
     depth_noise: float = 0.001  # std of depth noise in metres, per camera pixel
@@ -98,7 +107,7 @@ class SceneConfig:
             (self.pixel_size > 0, "pixel_size must be positive"),
         ]
         for name in ("same_sku_share", "rim_contrast", "fold_contrast", "fold_crease",
-                     "packing_tightness", "whole_layers", "label_probability",
+                     "packing_tightness", "whole_layers", "joined_pair_share", "label_probability",
                      "segmented_share"):
             value = getattr(self, name)
             checks.append((0.0 <= value <= 1.0, f"{name} must lie in [0, 1], got {value}"))

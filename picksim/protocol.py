@@ -3,7 +3,7 @@ and the named runs that its tables and the CI regression are made of."""
 
 from typing import Any
 
-PROTOCOL_VERSION = "2.2"
+PROTOCOL_VERSION = "2.3"
 
 # Run names of the robot table, the regression baseline and `picksim regress --models`:
 # name -> the RunSpec fields that make it (seed and attempts come from the table or set).

@@ -8,7 +8,7 @@ from picksim.robot.arm import Arm
 from picksim.robot.gripper import CUPS, Grasp, cup_offsets
 from picksim.robot.picking import PickConfig, classify, execute
 from picksim.sim.polybag import BagShape
-from picksim.sim.scene import Pose2D, scripted_scene
+from picksim.sim.scene import Pose2D, joined_shape, scripted_scene
 
 CONFIG = SceneConfig()
 ALL = (True,) * CUPS
@@ -108,3 +108,13 @@ def test_a_thick_soft_bag_lets_the_cups_reach_a_thinner_flush_neighbour(sim, giv
     assert outcome.outcome == expected
     reasons = {c.reason for c in outcome.cups if c.open and c.instance == 2}
     assert reasons == ({"sealed"} if expected == "double" else {"out_of_reach"})
+
+
+def test_grasp_across_a_joined_pack_lifts_one_item(sim):
+    """The same grasp as across two flush bags, on a pack of two joined at the film."""
+    bag = flat_bag(0.25, 0.20)
+    pack = joined_shape(bag, bag, 0.002)
+    scene = scripted_scene(sim, CONFIG, [(pack, 0.6, on_floor(0.0, 0.0, pack))])
+    outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL))
+    assert outcome.outcome == "single" and outcome.lifted == (1,)
+    assert outcome.sealed_cups >= 6 and scene.bags == []

@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -11,6 +13,8 @@ from picksim.sim.polybag import (
     sample_bag_shape,
     segment_mesh,
 )
+from picksim.sim.scene import joined_shape
+from picksim.sim.textures import bag_texture, product_texture, sample_product
 
 
 def flat_bag(**kw) -> BagShape:
@@ -58,3 +62,41 @@ def test_segment_meshes_are_closed_and_cover_the_bag(seed):
         assert hull[:, 0].min() == pytest.approx(lo, abs=1e-5)
         assert hull[:, 0].max() == pytest.approx(hi, abs=1e-5)
     assert 0.5 * 0.32 * 0.22 * 0.03 < volume < 0.32 * 0.22 * 0.03
+
+
+def test_each_compartment_of_a_joined_pack_is_shaped_as_its_bag():
+    bag = flat_bag(length=0.2, folds=(0.03,))
+    gap = 0.004
+    pack = joined_shape(bag, bag, gap)
+    assert pack.length == pytest.approx(0.404)
+    assert pack.segment_bounds == [(-0.202, -0.002), (0.002, 0.202)]
+    x = np.linspace(-0.099, 0.099, 41)
+    y = np.zeros_like(x)
+    single = half_thickness(bag, x, y)
+    for shift in (-0.102, 0.102):  # the compartments' centres
+        np.testing.assert_allclose(half_thickness(pack, x + shift, y), single, atol=1e-12)
+
+
+def test_a_joined_pack_shows_its_product_once_per_compartment():
+    product = dataclasses.replace(  # a print and a label that show any stretch or shift
+        sample_product(np.random.default_rng(1), (0.2, 0.2, 0.03, 0.3), 0.0),
+        print_kind="checks", print_period=12.0, label=(0.2, 0.3, 0.4, 0.45))
+    image = product_texture(product)
+    n = image.shape[0]
+    single = bag_texture(image, flat_bag(length=0.2, width=0.2), 0.0, 0.0)
+    pack = bag_texture(image, joined_shape(flat_bag(length=0.2, width=0.2),
+                                           flat_bag(length=0.2, width=0.2), 0.004), 0.0, 0.0)
+    assert single.shape == (n, n, 3) and pack.shape == (n, 2 * n, 3)
+    # Without rim or folds, each half is the single bag's texture, up to the 2 % stretch
+    # the gap puts on the columns.
+    for half in (pack[:, :n], pack[:, n:]):
+        assert np.abs(half.astype(int) - single.astype(int)).mean() < 4  # one stretched: 6-11
+
+
+def test_a_joined_packs_meshes_are_closed_and_leave_the_gap_open():
+    pack = joined_shape(flat_bag(length=0.2), flat_bag(length=0.2), 0.004)
+    for lo, hi in pack.segment_bounds:
+        mesh = segment_mesh(pack, lo, hi)
+        assert mesh.is_watertight and mesh.volume > 0
+        hull = collision_points(mesh)
+        assert hull[:, 0].min() == pytest.approx(lo) and hull[:, 0].max() == pytest.approx(hi)

@@ -12,11 +12,14 @@ from picksim.config import SceneConfig
 from picksim.sim.camera import back_project, body_of_segmentation, camera_rig
 from picksim.sim.dataset import render_scene
 from picksim.sim.fusion import TopDownGrid
+from picksim.sim.observation import Viewer
 from picksim.sim.scene import (
     SceneError,
     build_scene,
     escaped_bodies,
+    join_pairs,
     layer_capacity,
+    layout_slots,
     plan_scene,
     sample_contents,
     spawn_poses,
@@ -63,7 +66,8 @@ def test_different_seed_different_scene(sim, small_config):
 
 def test_every_bag_settles_inside_the_tote(sim, small_config):
     scene = build_scene(sim, small_config, 3)
-    assert small_config.bags_min <= len(scene.bags) <= small_config.bags_max
+    units = sum(len(bag.plan.shape.compartment_bounds) for bag in scene.bags)  # a pack holds 2
+    assert small_config.bags_min <= units <= small_config.bags_max
     assert escaped_bodies(sim, small_config, [b.body for b in scene.bags]) == []
     for bag in scene.bags:
         pos, _ = sim.client.getBasePositionAndOrientation(bag.body)
@@ -152,7 +156,7 @@ def test_a_whole_layer_tote_starts_with_a_full_top_layer():
         if capacity > 20:
             continue
         assert len(plans) % capacity == 0
-        poses = spawn_poses(config, plans, rng)
+        poses = spawn_poses(config, plans, layout_slots(config, plans, rng))
         tops = sorted(round(p.z, 4) for p in poses)
         assert tops.count(tops[-1]) == capacity  # every bag of the last layer spawns on top
 
@@ -179,3 +183,59 @@ def test_ground_truth_agrees_with_the_segmentation_buffer(sim, small_config):
             assert agree.mean() > 0.9, (instance, agree.mean())
     visible = set(np.unique(observation.instances)) - {0}
     assert seen_in_buffers <= visible
+
+
+def _length_neighbours(slots):
+    """Pairs of packed slots that touch end to end along their bags' length."""
+    by_cell = {slot.cell: slot for slot in slots if slot.cell is not None}
+    pairs = []
+    for slot in by_cell.values():
+        layer, row, column = slot.cell
+        other = by_cell.get((layer, row + 1, column) if slot.turned else (layer, row, column + 1))
+        if other is not None:
+            pairs.append((slot, other))
+    return pairs
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_joined_pairs_replace_two_end_to_end_bags_by_one_pack(seed):
+    config = SceneConfig(joined_pair_share=1.0, whole_layers=0.0)
+    rng = np.random.default_rng(seed)
+    _, plans = sample_contents(config, rng)
+    slots = layout_slots(config, plans, rng)
+    joined_plans, joined_slots = join_pairs(config, plans, slots, rng)
+    packs = [p for p in joined_plans if p.shape.compartments]
+    assert len(joined_plans) == len(plans) - len(packs)
+    assert sum(p.mass for p in joined_plans) == pytest.approx(sum(p.mass for p in plans))
+    assert packs or not _length_neighbours(slots)  # with share 1 a neighbour is always taken
+    centres = {(round(s.x, 6), round(s.y, 6)) for s in slots}
+    for slot in joined_slots:
+        shape = joined_plans[slot.bag].shape
+        if not shape.compartments:
+            continue
+        # Each compartment's centre is where one of the two bags lay, `gap` apart.
+        (a0, a1), (b0, b1) = shape.compartments
+        assert a1 - a0 == pytest.approx(b1 - b0) == pytest.approx((shape.length - (b0 - a1)) / 2)
+        for lo, hi in shape.compartments:
+            c = (lo + hi) / 2
+            xy = (round(slot.x + c * np.cos(slot.yaw), 6), round(slot.y + c * np.sin(slot.yaw), 6))
+            assert xy in centres
+
+
+def test_no_joined_pairs_without_the_knob():
+    config = SceneConfig(joined_pair_share=0.0)
+    for seed in range(10):
+        plan = plan_scene(config, np.random.default_rng(seed))
+        assert not any(bag.shape.compartments for bag in plan.bags)
+
+
+def test_joined_pack_is_one_body_and_one_instance(sim):
+    config = SceneConfig(joined_pair_share=1.0, bags_min=6, bags_max=6, whole_layers=0.0)
+    scene = build_scene(sim, config, 3)
+    packs = [bag for bag in scene.bags if bag.plan.shape.compartments]
+    assert packs
+    obs = Viewer.from_config(config).observe(scene, scene.noise_rng())
+    seen = set(np.unique(obs.instances)) - {0}
+    assert seen <= {bag.instance for bag in scene.bags}
+    for bag in packs:
+        assert sim.client.getNumJoints(bag.body) == 1  # two compartments, one hinge

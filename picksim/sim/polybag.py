@@ -3,7 +3,9 @@
 A bag lies in its own frame: x along its length, y along its width, z up, centred. Its
 top surface is a height field over the footprint and its bottom the mirror image, so a
 bag (or one rigid segment of it) is a closed slab mesh built from one grid. Bags made of
-several segments are cut across x at their fold lines, where the hinges sit.
+several segments are cut across x at their fold lines, where the hinges sit. A joined
+pack is several compartments along x, each shaped as a bag of its own, one segment each,
+hinged at the film between them.
 """
 
 from __future__ import annotations
@@ -36,13 +38,32 @@ class BagShape:
     crease: float  # fold crease depth as a share of the puffy thickness
     segments: int  # 1: one rigid body; 2-3: hinged at the first folds
     wrinkles: tuple[tuple[float, float, float, float], ...]  # (amplitude, kx, ky, phase)
+    # x ranges of a joined pack's compartments, each the outline of a bag with its own rim;
+    # between two lies only the thin film that joins them, a hinge and no surface: a bag
+    # camera sees the gap between them as it sees the gap between two flush bags.
+    # (): one compartment, the whole bag.
+    compartments: tuple[tuple[float, float], ...] = ()
+
+    @property
+    def compartment_bounds(self) -> tuple[tuple[float, float], ...]:
+        """x ranges of the compartments, the whole bag when it has one."""
+        return self.compartments or ((-self.length / 2, self.length / 2),)
 
     @property
     def segment_bounds(self) -> list[tuple[float, float]]:
-        """x ranges of the rigid segments: cuts at the first `segments - 1` folds."""
+        """x ranges of the rigid segments: a joined pack's compartments, hinged at the film
+        between them; another bag cut at its first `segments - 1` folds."""
+        if self.compartments:
+            return list(self.compartments)
         cuts = sorted(self.folds[: self.segments - 1])
         edges = [-self.length / 2, *cuts, self.length / 2]
         return list(zip(edges[:-1], edges[1:], strict=True))
+
+
+def distance_inside_x(shape: BagShape, x: np.ndarray) -> np.ndarray:
+    """Distance along x from `x` to the nearest end of the compartment it lies in
+    (negative on the weld between compartments): what a bag's edge is along its length."""
+    return np.max([np.minimum(x - lo, hi - x) for lo, hi in shape.compartment_bounds], axis=0)
 
 
 def sample_bag_shape(config: SceneConfig, rng: np.random.Generator, length: float,
@@ -74,8 +95,10 @@ def half_thickness(shape: BagShape, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     rim_h = shape.rim_thickness / 2
     full_h = shape.thickness / 2
     puff = np.ones(np.broadcast(x, y).shape)
-    for coord, extent in ((x, shape.length), (y, shape.width)):
-        inside = extent / 2 - np.abs(coord) - shape.rim_width
+    lo, hi = shape.compartment_bounds[0]
+    for edge, extent in ((distance_inside_x(shape, x), hi - lo), (shape.width / 2 - np.abs(y),
+                                                                   shape.width)):
+        inside = edge - shape.rim_width
         ramp = min(EDGE_ROUNDING_PER_THICKNESS * shape.thickness, extent / 2 - shape.rim_width)
         s = np.clip(inside / ramp, 0.0, 1.0)
         puff = puff * np.sqrt(1.0 - (1.0 - s) ** 2)  # a quarter circle: rounded pillow edge
@@ -103,8 +126,9 @@ def segment_mesh(shape: BagShape, x_lo: float, x_hi: float) -> trimesh.Trimesh:
     """
     hl, hw = shape.length / 2, shape.width / 2
     fold_lines = tuple(f + d for f in shape.folds for d in (-FOLD_HALF_WIDTH, 0.0, FOLD_HALF_WIDTH))
-    xs = _grid_lines(x_lo, x_hi,
-                     (-hl + shape.rim_width, hl - shape.rim_width, *fold_lines))
+    rim_lines = tuple(line for lo, hi in shape.compartment_bounds
+                      for line in (lo, lo + shape.rim_width, hi - shape.rim_width, hi))
+    xs = _grid_lines(x_lo, x_hi, (*rim_lines, *fold_lines))
     ys = _grid_lines(-hw, hw, (-hw + shape.rim_width, hw - shape.rim_width))
     gx, gy = np.meshgrid(xs, ys, indexing="ij")  # (nx, ny)
     h = half_thickness(shape, gx, gy)
@@ -139,7 +163,7 @@ def segment_mesh(shape: BagShape, x_lo: float, x_hi: float) -> trimesh.Trimesh:
     normals = np.concatenate([up, up * np.array([1.0, 1.0, -1.0])])
     mesh = trimesh.Trimesh(vertices=vertices, faces=faces, vertex_normals=normals, process=False,
                            visual=trimesh.visual.TextureVisuals(uv=uv))
-    mesh.metadata["bag_extent"] = (hl, hw)
+    mesh.metadata["shape"] = shape
     mesh.metadata["rounding"] = shape.rim_width + EDGE_ROUNDING_PER_THICKNESS * shape.thickness
     return mesh
 
@@ -156,7 +180,7 @@ def collision_points(mesh: trimesh.Trimesh) -> np.ndarray:
     """
     vertices = np.asarray(mesh.vertices)
     x, y = vertices[:, 0], vertices[:, 1]
-    half_length, half_width = mesh.metadata["bag_extent"]
-    edge = np.minimum(half_length - np.abs(x), half_width - np.abs(y))
+    shape = mesh.metadata["shape"]
+    edge = np.minimum(distance_inside_x(shape, x), shape.width / 2 - np.abs(y))
     keep = (edge < mesh.metadata["rounding"]) | (np.arange(len(vertices)) % 5 == 0)
     return vertices[keep]

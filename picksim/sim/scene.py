@@ -7,6 +7,7 @@ that fails `max_resamples` times in a row is an error, never silently kept.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections import Counter
 from dataclasses import dataclass, field
@@ -156,9 +157,23 @@ def _footprint(shape: BagShape, yaw: float) -> tuple[float, float]:
     return c * shape.length / 2 + s * shape.width / 2, s * shape.length / 2 + c * shape.width / 2
 
 
-def _layout_xy(config: SceneConfig, plans: list[BagPlan], rng: np.random.Generator
-               ) -> tuple[list[tuple[float, float, float]], list[int]]:
-    """(x, y, yaw) of every bag: packed bags in flush rows, layer after layer; others random.
+@dataclass(frozen=True)
+class Slot:
+    """Where one bag lies in the layout: centre, yaw, and for a packed bag its cell
+    (layer, row, column) in the rows."""
+
+    bag: int
+    x: float
+    y: float
+    yaw: float
+    cell: tuple[int, int, int] | None
+    turned: bool = False  # a packed bag's length lies along the tote's short side
+
+
+def layout_slots(config: SceneConfig, plans: list[BagPlan], rng: np.random.Generator
+               ) -> list[Slot]:
+    """Where every bag lies, in stacking order: packed bags in flush rows, layer after
+    layer; others random.
 
     With probability `packing_tightness` a bag joins the rows (laid flat, aligned with the
     tote, neighbours close; a layer lies turned when its first bag fits more often that
@@ -168,42 +183,99 @@ def _layout_xy(config: SceneConfig, plans: list[BagPlan], rng: np.random.Generat
     half_l, half_w = config.tote_length / 2, config.tote_width / 2
     gap = row_gap(config)
     jitter = (1 - t) * np.radians(8)
-    poses: list[tuple[float, float, float] | None] = [None] * len(plans)
+    slots: list[Slot] = []
     packed = [i for i in range(len(plans)) if rng.random() < t]
     # Every layer starts in one corner, chosen per tote: a packer fills from a corner and
     # lays each layer on the one below (layers mirrored at random stacked staggered, tilted,
     # and showed the lower layer in the slack).
     x_sign, y_sign = rng.choice([-1.0, 1.0], size=2)
-    i = 0
+    i, layer = 0, 0
     while i < len(packed):  # one layer of rows per pass
         first = plans[packed[i]].shape
         turned = layer_capacity(config, first.length, first.width)[1]
-        x_cursor, y_cursor, row_width = -half_l, -half_w, 0.0
+        x_cursor, y_cursor, row_width, row, column = -half_l, -half_w, 0.0, 0, 0
         while i < len(packed):
             shape = plans[packed[i]].shape
             along_x, along_y = (shape.width, shape.length) if turned else (shape.length,
                                                                            shape.width)
             if x_cursor + along_x > half_l:  # next row
                 x_cursor, y_cursor, row_width = -half_l, y_cursor + row_width + gap, 0.0
+                row, column = row + 1, 0
             if y_cursor + along_y > half_w:  # next layer
                 break
-            poses[packed[i]] = (float(x_sign * (x_cursor + along_x / 2)),
-                                float(y_sign * (y_cursor + along_y / 2)),
-                                float(rng.uniform(-jitter, jitter) + (np.pi / 2 if turned else 0)))
+            slots.append(Slot(
+                bag=packed[i], x=float(x_sign * (x_cursor + along_x / 2)),
+                y=float(y_sign * (y_cursor + along_y / 2)),
+                yaw=float(rng.uniform(-jitter, jitter) + (np.pi / 2 if turned else 0)),
+                cell=(layer, row, column), turned=turned))
             x_cursor += along_x + gap
             row_width = max(row_width, along_y)
+            column += 1
             i += 1
-    for j, pose in enumerate(poses):
-        if pose is None:
+        layer += 1
+    placed = {slot.bag for slot in slots}
+    for j in range(len(plans)):
+        if j not in placed:
             yaw = float(rng.uniform(-np.pi, np.pi))
             ex, ey = _footprint(plans[j].shape, yaw)
-            poses[j] = (float(rng.uniform(-max(half_l - ex, 0.0), max(half_l - ex, 0.0))),
-                        float(rng.uniform(-max(half_w - ey, 0.0), max(half_w - ey, 0.0))), yaw)
-    order = packed + [j for j in range(len(plans)) if j not in set(packed)]
-    return [poses[j] for j in order], order
+            slots.append(Slot(
+                bag=j, x=float(rng.uniform(-max(half_l - ex, 0.0), max(half_l - ex, 0.0))),
+                y=float(rng.uniform(-max(half_w - ey, 0.0), max(half_w - ey, 0.0))), yaw=yaw,
+                cell=None))
+    return slots
 
 
-def spawn_poses(config: SceneConfig, plans: list[BagPlan], rng: np.random.Generator
+def joined_shape(first: BagShape, second: BagShape, gap: float) -> BagShape:
+    """Two bags of one product lying end to end, `gap` apart, as one joined pack: each
+    compartment keeps its bag's outline and folds; only film joins them across the gap."""
+    half = first.length + gap / 2
+    shift = (first.length + gap) / 2
+    folds = tuple(f - shift for f in first.folds) + tuple(f + shift for f in second.folds)
+    return dataclasses.replace(
+        first, length=2 * first.length + gap, folds=folds, segments=2,
+        compartments=((-half, -gap / 2), (gap / 2, half)))
+
+
+def join_pairs(config: SceneConfig, plans: list[BagPlan], slots: list[Slot],
+               rng: np.random.Generator) -> tuple[list[BagPlan], list[Slot]]:
+    """Join packed bags of the main product to their neighbour along their length, each
+    with chance `joined_pair_share`: the pair becomes one plan (both masses) in one slot
+    between the two. Returns the plans and slots renumbered in stacking order."""
+    by_cell = {slot.cell: slot for slot in slots if slot.cell is not None}
+    partner: dict[int, Slot] = {}
+    taken: set[int] = set()
+    for slot in slots:
+        if slot.cell is None or slot.bag in taken or plans[slot.bag].product != 0:
+            continue
+        layer, row, column = slot.cell
+        other = by_cell.get((layer, row + 1, column) if slot.turned else (layer, row, column + 1))
+        if (other is None or other.bag in taken or plans[other.bag].product != 0
+                or rng.random() >= config.joined_pair_share):
+            continue
+        partner[slot.bag] = other
+        taken.update((slot.bag, other.bag))
+    new_plans: list[BagPlan] = []
+    new_slots: list[Slot] = []
+    for slot in slots:
+        plan = plans[slot.bag]
+        if slot.bag in partner:
+            other = partner[slot.bag]
+            axis = np.array([math.cos(slot.yaw), math.sin(slot.yaw)])
+            step = np.array([other.x - slot.x, other.y - slot.y])
+            gap = float(abs(step @ axis)) - plan.shape.length
+            first, second = ((slot, other) if step @ axis > 0 else (other, slot))
+            plan = BagPlan(product=plan.product, mass=plan.mass + plans[other.bag].mass,
+                           shape=joined_shape(plans[first.bag].shape, plans[second.bag].shape,
+                                              gap))
+            slot = dataclasses.replace(slot, x=(slot.x + other.x) / 2, y=(slot.y + other.y) / 2)
+        elif slot.bag in taken:
+            continue  # the second bag of a pair: part of the first's plan
+        new_slots.append(dataclasses.replace(slot, bag=len(new_plans)))
+        new_plans.append(plan)
+    return new_plans, new_slots
+
+
+def spawn_poses(config: SceneConfig, plans: list[BagPlan], slots: list[Slot]
                 ) -> list[Pose2D]:
     """Where each bag starts: its layout pose, just above every earlier bag below it.
 
@@ -211,19 +283,18 @@ def spawn_poses(config: SceneConfig, plans: list[BagPlan], rng: np.random.Genera
     earlier bag whose footprint box overlaps its own, so nothing starts in contact and
     nothing falls further than it must (short drops settle in fewer steps).
     """
-    layout, order = _layout_xy(config, plans, rng)
     placed: list[tuple[float, float, float, float, float]] = []  # x0, x1, y0, y1, top
     poses: list[Pose2D | None] = [None] * len(plans)
-    for j, (x, y, yaw) in zip(order, layout, strict=True):
-        shape = plans[j].shape
-        ex, ey = _footprint(shape, yaw)
-        box = (x - ex, x + ex, y - ey, y + ey)
+    for slot in slots:
+        shape = plans[slot.bag].shape
+        ex, ey = _footprint(shape, slot.yaw)
+        box = (slot.x - ex, slot.x + ex, slot.y - ey, slot.y + ey)
         below = [p[4] for p in placed
                  if p[0] < box[1] and box[0] < p[1] and p[2] < box[3] and box[2] < p[3]]
         bottom = max(below, default=0.0) + SPAWN_CLEARANCE
         height = shape.thickness + 2 * config.wrinkle_amplitude
         placed.append((*box, bottom + height))
-        poses[j] = Pose2D(x=x, y=y, z=bottom + height / 2, yaw=yaw)
+        poses[slot.bag] = Pose2D(x=slot.x, y=slot.y, z=bottom + height / 2, yaw=slot.yaw)
     return [p for p in poses if p is not None]
 
 
@@ -244,7 +315,7 @@ def create_bag(sim: BulletSim, config: SceneConfig, plan: BagPlan, texture: int,
             c.GEOM_MESH, vertices=(collision_points(mesh) - shift).tolist()))
         visuals.append(sim.visual_mesh(vertices, mesh.faces, np.asarray(mesh.visual.uv),
                                        np.asarray(mesh.vertex_normals)))
-    masses = [plan.mass * (b - a) / shape.length for a, b in bounds]
+    masses = [plan.mass * (b - a) / sum(hi - lo for lo, hi in bounds) for a, b in bounds]
     n_links = len(bounds) - 1
     yaw = pose.yaw
     base_pos = (pose.x + math.cos(yaw) * centres[0], pose.y + math.sin(yaw) * centres[0], pose.z)
@@ -330,9 +401,13 @@ class ScenePlan:
 
 
 def plan_scene(config: SceneConfig, rng: np.random.Generator) -> ScenePlan:
-    """Sample a tote's contents and their spawn poses."""
+    """Sample a tote's contents, lay them out (joining pairs, when the config has them)
+    and find their spawn poses."""
     products, plans = sample_contents(config, rng)
-    return ScenePlan(products=products, bags=plans, poses=spawn_poses(config, plans, rng))
+    slots = layout_slots(config, plans, rng)
+    if config.joined_pair_share > 0:  # no draws otherwise: totes without pairs stay as before
+        plans, slots = join_pairs(config, plans, slots, rng)
+    return ScenePlan(products=products, bags=plans, poses=spawn_poses(config, plans, slots))
 
 
 @dataclass(frozen=True)

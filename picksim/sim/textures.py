@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from picksim.sim.polybag import FOLD_HALF_WIDTH, BagShape
+from picksim.sim.polybag import FOLD_HALF_WIDTH, BagShape, distance_inside_x
 
 TEXTURE_SIZE = 128  # texels along each side: <= 2.8 mm a texel, finer than a camera pixel
 RIM_COLOR = np.array([235.0, 238.0, 240.0])  # the clear welded plastic over the tote's grey
@@ -91,13 +91,21 @@ def product_texture(product: Product) -> np.ndarray:
 
 def bag_texture(product_image: np.ndarray, shape: BagShape, rim_contrast: float,
                 fold_contrast: float) -> np.ndarray:
-    """Finish a bag's texture: plastic haze, the lighter rim, and its fold lines (uint8)."""
+    """Finish a bag's texture: plastic haze, the lighter rim, and its fold lines (uint8).
+
+    Each compartment of a joined pack shows the product's print as a bag of its own does,
+    so the texture holds one product image per compartment, side by side along x.
+    """
     n = product_image.shape[0]
-    image = product_image * (1 - PLASTIC_HAZE) + 255.0 * PLASTIC_HAZE
-    v, u = np.mgrid[0:n, 0:n].astype(np.float64)
-    x = (u + 0.5) / n * shape.length - shape.length / 2
+    compartments = shape.compartment_bounds
+    v, u = np.mgrid[0:n, 0:n * len(compartments)].astype(np.float64)
+    x = (u + 0.5) / u.shape[1] * shape.length - shape.length / 2
     y = (v + 0.5) / n * shape.width - shape.width / 2
-    edge = np.minimum(shape.length / 2 - np.abs(x), shape.width / 2 - np.abs(y))
+    lo, hi = np.array(compartments).T
+    k = np.clip(np.searchsorted(hi, x[0]), 0, len(compartments) - 1)  # compartment of a column
+    columns = np.clip(((x[0] - lo[k]) / (hi[k] - lo[k]) * n).astype(int), 0, n - 1)
+    image = product_image[:, columns] * (1 - PLASTIC_HAZE) + 255.0 * PLASTIC_HAZE
+    edge = np.minimum(distance_inside_x(shape, x), shape.width / 2 - np.abs(y))
     rim = np.clip((shape.rim_width - edge) / 0.002 + 0.5, 0.0, 1.0)  # 2 mm soft edge
     fold = np.zeros_like(rim)
     for f in shape.folds:
