@@ -1,6 +1,6 @@
 """Inference time of MaskRCNN and Latent-MaskRCNN on one 240 x 160 observation.
 
-    python experiments/bench_inference.py [--data data/main] [--maskrcnn FILE] [--latent FILE]
+    python experiments/bench_inference.py [--data data/a23] [--maskrcnn FILE] [--latent FILE]
         [--repeats 10] [--threads T] [--device cpu|cuda] [--json FILE]
 
 Median wall time of repeated runs (after one warm-up) of the segmenters `picksim run`
@@ -120,7 +120,7 @@ def jittered_truth(masks: np.ndarray, seed: int = 0) -> list[SampleSet]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--data", default="data/main", help="data set; its first val image")
+    parser.add_argument("--data", default="data/a23", help="data set; its first val image")
     parser.add_argument("--maskrcnn", help="MaskRCNN checkpoint")
     parser.add_argument("--latent", help="Latent-MaskRCNN checkpoint")
     parser.add_argument("--repeats", type=int, default=10)

@@ -1,6 +1,6 @@
 """Training speed (images per second) of MaskRCNN and Latent-MaskRCNN on this machine.
 
-    python experiments/bench_train.py [--data data/main] [--steps 20] [--batch 4]
+    python experiments/bench_train.py [--data data/a23] [--steps 20] [--batch 4]
         [--threads T] [--json experiments/results/bench_train.json]
 
 Times `steps` optimiser steps per model (after 2 warm-up steps) on real batches of the
@@ -17,6 +17,7 @@ from pathlib import Path
 
 import torch
 
+from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import provenance
 from segmentation.checkpoint import KINDS
 from segmentation.data import ToteDataset
@@ -51,14 +52,14 @@ def images_per_second(kind: str, dataset: ToteDataset, steps: int, batch: int) -
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--data", default="data/main")
+    parser.add_argument("--data", default=DATA_SET)
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--batch", type=int, default=4)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     parser.add_argument("--json", default="experiments/results/bench_train.json")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    dataset = ToteDataset(args.data, "train")
+    dataset = open_data_set(args.data, "train", "bench_train")
     result = {**provenance(), "threads": args.threads, "batch": args.batch, "steps": args.steps,
               "torch": torch.__version__}
     for kind in ("maskrcnn", "latent"):

@@ -1,7 +1,7 @@
 """Where do the simulated double picks come from: merged bags, or masks bleeding over a
 neighbour's edge? And do the latent model's samples agree on them?
 
-    python experiments/double_pick_causes.py [--images 60] [--data data/main] [--threads T]
+    python experiments/double_pick_causes.py [--images 60] [--data data/a23] [--threads T]
         [--json experiments/results/double_pick_causes.json]
 
 A double-pick site is a pixel where a cup (12 mm radius) centred there lies inside exactly
@@ -33,10 +33,10 @@ from tqdm import tqdm
 
 from picksim.bench.figures import overlay_instances
 from picksim.bench.registry import WEIGHTS_DIR
+from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import provenance
 from picksim.robot.gripper import cup_radius_px
 from segmentation.checkpoint import load
-from segmentation.data import ToteDataset
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import double_pick_sites, erode, label_map
@@ -99,7 +99,7 @@ def figure(shown: list[tuple[int, int, dict[str, Any]]], path: Path) -> None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--data", default="data/main")
+    parser.add_argument("--data", default=DATA_SET)
     parser.add_argument("--images", type=int, default=60)
     parser.add_argument("--maskrcnn", default=str(WEIGHTS_DIR / "maskrcnn.pt"))
     parser.add_argument("--latent", default=str(WEIGHTS_DIR / "latent.pt"))
@@ -109,7 +109,7 @@ def main() -> None:
     parser.add_argument("--figure", default="docs/img/double_pick_sites.png")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    dataset = ToteDataset(args.data, "val")
+    dataset = open_data_set(args.data, "val", "double_pick_causes")
     radius = cup_radius_px(dataset.pixel_size)
     baseline = prepare(load(Path(args.maskrcnn), "maskrcnn")[0])
     latent = prepare(load(Path(args.latent), "latent")[0])

@@ -1,6 +1,6 @@
 """The data-set evaluation of the shipped weights, written down as a result.
 
-    python experiments/eval_models.py [--data data/main] [--split val] [--out runs/eval]
+    python experiments/eval_models.py [--data data/a23] [--split val] [--out runs/eval]
         [--samples 16] [--threads T] [--name eval_val]
 
 Runs `picksim eval` for the oracle, MaskRCNN and Latent-MaskRCNN (all three modes and the
@@ -20,6 +20,7 @@ from pathlib import Path
 import torch
 
 from picksim.bench.registry import WEIGHTS_DIR
+from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import ROOT, provenance
 from picksim.robot.gripper import CUP_RADIUS
 from segmentation.eval_figures import write_report
@@ -29,7 +30,7 @@ from segmentation.evaluate import evaluate
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--data", default="data/main")
+    parser.add_argument("--data", default=DATA_SET)
     parser.add_argument("--split", default="val")
     parser.add_argument("--out", default="runs/eval")
     parser.add_argument("--samples", type=int, default=16)
@@ -37,6 +38,7 @@ def main() -> None:
     parser.add_argument("--name", help="result file name (default eval_<split>)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+    open_data_set(args.data, args.split, "eval_models")  # present and well-formed, or exit 2
     out, data = Path(args.out), Path(args.data)
     out.mkdir(parents=True, exist_ok=True)
     evaluate(data, args.split, "oracle", out, cup_radius_m=CUP_RADIUS)

@@ -27,11 +27,12 @@ KNOBS = [
     ("fold_crease", 0.0, 0.9),
     ("packing_tightness", 0.0, 1.0),
     ("whole_layers", 0.0, 1.0),
+    ("joined_pair_share", 0.0, 1.0),
 ]
 EASY = dict(same_sku_share=0.0, rim_contrast=1.0, fold_contrast=0.0, fold_crease=0.0,
-            packing_tightness=0.0, whole_layers=0.0)
+            packing_tightness=0.0, whole_layers=0.0, joined_pair_share=0.0)
 HARD = dict(same_sku_share=1.0, rim_contrast=0.0, fold_contrast=1.0, fold_crease=0.9,
-            packing_tightness=1.0, whole_layers=1.0)
+            packing_tightness=1.0, whole_layers=1.0, joined_pair_share=1.0)
 
 
 def main() -> None:

@@ -1,6 +1,6 @@
 """What the latent model's samples look like where MaskRCNN merges bags.
 
-    python experiments/figure_samples.py --eval runs/eval --data data/main \
+    python experiments/figure_samples.py --eval runs/eval --data data/a23 \
         [--images 3] [--out docs/img/samples.png]
 
 Reads the model outputs that `picksim eval` cached (no model runs here), picks the
@@ -22,8 +22,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from picksim.bench.figures import overlay_instances
+from picksim.protocol import DATA_SET, open_data_set
 from picksim.robot.gripper import cup_radius_px
-from segmentation.data import ToteDataset
 from segmentation.evaluate import read_cache
 from segmentation.metrics import circle_double_pick_rate, label_map
 from segmentation.postprocess import confidence_masks, union_nms
@@ -35,7 +35,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--eval", default="runs/eval")
-    parser.add_argument("--data", default="data/main")
+    parser.add_argument("--data", default=DATA_SET)
     parser.add_argument("--split", default="val")
     parser.add_argument("--images", type=int, default=3)
     parser.add_argument("--p", type=float, default=0.9)
@@ -43,7 +43,7 @@ def main() -> None:
     args = parser.parse_args()
     folder = Path(args.eval)
     models = json.loads((folder / "metrics.json").read_text())["models"]
-    dataset = ToteDataset(args.data, args.split)
+    dataset = open_data_set(args.data, args.split, "figure_samples")
     shape = (dataset.images[0]["height"], dataset.images[0]["width"])
     plain = read_cache(folder / "cache" / f"{models['maskrcnn']}.jsonl", shape)
     latent = read_cache(folder / "cache" / f"{models['latent']}.jsonl", shape)

@@ -2,7 +2,7 @@
 beat plain erosion of MaskRCNN's masks?
 
     python experiments/latent_temperature.py [--images 120] [--temperatures 1,2,4,8]
-        [--p 0.5,0.7,0.8,0.9,1.0] [--data data/main] [--threads T]
+        [--p 0.5,0.7,0.8,0.9,1.0] [--data data/a23] [--threads T]
         [--json experiments/results/latent_temperature.json]
 
 The shipped latent model's samples barely differ (eval: set distance 0.11), so their
@@ -33,10 +33,10 @@ from pycocotools.coco import COCO
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
+from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import provenance, repository_path
 from picksim.robot.gripper import cup_radius_px
 from segmentation.checkpoint import load
-from segmentation.data import ToteDataset
 from segmentation.evaluate import EROSION_PX, row_metrics
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
@@ -117,7 +117,7 @@ def table(result: dict[str, Any]) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--data", default="data/main")
+    parser.add_argument("--data", default=DATA_SET)
     parser.add_argument("--images", type=int, default=120)
     parser.add_argument("--temperatures", type=floats, default=[1.0, 2.0, 4.0, 8.0])
     parser.add_argument("--p", type=floats, default=[0.5, 0.7, 0.8, 0.9, 1.0])
@@ -128,7 +128,7 @@ def main() -> None:
     parser.add_argument("--json", default="experiments/results/latent_temperature.json")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    dataset = ToteDataset(args.data, "val")
+    dataset = open_data_set(args.data, "val", "latent_temperature")
     count = min(args.images, len(dataset))
     ids = [dataset.images[i]["id"] for i in range(count)]
     coco = subset_coco(Path(args.data) / "annotations" / "val.json", ids)

@@ -1,7 +1,7 @@
 """Does the decoder use z? MaskRCNN losses of a latent model on validation scenes when it
 decodes the image's own posterior mean, another image's posterior mean, or the prior mean.
 
-    python experiments/latent_usage.py [--weights assets/weights/latent.pt] [--data data/main]
+    python experiments/latent_usage.py [--weights assets/weights/latent.pt] [--data data/a23]
         [--images 32] [--json experiments/results/latent_usage.json]
 
 If the decoder ignores z, the three losses are equal; if z carries what the encoder saw in
@@ -20,9 +20,9 @@ import numpy as np
 import torch
 
 from picksim.bench.registry import WEIGHTS_DIR
+from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import provenance, repository_path
 from segmentation.checkpoint import load
-from segmentation.data import ToteDataset
 from segmentation.latent import gaussian_kl
 
 
@@ -31,13 +31,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--weights", default=str(WEIGHTS_DIR / "latent.pt"))
-    parser.add_argument("--data", default="data/main")
+    parser.add_argument("--data", default=DATA_SET)
     parser.add_argument("--images", type=int, default=32)
     parser.add_argument("--json", default="experiments/results/latent_usage.json")
     args = parser.parse_args()
     model, _, _ = load(args.weights, "latent")
     model.train()  # losses need targets and training mode; GroupNorm has no batch stats
-    dataset = ToteDataset(args.data, "val")
+    dataset = open_data_set(args.data, "val", "latent_usage")
     encoded = []
     for index in range(min(args.images, len(dataset))):
         image, target = dataset.load(index)

@@ -1,7 +1,7 @@
 """Does the latent model put its spread where the bags are ambiguous? Per seam between two
 touching bags, how often its K prior samples split them, and how often MaskRCNN does.
 
-    python experiments/spread_where_ambiguous.py [--data data/a22] [--split val]
+    python experiments/spread_where_ambiguous.py [--data data/a23] [--split val]
         [--images 100] [--samples 16] [--name spread_where_ambiguous]
 
 A seam pixel is a pixel of one bag with a 4-neighbour of another. A seam is *flush* when
@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -35,9 +34,9 @@ from scipy import ndimage
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
+from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import ROOT, provenance, repository_path
 from segmentation.checkpoint import load
-from segmentation.data import DataError, ToteDataset
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import label_map, truths_found
@@ -79,7 +78,7 @@ def seam_pixels(truth: np.ndarray, height: np.ndarray) -> dict[str, np.ndarray]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--data", default="data/a22")
+    parser.add_argument("--data", default=DATA_SET)
     parser.add_argument("--split", default="val")
     parser.add_argument("--images", type=int, default=100)
     parser.add_argument("--samples", type=int, default=16)
@@ -90,12 +89,7 @@ def main() -> None:
     parser.add_argument("--name", default="spread_where_ambiguous")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    try:
-        dataset = ToteDataset(args.data, args.split)
-    except DataError as exc:
-        print(f"{exc}: make the data set first, `picksim generate --scenes 5124 --split "
-              "train=4198,val=463,test=463 --out data/a22 --workers 2`", file=sys.stderr)
-        sys.exit(2)
+    dataset = open_data_set(args.data, args.split, "spread_where_ambiguous")
     latent = prepare(load(Path(args.latent), "latent")[0])
     baseline = prepare(load(Path(args.maskrcnn), "maskrcnn")[0])
     sums = {k: {"pixels": 0, "latent_split": 0.0, "latent_spread": 0.0, "maskrcnn_split": 0}

@@ -1,7 +1,13 @@
 """The version of the benchmark's rules (docs/PROTOCOL.md); raise it when a rule changes,
 and the named runs that its tables and the CI regression are made of."""
 
-from typing import Any
+from __future__ import annotations
+
+import sys
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from segmentation.data import ToteDataset
 
 PROTOCOL_VERSION = "2.3"
 
@@ -15,3 +21,22 @@ NAMED_RUNS: dict[str, dict[str, Any]] = {
     "latent-p0.9": {"model": "latent", "mode": "confidence", "p": 0.9},
     "latent-mean": {"model": "latent", "mode": "mean"},
 }
+
+# The protocol's SimApparel-5K (the paper's split sizes plus a test split of its own), where
+# README's command writes it; experiment scripts read it unless given --data.
+DATA_SET = "data/a23"
+GENERATE_DATA_SET = ("picksim generate --scenes 5124 --split train=4198,val=463,test=463 "
+                     f"--out {DATA_SET} --workers 2")
+
+
+def open_data_set(path: str, split: str, script: str) -> ToteDataset:
+    """A split of a data set, or one line naming what to make first and exit 2: what
+    every experiment script does when its data set is missing or malformed."""
+    from segmentation.data import DataError, ToteDataset  # torch: only for scripts that read data
+
+    try:
+        return ToteDataset(path, split)
+    except DataError as exc:
+        print(f"{script}: {exc}; make the data set first: `{GENERATE_DATA_SET}`",
+              file=sys.stderr)
+        sys.exit(2)
