@@ -4,10 +4,15 @@ touching bags, how often its K prior samples split them, and how often MaskRCNN 
     python experiments/spread_where_ambiguous.py [--data data/a23] [--split val]
         [--images 100] [--samples 16] [--name spread_where_ambiguous]
 
-A seam pixel is a pixel of one bag with a 4-neighbour of another. A seam is *flush* when
+A seam pixel is a pixel of one bag within 2 px of another (the film gap between flush
+bags shows through in lines of 1-2 px). A seam is *flush* when
 the two bags' median heights differ by less than 10 mm (the pairs a merged mask turns
 into double picks, and the ones colour and height cannot tell apart when the rims are
-faint), else a *step*. At each seam pixel, `split` is the share of samples that put an
+faint), else a *step*. The seam between the two compartments of a joined pack (one item
+that looks as two flush bags do) is a *seal*: there a boundary is a false split, harmless
+to the robot, and merging is right; each image's tote is rebuilt from its seed to find
+them (picksim.sim.compartments), and checked against the data set's ground truth.
+At each seam pixel, `split` is the share of samples that put an
 instance boundary within 1 px of it, and the spread 4 split (1 - split) is 1 where half
 the samples split and half merge, 0 where they all agree. Interior pixels (3 px or more
 from any boundary of the ground truth) get the same spread: there, a boundary is a false
@@ -26,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -34,9 +40,15 @@ from scipy import ndimage
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
+from picksim.config import SceneConfig
 from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import ROOT, provenance, repository_path
+from picksim.sim.bullet import BulletSim
+from picksim.sim.compartments import compartment_labels
+from picksim.sim.observation import Viewer
+from picksim.sim.scene import build_scene
 from segmentation.checkpoint import load
+from segmentation.data import ToteDataset
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import label_map, truths_found
@@ -45,6 +57,8 @@ MIN_BAG_PX = 200  # visible pixels a bag needs to be counted (a cup's disc is ab
 FOUND_SHARE = 0.9  # samples that must find a bag for a 0.9-confidence mask to keep it
 FLUSH = 0.010  # metres between two bags' median heights under which their seam is flush
 NEAR_PX = 1  # a boundary this close to a seam pixel splits the seam there
+SEAM_PX = 2  # a bag's pixels this close to another's are its seam: the film gap (4 mm) shows
+# through between flush bags in 1-2 px lines, and between a pack's compartments as well
 INTERIOR_PX = 3  # pixels this far from every ground-truth boundary are interior
 
 
@@ -58,21 +72,61 @@ def boundaries(labels: np.ndarray) -> np.ndarray:
     return edge
 
 
-def seam_pixels(truth: np.ndarray, height: np.ndarray) -> dict[str, np.ndarray]:
-    """(H, W) bool maps of flush and step seam pixels, and of interior pixels."""
-    medians = {int(i): float(np.median(height[truth == i])) for i in np.unique(truth) if i > 0}
-    flush = np.zeros(truth.shape, bool)
-    step = np.zeros(truth.shape, bool)
-    for shift in ((0, 1), (1, 0)):
-        a = truth[: truth.shape[0] - shift[0], : truth.shape[1] - shift[1]]
-        b = truth[shift[0]:, shift[1]:]
-        touching = (a > 0) & (b > 0) & (a != b)
-        for r, c in zip(*np.nonzero(touching), strict=True):
-            is_flush = abs(medians[int(a[r, c])] - medians[int(b[r, c])]) < FLUSH
-            target = flush if is_flush else step
-            target[r, c] = target[r + shift[0], c + shift[1]] = True
-    interior = (truth > 0) & ~ndimage.binary_dilation(boundaries(truth), iterations=INTERIOR_PX)
-    return {"flush": flush, "step": step, "interior": interior}
+def seam_pixels(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int]
+                ) -> dict[str, np.ndarray]:
+    """(H, W) bool maps of seal, flush and step seam pixels, and of interior pixels, from
+    a label map of compartments (`item_of`: the item each label belongs to)."""
+    ids = [int(i) for i in np.unique(parts) if i > 0]
+    medians = {i: float(np.median(height[parts == i])) for i in ids}
+    near = {i: ndimage.binary_dilation(parts == i, iterations=SEAM_PX) for i in ids}
+    places = {kind: np.zeros(parts.shape, bool) for kind in ("seal", "flush", "step")}
+    for i in ids:
+        for j in ids:
+            if i == j:
+                continue
+            kind = ("seal" if item_of[i] == item_of[j]
+                    else "flush" if abs(medians[i] - medians[j]) < FLUSH else "step")
+            places[kind] |= (parts == j) & near[i]
+    interior = (parts > 0) & ~ndimage.binary_dilation(boundaries(parts), iterations=INTERIOR_PX)
+    return {**places, "interior": interior}
+
+
+class CompartmentTruth:
+    """Rebuilds each image's tote from its seed to label a joined pack's compartments;
+    for a data set without packs the items are the compartments."""
+
+    def __init__(self, dataset: ToteDataset) -> None:
+        recorded = dataset.info["scene_config"]  # made before joined pairs existed: none
+        self.config = SceneConfig.from_dict({"joined_pair_share": 0.0, **recorded})
+        self.sim = BulletSim(self.config.time_step) if self.config.joined_pair_share else None
+        self.viewer = Viewer.from_config(self.config)
+
+    def labels(self, dataset: ToteDataset, index: int, truths: np.ndarray
+               ) -> tuple[np.ndarray, dict[int, int]]:
+        """(compartment label map numbered as `label_map(truths)` for items, packs' second
+        compartments after them; {label: item label})."""
+        items = label_map(truths)
+        if self.sim is None:
+            return items, {int(i): int(i) for i in np.unique(items) if i > 0}
+        scene = build_scene(self.sim, self.config, int(dataset.images[index]["scene_seed"]))
+        observed = self.viewer.observe(scene, scene.noise_rng()).instances
+        ids = [int(i) for i in np.unique(observed) if i > 0]
+        if len(ids) != len(truths) or not all(
+                np.array_equal(observed == i, t) for i, t in zip(ids, truths, strict=True)):
+            print(f"spread_where_ambiguous: image {index} rebuilt from its seed differs from "
+                  "the data set: made by another version of the scene code?", file=sys.stderr)
+            sys.exit(2)
+        labels, pack_of = compartment_labels(scene, observed, self.viewer.grid)
+        number = {old: k + 1 for k, old in enumerate(ids)}
+        parts = np.zeros_like(items)
+        item_of = {}
+        for old, new in number.items():
+            parts[labels == old] = new
+            item_of[new] = new
+        for k, (label, instance) in enumerate(pack_of.items()):
+            parts[labels == label] = len(ids) + 1 + k
+            item_of[len(ids) + 1 + k] = number[instance]
+        return parts, item_of
 
 
 def main() -> None:
@@ -90,10 +144,11 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     dataset = open_data_set(args.data, args.split, "spread_where_ambiguous")
+    compartments = CompartmentTruth(dataset)
     latent = prepare(load(Path(args.latent), "latent")[0])
     baseline = prepare(load(Path(args.maskrcnn), "maskrcnn")[0])
     sums = {k: {"pixels": 0, "latent_split": 0.0, "latent_spread": 0.0, "maskrcnn_split": 0}
-            for k in ("flush", "step", "interior")}
+            for k in ("seal", "flush", "step", "interior")}
     bags = {k: {"bags": 0, "latent_found": 0.0, "latent_spread": 0.0, "latent_kept": 0,
                 "maskrcnn_found": 0} for k in ("flush_neighbour", "other")}
     count = min(args.images, len(dataset))
@@ -101,7 +156,8 @@ def main() -> None:
         color, height = dataset.arrays(index)
         image = image_tensor(color, height)
         truths = dataset.truth_masks(index).astype(bool)
-        places = seam_pixels(label_map(truths), height)
+        parts, item_of = compartments.labels(dataset, index, truths)
+        places = seam_pixels(parts, height, item_of)
         draws = draw_samples(latent, image, args.samples,
                              sample_generator(args.seed, color, height))
         near = [ndimage.binary_dilation(boundaries(label_map(d.masks[np.argsort(-d.scores)])),
@@ -110,7 +166,7 @@ def main() -> None:
         found = detect(baseline, image)
         share = np.mean([truths_found(d.masks, truths) for d in draws], axis=0)
         plain_found = truths_found(found.masks, truths)
-        flush_ids = set(np.unique(label_map(truths)[places["flush"]]).tolist())
+        flush_ids = {item_of[int(i)] for i in np.unique(parts[places["flush"]])}
         for b in np.nonzero(truths.sum(axis=(1, 2)) >= MIN_BAG_PX)[0]:
             t = bags["flush_neighbour" if b + 1 in flush_ids else "other"]
             t["bags"] += 1
@@ -145,13 +201,14 @@ def main() -> None:
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}).", "",
           "| pixels | count | latent: share of samples splitting there | latent spread "
           "4 s (1 - s) | MaskRCNN splits there |", "|---|---|---|---|---|"]
-    names = {"flush": "seam of a flush pair (< 10 mm)", "step": "seam across a height step",
+    names = {"seal": "seal of a joined pack (one item: merging is right)",
+             "flush": "seam of a flush pair (< 10 mm)", "step": "seam across a height step",
              "interior": "inside a bag (>= 3 px from a seam)"}
     for kind, r in rows.items():
         md.append(f"| {names[kind]} | {r['pixels']} | {r['latent_split']:.3f} | "
                   f"{r['latent_spread']:.3f} | {r['maskrcnn_split']:.3f} |")
-    md += ["", "At a seam, splitting is right; inside a bag it is a false split. Spread 1: "
-           "half the samples split, half merge; 0: all agree.", "",
+    md += ["", "At a seam, splitting is right; at a seal and inside a bag it is a false split. "
+           "Spread 1: half the samples split, half merge; 0: all agree.", "",
            "| bags | count | latent: share of samples finding it | spread 4 s (1 - s) | "
            f"found by >= {FOUND_SHARE:.0%} of samples | MaskRCNN finds it |",
            "|---|---|---|---|---|---|"]

@@ -40,6 +40,7 @@ class ToteDataset(torch.utils.data.Dataset):
         except json.JSONDecodeError:
             raise DataError(f"{path} is not valid JSON") from None
         try:
+            self.info: dict[str, Any] = coco["info"]  # how the data set was made
             self.scale = float(coco["info"]["height_scale_m"])
             self.pixel_size = float(coco["info"]["pixel_size_m"])
             self.images = sorted(coco["images"], key=lambda im: im["id"])

@@ -6,10 +6,12 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+from scipy import ndimage
 
 import picksim.sim.scene as scene_module
 from picksim.config import SceneConfig
 from picksim.sim.camera import back_project, body_of_segmentation, camera_rig
+from picksim.sim.compartments import compartment_labels
 from picksim.sim.dataset import render_scene
 from picksim.sim.fusion import TopDownGrid
 from picksim.sim.observation import Viewer
@@ -239,3 +241,21 @@ def test_joined_pack_is_one_body_and_one_instance(sim):
     assert seen <= {bag.instance for bag in scene.bags}
     for bag in packs:
         assert sim.client.getNumJoints(bag.body) == 1  # two compartments, one hinge
+
+
+def test_a_packs_pixels_go_to_its_two_compartments(sim):
+    config = SceneConfig(joined_pair_share=1.0, bags_min=6, bags_max=6, whole_layers=0.0)
+    scene = build_scene(sim, config, 3)
+    viewer = Viewer.from_config(config)
+    instances = viewer.observe(scene, scene.noise_rng()).instances
+    labels, pack_of = compartment_labels(scene, instances, viewer.grid)
+    packs = [bag for bag in scene.bags if bag.plan.shape.compartments
+             and (instances == bag.instance).sum() > 500]
+    assert packs and set(pack_of.values()) >= {bag.instance for bag in packs}
+    assert np.array_equal(labels > 0, instances > 0)
+    for label, instance in pack_of.items():
+        first, second = (labels == instance).sum(), (labels == label).sum()
+        assert 0.6 < first / second < 1.6  # two compartments of one size, both in view
+        # They face each other across the seal, at most the film's gap apart.
+        near = ndimage.binary_dilation(labels == instance, iterations=3)
+        assert (near & (labels == label)).sum() >= 10
