@@ -27,8 +27,10 @@ KNOBS = [
     ("fold_crease", 0.0, 0.9),
     ("packing_tightness", 0.0, 1.0),
     ("whole_layers", 0.0, 1.0),
-    ("joined_pair_share", 0.0, 1.0),
 ]
+# Packs form only in rows of one product, which the mixed tote seldom has: this knob moves
+# from the protocol's tote.
+PROTOCOL_KNOBS = [("joined_pair_share", 0.0, 1.0)]
 EASY = dict(same_sku_share=0.0, rim_contrast=1.0, fold_contrast=0.0, fold_crease=0.0,
             packing_tightness=0.0, whole_layers=0.0, joined_pair_share=0.0)
 HARD = dict(same_sku_share=1.0, rim_contrast=0.0, fold_contrast=1.0, fold_crease=0.9,
@@ -43,7 +45,10 @@ def main() -> None:
     # One knob moves at a time from the mixed tote (protocol 1.0's defaults), where each
     # knob's effect is visible on its own.
     base = SceneConfig.load(Path(__file__).resolve().parents[1] / "assets/totes/mixed.json")
+    protocol = dataclasses.asdict(SceneConfig())
     rows = [(f"{k} = {lo}", f"{k} = {hi}", {k: lo}, {k: hi}) for k, lo, hi in KNOBS]
+    rows += [(f"{k} = {lo} (protocol tote)", f"{k} = {hi} (protocol tote)",
+              {**protocol, k: lo}, {**protocol, k: hi}) for k, lo, hi in PROTOCOL_KNOBS]
     rows.append(("all knobs easy", "all knobs hard", EASY, HARD))
     fig, axes = plt.subplots(len(rows), 3, figsize=(11, 2.45 * len(rows)),
                              constrained_layout=True)
