@@ -17,12 +17,13 @@ ROOT = Path(__file__).resolve().parents[1]
 @functools.cache
 def commit() -> str:
     """The checked-out commit, with '+dirty' when tracked code differs from it (result
-    files and baselines written by an earlier script of the same run do not count)."""
+    files, baselines and figures written by an earlier script of the same run do not
+    count)."""
     def git(*args: str) -> str:
         return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout
     sha = git("rev-parse", "HEAD").strip() or "unknown"
     changed = git("status", "--porcelain", "--untracked-files=no", "--", ".",
-                  ":!experiments/results", ":!experiments/baselines").strip()
+                  ":!experiments/results", ":!experiments/baselines", ":!docs/img").strip()
     return sha + ("+dirty" if changed else "")
 
 
