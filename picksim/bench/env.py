@@ -26,6 +26,7 @@ from picksim.robot.gripper import CUPS, Grasp
 from picksim.robot.picking import PickConfig, PickOutcome, execute
 from picksim.sim.bullet import BulletSim
 from picksim.sim.observation import Observation
+from picksim.sim.scene import Scene
 
 MAX_HEIGHT = 2.0  # metres: bound of the height channel (the cameras hang at 1.2 m)
 RENDER_SCALE = 3
@@ -109,6 +110,13 @@ class TotePickEnv(gym.Env):
     def observation(self) -> Observation:
         """The full observation behind the last arrays returned."""
         return self._observation
+
+    @property
+    def scene(self) -> Scene:
+        """The live tote (its bags and their plans), for diagnostics."""
+        if self._cell is None:
+            raise RuntimeError("call reset() first")
+        return self._cell.scene
 
     @property
     def last_timings(self) -> dict[str, float]:
