@@ -21,6 +21,7 @@ from picksim.bench.results import read_records
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.robot.gripper import Grasp
+from picksim.sim.compartments import compartment_centres
 from picksim.sim.observation import Observation
 from segmentation.metrics import label_map
 from segmentation.prediction import Prediction
@@ -105,12 +106,10 @@ def bag_poses(env: TotePickEnv) -> dict[int, BagPose]:
     client = env.scene.sim.client
     poses = {}
     for bag in env.scene.bags:
-        position, orientation = client.getBasePositionAndOrientation(bag.body)
-        centres = [position[:2]] + [client.getLinkState(bag.body, link)[0][:2]
-                                    for link in range(len(bag.plan.shape.compartments) - 1)]
+        _, orientation = client.getBasePositionAndOrientation(bag.body)
         lo, hi = bag.plan.shape.compartment_bounds[0]
         poses[bag.instance] = BagPose(
-            centres=tuple((float(x), float(y)) for x, y in centres),
+            centres=tuple(compartment_centres(env.scene, bag)),
             yaw=float(client.getEulerFromQuaternion(orientation)[2]),
             length=float(hi - lo), width=float(bag.plan.shape.width))
     return poses

@@ -10,7 +10,17 @@ from __future__ import annotations
 import numpy as np
 
 from picksim.sim.fusion import TopDownGrid
-from picksim.sim.scene import Scene
+from picksim.sim.scene import Bag, Scene
+
+
+def compartment_centres(scene: Scene, bag: Bag) -> list[tuple[float, float]]:
+    """Tote-plane centres of a bag's compartments (one for a plain bag): each rigid part's
+    centre of mass, the base's first."""
+    client = scene.sim.client
+    centres = [client.getBasePositionAndOrientation(bag.body)[0][:2]]
+    centres += [client.getLinkState(bag.body, link)[0][:2]
+                for link in range(len(bag.plan.shape.compartments) - 1)]
+    return [(float(x), float(y)) for x, y in centres]
 
 
 def compartment_labels(scene: Scene, instances: np.ndarray, grid: TopDownGrid
@@ -21,7 +31,6 @@ def compartment_labels(scene: Scene, instances: np.ndarray, grid: TopDownGrid
     Each of a pack's pixels goes to the compartment whose centre (its rigid part's centre
     of mass, in the tote plane) lies nearest.
     """
-    client = scene.sim.client
     labels = instances.copy()
     pack_of: dict[int, int] = {}
     next_label = int(max(instances.max(initial=0), max((b.instance for b in scene.bags),
@@ -33,10 +42,9 @@ def compartment_labels(scene: Scene, instances: np.ndarray, grid: TopDownGrid
         rows, cols = np.nonzero(instances == bag.instance)
         if rows.size == 0:
             continue
-        centres = [client.getBasePositionAndOrientation(bag.body)[0][:2]]
-        centres += [client.getLinkState(bag.body, link)[0][:2] for link in range(parts - 1)]
         x, y = grid.pixel_to_tote(rows, cols)
-        distance = np.stack([np.hypot(x - cx, y - cy) for cx, cy in centres])
+        distance = np.stack([np.hypot(x - cx, y - cy)
+                             for cx, cy in compartment_centres(scene, bag)])
         nearest = np.argmin(distance, axis=0)
         for part in range(1, parts):
             labels[rows[nearest == part], cols[nearest == part]] = next_label

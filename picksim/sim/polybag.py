@@ -66,6 +66,12 @@ def distance_inside_x(shape: BagShape, x: np.ndarray) -> np.ndarray:
     return np.max([np.minimum(x - lo, hi - x) for lo, hi in shape.compartment_bounds], axis=0)
 
 
+def distance_inside(shape: BagShape, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Distance from bag-frame points (x, y) to the nearest edge of their compartment
+    (negative outside it): where the rim and the rounded edge lie."""
+    return np.minimum(distance_inside_x(shape, x), shape.width / 2 - np.abs(y))
+
+
 def sample_bag_shape(config: SceneConfig, rng: np.random.Generator, length: float,
                      width: float, thickness: float) -> BagShape:
     """Random folds, segmentation and wrinkles for a bag of a given size.
@@ -180,7 +186,6 @@ def collision_points(mesh: trimesh.Trimesh) -> np.ndarray:
     """
     vertices = np.asarray(mesh.vertices)
     x, y = vertices[:, 0], vertices[:, 1]
-    shape = mesh.metadata["shape"]
-    edge = np.minimum(distance_inside_x(shape, x), shape.width / 2 - np.abs(y))
+    edge = distance_inside(mesh.metadata["shape"], x, y)
     keep = (edge < mesh.metadata["rounding"]) | (np.arange(len(vertices)) % 5 == 0)
     return vertices[keep]

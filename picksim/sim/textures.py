@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from picksim.sim.polybag import FOLD_HALF_WIDTH, BagShape, distance_inside_x
+from picksim.sim.polybag import FOLD_HALF_WIDTH, BagShape, distance_inside
 
 TEXTURE_SIZE = 128  # texels along each side: <= 2.8 mm a texel, finer than a camera pixel
 RIM_COLOR = np.array([235.0, 238.0, 240.0])  # the clear welded plastic over the tote's grey
@@ -105,7 +105,7 @@ def bag_texture(product_image: np.ndarray, shape: BagShape, rim_contrast: float,
     k = np.clip(np.searchsorted(hi, x[0]), 0, len(compartments) - 1)  # compartment of a column
     columns = np.clip(((x[0] - lo[k]) / (hi[k] - lo[k]) * n).astype(int), 0, n - 1)
     image = product_image[:, columns] * (1 - PLASTIC_HAZE) + 255.0 * PLASTIC_HAZE
-    edge = np.minimum(distance_inside_x(shape, x), shape.width / 2 - np.abs(y))
+    edge = distance_inside(shape, x, y)
     rim = np.clip((shape.rim_width - edge) / 0.002 + 0.5, 0.0, 1.0)  # 2 mm soft edge
     fold = np.zeros_like(rim)
     for f in shape.folds:
