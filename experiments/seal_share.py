@@ -18,7 +18,7 @@ import numpy as np
 
 from picksim.config import SceneConfig
 from picksim.provenance import ROOT, provenance
-from picksim.sim.scene import join_pairs, layout_slots, sample_contents
+from picksim.sim.scene import join_pairs, layout_slots, next_along_length, sample_contents
 
 
 def seams_and_seals(config: SceneConfig, seed: int) -> tuple[int, int]:
@@ -27,12 +27,8 @@ def seams_and_seals(config: SceneConfig, seed: int) -> tuple[int, int]:
     _, plans = sample_contents(config, rng)
     slots = layout_slots(config, plans, rng)
     cells = {slot.cell for slot in slots if slot.cell is not None}
-    seams = 0
-    for slot in slots:
-        if slot.cell is not None:
-            layer, row, column = slot.cell
-            after = (layer, row + 1, column) if slot.turned else (layer, row, column + 1)
-            seams += after in cells
+    seams = sum(next_along_length(slot.cell, slot.turned) in cells
+                for slot in slots if slot.cell is not None)
     joined, _ = join_pairs(config, plans, slots, rng)
     return seams, sum(bool(p.shape.compartments) for p in joined)
 

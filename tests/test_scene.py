@@ -22,6 +22,7 @@ from picksim.sim.scene import (
     join_pairs,
     layer_capacity,
     layout_slots,
+    next_along_length,
     plan_scene,
     sample_contents,
     spawn_poses,
@@ -192,8 +193,7 @@ def _length_neighbours(slots):
     by_cell = {slot.cell: slot for slot in slots if slot.cell is not None}
     pairs = []
     for slot in by_cell.values():
-        layer, row, column = slot.cell
-        other = by_cell.get((layer, row + 1, column) if slot.turned else (layer, row, column + 1))
+        other = by_cell.get(next_along_length(slot.cell, slot.turned))
         if other is not None:
             pairs.append((slot, other))
     return pairs

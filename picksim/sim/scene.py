@@ -170,6 +170,13 @@ class Slot:
     turned: bool = False  # a packed bag's length lies along the tote's short side
 
 
+def next_along_length(cell: tuple[int, int, int], turned: bool) -> tuple[int, int, int]:
+    """The cell that lies end to end after `cell` in its layer: the next column when the
+    bags' length runs along the rows, the next row when the layer lies turned."""
+    layer, row, column = cell
+    return (layer, row + 1, column) if turned else (layer, row, column + 1)
+
+
 def layout_slots(config: SceneConfig, plans: list[BagPlan], rng: np.random.Generator
                ) -> list[Slot]:
     """Where every bag lies, in stacking order: packed bags in flush rows, layer after
@@ -247,8 +254,7 @@ def join_pairs(config: SceneConfig, plans: list[BagPlan], slots: list[Slot],
     for slot in slots:
         if slot.cell is None or slot.bag in taken or plans[slot.bag].product != 0:
             continue
-        layer, row, column = slot.cell
-        other = by_cell.get((layer, row + 1, column) if slot.turned else (layer, row, column + 1))
+        other = by_cell.get(next_along_length(slot.cell, slot.turned))
         if (other is None or other.bag in taken or plans[other.bag].product != 0
                 or rng.random() >= config.joined_pair_share):
             continue
