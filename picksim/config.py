@@ -74,7 +74,8 @@ class SceneConfig:
     # so a model cannot decide it from the image and must be unsure there. This is an
     # ambiguity knob (DESIGN, "Why the scenes must be ambiguous"), not a physical
     # calibration: its value is chosen so a seam along a row is about as often a seal as a
-    # gap (docs/PROTOCOL.md, "What changed from 2.2 to 2.3").
+    # gap (50.5 % of end-to-end seams at 0.6, results/seal_share.md; docs/PROTOCOL.md,
+    # "What changed from 2.2 to 2.3").
     joined_pair_share: float = 0.6
     label_probability: float = 0.3  # share of products with a printed label
     color_noise: float = 3.0  # std of colour noise, 0-255 units, per camera pixel
