@@ -143,6 +143,24 @@ def cmd_regress(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+SPATIAL_LATENT_DIM = 8  # per cell: 150 cells of 8 carry more than one image's 64
+
+
+def _latent_config(args: argparse.Namespace):
+    """The latent model's config from --layout and --latent-dim (None: MaskRCNN's default)."""
+    from segmentation.latent import LatentConfig
+
+    if args.model != "latent":
+        if args.layout != "global" or args.latent_dim is not None:
+            raise UsageError("--layout and --latent-dim apply to --model latent only")
+        return None
+    dim = args.latent_dim or (SPATIAL_LATENT_DIM if args.layout == "spatial"
+                              else LatentConfig.latent_dim)
+    if dim < 1:
+        raise UsageError(f"--latent-dim must be at least 1, got {dim}")
+    return LatentConfig(layout=args.layout, latent_dim=dim)
+
+
 def cmd_train(args: argparse.Namespace) -> int:
     from segmentation.checkpoint import CheckpointError
     from segmentation.data import DataError
@@ -165,7 +183,8 @@ def cmd_train(args: argparse.Namespace) -> int:
     out = Path(args.out or f"runs/train-{args.model}")
     try:
         path = train(args.model, Path(args.data), out, config,
-                     init=Path(args.init) if args.init else None, resume=args.resume)
+                     init=Path(args.init) if args.init else None, resume=args.resume,
+                     model_config=_latent_config(args))
     except (DataError, CheckpointError) as exc:
         raise UsageError(str(exc)) from None
     except OSError as exc:
@@ -340,6 +359,12 @@ def build_parser() -> argparse.ArgumentParser:
                         help="share of images decoded from a posterior sample, not the prior mean")
     latent.add_argument("--val-every", type=int, default=200,
                         help="steps between sample-diversity checks on the val split (0: never)")
+    latent.add_argument("--layout", choices=["global", "spatial"], default="global",
+                        help="global: the paper's one z per image; spatial: the ablation, "
+                             "a code per 16 px cell")
+    latent.add_argument("--latent-dim", type=int, default=None,
+                        help="dimensions of z (of each cell's code when spatial; default 64, "
+                             "8 when spatial)")
     tr.set_defaults(func=cmd_train)
 
     ev = sub.add_parser("eval", help="data-set metrics: Tables II and III, double-pick plots")

@@ -11,6 +11,13 @@
   field existed hold): one 1 x 1 conv over [features, tiled z], whose z part is exactly a
   per-channel shift, equal at every pixel and on every level.
 
+A named ablation (`layout="spatial"`), not the paper's model: z is a map, one code of
+`latent_dim` per cell of the stride-16 FPN level (`SpatialPrior`, `SpatialEncoder`), which
+the same `ConvInjection` upsamples to each level. One image-wide z must carry every seam's
+seal-or-gap choice at once; the robot's latent double picks sat at seams where all 16
+samples merged (experiments/results/double_pick_agreement.md), and a code per cell lets
+each seam choose on its own.
+
 `LatentMaskRCNN.forward` is MaskRCNN's with z put in before the RPN. In training it also
 returns `kl` (nats per image, summed over dimensions) and `kl_per_dim`; the trainer weights
 the KL with its beta schedule. `sample(images, k)` runs the backbone once and decodes k
@@ -54,6 +61,7 @@ class LatentConfig(ModelConfig):
     injection_z_std: float = 1.0
     injection_init_std: float = 0.01  # "bias" only: of the z part of its 1 x 1 conv
     posterior_logvar_init: float = -4.0  # started at 0, the posterior collapsed in the first probe
+    layout: str = "global"  # "global": the paper's one z per image; "spatial": the ablation
 
 
 def gaussian_kl(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor) -> Tensor:
@@ -62,9 +70,10 @@ def gaussian_kl(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor) 
                   - 1.0)
 
 
-def _gaussian_head(width: int, latent_dim: int, logvar_init: float, spread_means: bool
-                   ) -> nn.Linear:
-    """A linear layer to (mu, logvar), the log-variance starting near `logvar_init`.
+def _gaussian_head(width: int, latent_dim: int, logvar_init: float, spread_means: bool,
+                   per_cell: bool = False) -> nn.Linear | nn.Conv2d:
+    """A linear layer (`per_cell`: a 1 x 1 conv) to (mu, logvar), the log-variance starting
+    near `logvar_init`.
 
     `spread_means` keeps torch's default init for the mean rows (the encoder: its means
     differ between images from the start, so z carries information the decoder can learn
@@ -72,7 +81,7 @@ def _gaussian_head(width: int, latent_dim: int, logvar_init: float, spread_means
     means started near 0 as well left z as noise: in 354 steps the injection's z weights
     grew from std 0.010 to 0.017 and the KL stayed at its starting 97 nats.
     """
-    head = nn.Linear(width, 2 * latent_dim)
+    head = nn.Conv2d(width, 2 * latent_dim, 1) if per_cell else nn.Linear(width, 2 * latent_dim)
     with torch.no_grad():
         rows = slice(latent_dim, None) if spread_means else slice(None)
         nn.init.normal_(head.weight[rows], std=0.01)
@@ -81,8 +90,8 @@ def _gaussian_head(width: int, latent_dim: int, logvar_init: float, spread_means
     return head
 
 
-def _split(out: Tensor) -> tuple[Tensor, Tensor]:
-    mu, logvar = out.chunk(2, dim=-1)
+def _split(out: Tensor, dim: int = -1) -> tuple[Tensor, Tensor]:
+    mu, logvar = out.chunk(2, dim=dim)
     return mu, logvar.clamp(*LOGVAR_RANGE)
 
 
@@ -161,6 +170,64 @@ class LatentEncoder(nn.Module):
         return _split(self.head(torch.stack(pooled)))
 
 
+SPATIAL_LEVEL, SPATIAL_STRIDE = "2", 16  # the level a spatial z lives on: a cell 4 cm across
+TOUCH_PX = 3  # pixels within which two instances count as meeting (the film gap is ~2 px)
+
+
+class SpatialPrior(nn.Module):
+    """p(z|x) per cell of the stride-16 level: two 3 x 3 convs, a 1 x 1 conv to (mu, logvar)."""
+
+    def __init__(self, channels: int, config: LatentConfig) -> None:
+        super().__init__()
+        self.conv = nn.Sequential(
+            nn.Conv2d(channels, channels, 3, padding=1), nn.GroupNorm(config.groups, channels),
+            nn.ReLU(), nn.Conv2d(channels, channels, 3, padding=1), nn.ReLU())
+        self.head = _gaussian_head(channels, config.latent_dim, 0.0, spread_means=False,
+                                   per_cell=True)
+
+    def forward(self, features: OrderedDict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        return _split(self.head(self.conv(features[SPATIAL_LEVEL])), dim=1)
+
+
+def meeting_map(masks: Tensor, size: tuple[int, int]) -> Tensor:
+    """(N, H, W) instance masks -> (2, rows, cols) maps on a zero-padded canvas of `size`:
+    bag cover, and where two different instances lie within TOUCH_PX of each other. The
+    seal inside a joined pack is one instance on both sides, so it is not a meeting: this
+    is what tells the encoder which seams are gaps."""
+    rows, cols = size
+    canvas = masks.new_zeros((2, rows, cols), dtype=torch.float32)
+    if len(masks):
+        m = masks.float()[:, None]
+        grown = F.max_pool2d(m, 2 * TOUCH_PX + 1, stride=1, padding=TOUCH_PX)[:, 0]
+        h, w = masks.shape[-2:]
+        canvas[0, :h, :w] = m[:, 0].amax(dim=0)
+        canvas[1, :h, :w] = (grown.sum(dim=0) >= 2).float()
+    return canvas
+
+
+class SpatialEncoder(nn.Module):
+    """q(z|x, y) per cell: the stride-16 level beside the ground truth's cover and meeting
+    maps pooled to it (`meeting_map`), three 3 x 3 convs, a 1 x 1 conv to (mu, logvar)."""
+
+    def __init__(self, channels: int, config: LatentConfig) -> None:
+        super().__init__()
+        w = config.encoder_width
+        self.conv = nn.Sequential(
+            nn.Conv2d(channels + 2, w, 3, padding=1), nn.GroupNorm(config.groups, w), nn.ReLU(),
+            nn.Conv2d(w, w, 3, padding=1), nn.GroupNorm(config.groups, w), nn.ReLU(),
+            nn.Conv2d(w, w, 3, padding=1), nn.ReLU())
+        self.head = _gaussian_head(w, config.latent_dim, config.posterior_logvar_init,
+                                   spread_means=True, per_cell=True)
+
+    def forward(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
+                image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
+        level = features[SPATIAL_LEVEL]
+        padded = (level.shape[-2] * SPATIAL_STRIDE, level.shape[-1] * SPATIAL_STRIDE)
+        truth = torch.stack([meeting_map(t["masks"], padded) for t in targets])
+        pooled = F.avg_pool2d(truth, SPATIAL_STRIDE)
+        return _split(self.head(self.conv(torch.cat([level, pooled], dim=1))), dim=1)
+
+
 class ConvInjection(nn.Module):
     """[f, tiled z] -> two 3 x 3 convs with a ReLU between -> added to f, on every level."""
 
@@ -184,10 +251,14 @@ class ConvInjection(nn.Module):
         return self.first.in_channels - self.last.out_channels
 
     def _z_part(self, z: Tensor, shape: tuple[int, int]) -> Tensor:
-        """The first conv of a map that is z everywhere, (k, width, h, w), without tiling:
-        each of the 9 taps adds W_tap z where the tap falls inside the map (zero padding)."""
+        """The first conv's z part, (k, width, h, w). A spatial z (k, d, rows, cols) is
+        resized to the level bilinearly; a global one (k, d) is z everywhere, done without
+        tiling: each of the 9 taps adds W_tap z where the tap falls inside the map."""
         h, w = shape
         weight = self.first.weight[:, -self.z_dim:]  # (width, d, 3, 3)
+        if z.dim() == 4:
+            resized = F.interpolate(z, size=shape, mode="bilinear", align_corners=False)
+            return F.conv2d(resized, weight, padding=1)
         taps = torch.einsum("kd,odt->kto", z, weight.flatten(2))  # (k, 9, width)
         inside = F.pad(z.new_ones(1, 1, h, w), (1, 1, 1, 1))
         reach = torch.stack([inside[0, 0, dy:dy + h, dx:dx + w] for dy in range(3)
@@ -195,8 +266,8 @@ class ConvInjection(nn.Module):
         return torch.einsum("kto,thw->kohw", taps, reach)
 
     def forward(self, features: OrderedDict[str, Tensor], z: Tensor) -> OrderedDict[str, Tensor]:
-        """(B, d) latents on (B or 1, C, h, w) maps; one image's maps are convolved once for
-        all of its k samples (`sample`), and the z part never tiles z."""
+        """(B, d) or (B, d, rows, cols) latents on (B or 1, C, h, w) maps; one image's maps
+        are convolved once for all of its k samples (`sample`)."""
         c = self.last.out_channels
         out = OrderedDict()
         for name, f in features.items():
@@ -234,6 +305,7 @@ class BiasInjection(nn.Module):
 
 
 INJECTIONS = {"convs": ConvInjection, "bias": BiasInjection}
+LAYOUTS = ("global", "spatial")
 
 
 class LatentMaskRCNN(MaskRCNN):
@@ -245,11 +317,17 @@ class LatentMaskRCNN(MaskRCNN):
         c, levels = config.fpn_channels, config.body_layers + 1
         self.latent_dim = config.latent_dim
         self.posterior_share = 0.5  # images per batch decoded from q; the rest the prior mean
-        self.prior = LatentPrior(c, levels, config)
-        self.encoder = LatentEncoder(c, config)
         if config.injection not in INJECTIONS:
             raise ValueError(f"injection must be one of {', '.join(INJECTIONS)}, "
                              f"got {config.injection!r}")
+        if config.layout not in LAYOUTS:
+            raise ValueError(f"layout must be one of {', '.join(LAYOUTS)}, got {config.layout!r}")
+        if config.layout == "spatial" and config.injection != "convs":
+            raise ValueError("a spatial z needs the convs injection (a bias is the same everywhere)")
+        if config.layout == "spatial":
+            self.prior, self.encoder = SpatialPrior(c, config), SpatialEncoder(c, config)
+        else:
+            self.prior, self.encoder = LatentPrior(c, levels, config), LatentEncoder(c, config)
         self.injection = INJECTIONS[config.injection](c, config)
 
     def _decode(self, images: ImageList, features: OrderedDict[str, Tensor], z: Tensor,
@@ -273,15 +351,18 @@ class LatentMaskRCNN(MaskRCNN):
             return self.transform.postprocess(detections, images.image_sizes, sizes)
         mu_q, logvar_q = self.encoder(features, targets, images.image_sizes)
         posterior = mu_q + torch.randn_like(mu_q) * (0.5 * logvar_q).exp()
-        use_posterior = torch.rand(len(mu_q), 1, device=mu_q.device) < self.posterior_share
+        per_image = (len(mu_q),) + (1,) * (mu_q.dim() - 1)
+        use_posterior = torch.rand(per_image, device=mu_q.device) < self.posterior_share
         z = torch.where(use_posterior, posterior, mu_p)
         _, losses = self._decode(images, features, z, targets)
-        kl = gaussian_kl(mu_q, logvar_q, mu_p, logvar_p)  # (B, d)
+        kl = gaussian_kl(mu_q, logvar_q, mu_p, logvar_p)  # (B, d) or (B, d, rows, cols)
         # The same KL with the posterior held fixed: its gradient moves only the prior (and
         # the features it reads) toward the posterior, the prior's half of KL balancing.
         kl_prior = gaussian_kl(mu_q.detach(), logvar_q.detach(), mu_p, logvar_p)
-        return {**losses, "kl": kl.sum(dim=1).mean(), "kl_prior": kl_prior.sum(dim=1).mean(),
-                "kl_per_dim": kl.detach().mean(dim=0)}
+        per_dim = kl.detach().flatten(2).sum(dim=2) if kl.dim() == 4 else kl.detach()  # (B, d)
+        return {**losses, "kl": kl.flatten(1).sum(dim=1).mean(),
+                "kl_prior": kl_prior.flatten(1).sum(dim=1).mean(),
+                "kl_per_dim": per_dim.mean(dim=0)}
 
     @torch.no_grad()
     def sample(self, images: list[Tensor], k: int, generator: torch.Generator | None = None,
@@ -299,7 +380,7 @@ class LatentMaskRCNN(MaskRCNN):
         mu_p, logvar_p = self.prior(features)
         out = []
         for b in range(len(images)):
-            eps = torch.randn((k, self.latent_dim), generator=generator, device=mu_p.device)
+            eps = torch.randn((k, *mu_p.shape[1:]), generator=generator, device=mu_p.device)
             z = mu_p[b] + temperature * eps * (0.5 * logvar_p[b]).exp()
             repeated = ImageList(batch.tensors[b:b + 1].expand(k, -1, -1, -1),
                                  [batch.image_sizes[b]] * k)

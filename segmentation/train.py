@@ -29,7 +29,7 @@ from tqdm import tqdm
 from segmentation.checkpoint import KINDS, CheckpointError, read, save
 from segmentation.data import DataError, ToteDataset
 from segmentation.inference import draw_samples, sample_generator
-from segmentation.maskrcnn import image_tensor
+from segmentation.maskrcnn import ModelConfig, image_tensor
 from segmentation.metrics import sample_diversity
 
 ACTIVE_NATS = 0.01  # a latent dimension whose mean KL exceeds this carries information
@@ -133,8 +133,10 @@ def latent_check(model: torch.nn.Module, dataset: ToteDataset, config: TrainConf
 
 
 def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
-          init: Path | None = None, resume: bool = False, progress: bool = True) -> Path:
-    """Train (or go on training) a model; returns the path of model.pt."""
+          init: Path | None = None, resume: bool = False, progress: bool = True,
+          model_config: ModelConfig | None = None) -> Path:
+    """Train (or go on training) a model; returns the path of model.pt. `model_config`
+    (default: the kind's defaults) must be the same when resuming."""
     if kind not in KINDS:
         raise ValueError(f"unknown model kind {kind!r}")
     if config.threads:
@@ -149,7 +151,7 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
             val = None  # no validation split: no diversity checks
     out.mkdir(parents=True, exist_ok=True)
     config_class, builder = KINDS[kind]
-    model_config = config_class()
+    model_config = model_config or config_class()
     torch.manual_seed(config.seed)
     model = builder(model_config)
     if latent:
