@@ -8,7 +8,10 @@ A seam pixel is a pixel of one bag within 2 px of another (the film gap between 
 bags shows through in lines of 1-2 px). A seam is *flush* when
 the two bags' median heights differ by less than 10 mm (the pairs a merged mask turns
 into double picks, and the ones colour and height cannot tell apart when the rims are
-faint), else a *step*. The seam between the two compartments of a joined pack (one item
+faint), else a *step*. A flush seam is *end to end* when the other bag lies along the
+first one's length (within 30 degrees of its long axis, from the pixels' principal
+axis): the look a joined pack's seal has, so the place a model cannot decide; else *side
+by side*, which no seal looks like. The seam between the two compartments of a joined pack (one item
 that looks as two flush bags do) is a *seal*: there a boundary is a false split, harmless
 to the robot, and merging is right; each image's tote is rebuilt from its seed to find
 them (picksim.sim.compartments), and checked against the data set's ground truth.
@@ -60,6 +63,22 @@ NEAR_PX = 1  # a boundary this close to a seam pixel splits the seam there
 SEAM_PX = 2  # a bag's pixels this close to another's are its seam: the film gap (4 mm) shows
 # through between flush bags in 1-2 px lines, and between a pack's compartments as well
 INTERIOR_PX = 3  # pixels this far from every ground-truth boundary are interior
+SEAM_KINDS = ("seal", "flush_end", "flush_side", "step")
+END_TO_END_COS = np.cos(np.radians(30))  # the other bag within 30 deg of the long axis
+
+
+def lie_end_to_end(one: np.ndarray, other: np.ndarray) -> bool:
+    """Whether `other`'s pixels lie along `one`'s long axis (the principal axis of its
+    pixels) rather than across it."""
+    rows, cols = np.nonzero(one)
+    points = np.stack([cols, rows], axis=1).astype(float)
+    centre = points.mean(axis=0)
+    if len(points) < 3:
+        return False
+    axis = np.linalg.eigh(np.cov((points - centre).T))[1][:, -1]
+    o_rows, o_cols = np.nonzero(other)
+    offset = np.array([o_cols.mean(), o_rows.mean()]) - centre
+    return bool(abs(offset @ axis) >= END_TO_END_COS * np.linalg.norm(offset))
 
 
 def boundaries(labels: np.ndarray) -> np.ndarray:
@@ -74,19 +93,25 @@ def boundaries(labels: np.ndarray) -> np.ndarray:
 
 def seam_pixels(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int]
                 ) -> dict[str, np.ndarray]:
-    """(H, W) bool maps of seal, flush and step seam pixels, and of interior pixels, from
-    a label map of compartments (`item_of`: the item each label belongs to)."""
+    """(H, W) bool maps of seal, flush (end to end, side by side) and step seam pixels, and
+    of interior pixels, from a label map of compartments (`item_of`: the item each label
+    belongs to)."""
     ids = [int(i) for i in np.unique(parts) if i > 0]
     medians = {i: float(np.median(height[parts == i])) for i in ids}
     near = {i: ndimage.binary_dilation(parts == i, iterations=SEAM_PX) for i in ids}
-    places = {kind: np.zeros(parts.shape, bool) for kind in ("seal", "flush", "step")}
+    places = {kind: np.zeros(parts.shape, bool) for kind in SEAM_KINDS}
     for i in ids:
         for j in ids:
-            if i == j:
+            seam = (parts == j) & near[i]
+            if i == j or not seam.any():
                 continue
-            kind = ("seal" if item_of[i] == item_of[j]
-                    else "flush" if abs(medians[i] - medians[j]) < FLUSH else "step")
-            places[kind] |= (parts == j) & near[i]
+            if item_of[i] == item_of[j]:
+                kind = "seal"
+            elif abs(medians[i] - medians[j]) >= FLUSH:
+                kind = "step"
+            else:
+                kind = "flush_end" if lie_end_to_end(parts == i, parts == j) else "flush_side"
+            places[kind] |= seam
     interior = (parts > 0) & ~ndimage.binary_dilation(boundaries(parts), iterations=INTERIOR_PX)
     return {**places, "interior": interior}
 
@@ -148,7 +173,7 @@ def main() -> None:
     latent = prepare(load(Path(args.latent), "latent")[0])
     baseline = prepare(load(Path(args.maskrcnn), "maskrcnn")[0])
     sums = {k: {"pixels": 0, "latent_split": 0.0, "latent_spread": 0.0, "maskrcnn_split": 0}
-            for k in ("seal", "flush", "step", "interior")}
+            for k in (*SEAM_KINDS, "interior")}
     bags = {k: {"bags": 0, "latent_found": 0.0, "latent_spread": 0.0, "latent_kept": 0,
                 "maskrcnn_found": 0} for k in ("flush_neighbour", "other")}
     count = min(args.images, len(dataset))
@@ -166,7 +191,8 @@ def main() -> None:
         found = detect(baseline, image)
         share = np.mean([truths_found(d.masks, truths) for d in draws], axis=0)
         plain_found = truths_found(found.masks, truths)
-        flush_ids = {item_of[int(i)] for i in np.unique(parts[places["flush"]])}
+        flush_ids = {item_of[int(i)] for i in np.unique(parts[places["flush_end"]
+                                                                 | places["flush_side"]])}
         for b in np.nonzero(truths.sum(axis=(1, 2)) >= MIN_BAG_PX)[0]:
             t = bags["flush_neighbour" if b + 1 in flush_ids else "other"]
             t["bags"] += 1
@@ -202,7 +228,9 @@ def main() -> None:
           "| pixels | count | latent: share of samples splitting there | latent spread "
           "4 s (1 - s) | MaskRCNN splits there |", "|---|---|---|---|---|"]
     names = {"seal": "seal of a joined pack (one item: merging is right)",
-             "flush": "seam of a flush pair (< 10 mm)", "step": "seam across a height step",
+             "flush_end": "seam of a flush pair (< 10 mm) end to end (looks like a seal)",
+             "flush_side": "seam of a flush pair side by side",
+             "step": "seam across a height step",
              "interior": "inside a bag (>= 3 px from a seam)"}
     for kind, r in rows.items():
         md.append(f"| {names[kind]} | {r['pixels']} | {r['latent_split']:.3f} | "
