@@ -1,6 +1,7 @@
 """Ship a trained model: fp16 weights in assets/weights/<kind>.pt plus its JSON model card.
 
     python experiments/ship_weights.py --train runs/train-latent --kind latent [--machine M]
+        [--name latent_spatial]   # an ablation's file beside the shipped one
     python experiments/ship_weights.py --kind latent --eval runs/eval   # add the metrics
 
 The card records the data set (its generate.json: scene config, seed, splits), the
@@ -36,9 +37,9 @@ def training_seconds(log: Path) -> float:
     return total + last
 
 
-def add_metrics(kind: str, folder: Path) -> None:
+def add_metrics(kind: str, name: str, folder: Path) -> None:
     """Put the evaluation rows of the shipped file (matched by its content hash) in its card."""
-    weights = WEIGHTS_DIR / f"{kind}.pt"
+    weights = WEIGHTS_DIR / f"{name}.pt"
     card_path = weights.with_suffix(".json")
     card = json.loads(card_path.read_text())
     metrics = json.loads((folder / "metrics.json").read_text())
@@ -62,21 +63,23 @@ def main() -> None:
     parser.add_argument("--eval", help="evaluation folder (picksim eval --out)")
     parser.add_argument("--machine", help="where it trained (default: this machine)")
     parser.add_argument("--note", help="what the card should say that the files do not")
+    parser.add_argument("--name", help="file name in assets/weights, without .pt (default: KIND)")
     args = parser.parse_args()
+    name = args.name or args.kind
     if args.eval:
-        add_metrics(args.kind, Path(args.eval))
+        add_metrics(args.kind, name, Path(args.eval))
         return
     if not args.train:
         parser.error("--train or --eval is needed")
     train = Path(args.train)
     model, config, meta = load(train / "model.pt", args.kind)
-    out = WEIGHTS_DIR / f"{args.kind}.pt"
+    out = WEIGHTS_DIR / f"{name}.pt"
     out.parent.mkdir(parents=True, exist_ok=True)
     data = Path(meta["data"])
     generated = json.loads((data / "generate.json").read_text())
     log = [json.loads(line) for line in (train / "train.jsonl").read_text().splitlines()]
     last = [r for r in log if "loss" in r][-1]
-    card = {"kind": args.kind, "file": f"assets/weights/{args.kind}.pt",
+    card = {"kind": args.kind, "file": f"assets/weights/{name}.pt",
             "data_set": {"path": repository_path(data), "seed": generated["seed"],
                          "splits": generated["splits"], "scene_config": generated["scene_config"]},
             "iterations": meta["iterations"], "batch": meta["train_config"]["batch"],
@@ -95,14 +98,14 @@ def main() -> None:
         data_of_init = started.get("data")
         card["init"].update(iterations=started.get("iterations"),
                             data=data_of_init and repository_path(data_of_init))
-    save(out, args.kind, config, model, {**meta, "card": f"{args.kind}.json"}, half=True)
+    save(out, args.kind, config, model, {**meta, "card": f"{name}.json"}, half=True)
     size = out.stat().st_size
     if size > LIMIT_BYTES:
         out.unlink()
         sys.exit(f"ship_weights: {out.name} would be {size / 1e6:.1f} MB, over the 25 MB limit")
     card["bytes"] = size
-    (out.parent / f"{args.kind}.json").write_text(json.dumps(card, indent=2) + "\n")
-    print(f"wrote {out} ({size / 1e6:.1f} MB) and {out.parent / (args.kind + '.json')}")
+    (out.parent / f"{name}.json").write_text(json.dumps(card, indent=2) + "\n")
+    print(f"wrote {out} ({size / 1e6:.1f} MB) and {out.parent / (name + '.json')}")
 
 
 if __name__ == "__main__":

@@ -50,6 +50,11 @@ class SceneConfig:
     hinge_friction: float = 0.05  # N m, the damper on each hinge
     hinge_limit_deg: float = 80.0
     friction: float = 0.6  # plastic on plastic
+    # Film creases crossing a metre of line drawn across a bag (picksim.robot.creases): a
+    # cup lip across one leaks. Invisible to the cameras, so scenes and data sets are the
+    # same at any value. A leakage knob, 0 in the protocol: no crease count of a real
+    # cell's bags is known here (experiments/results/crease_sweep.md shows what it does).
+    film_crease_density: float = 0.0
 
     # Ambiguity knobs (README, "The ambiguity knobs"). The defaults are the protocol's
     # tote (docs/PROTOCOL.md, "The tote"): one product, laid flat in flush rows and whole
@@ -105,6 +110,7 @@ class SceneConfig:
     def __post_init__(self) -> None:
         checks = [
             (0 < self.bags_min <= self.bags_max, "need 0 < bags_min <= bags_max"),
+            (self.film_crease_density >= 0, "film_crease_density must be non-negative"),
             (self.pixel_size > 0, "pixel_size must be positive"),
         ]
         for name in ("same_sku_share", "rim_contrast", "fold_contrast", "fold_crease",

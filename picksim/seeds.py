@@ -4,8 +4,9 @@ worker made it, nor in which order).
 
 The streams in use: a data set's scene i, `[seed, i, DATASET_STREAM]`
 (picksim.sim.dataset); episode e of a run, `[seed, e]` (picksim.bench.harness); drop
-attempt a of a tote, `[tote seed, a]`, and its sensor noise, `[tote seed, a, 1]`
-(picksim.sim.scene). Segmenters seed by an observation's bytes (segmentation.inference).
+attempt a of a tote, `[tote seed, a]`, its sensor noise, `[tote seed, a, 1]`
+(picksim.sim.scene), and the film creases of its bag i, `[tote seed, a, 2, i]`
+(picksim.robot.picking). Segmenters seed by an observation's bytes (segmentation.inference).
 """
 
 from __future__ import annotations

@@ -174,7 +174,7 @@ def test_picksim_run_takes_a_latent_checkpoint(tmp_path):
                             capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
-    assert summary["model"] == "latent confidence p=0.9 K=4" and summary["attempts"] >= 2
+    assert summary["model"] == "latent confidence p=0.9 K=4 (l.pt)" and summary["attempts"] >= 2
 
 
 def test_temperature_zero_samples_are_the_prior_mean_and_negative_is_refused():

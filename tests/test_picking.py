@@ -118,3 +118,37 @@ def test_grasp_across_a_joined_pack_lifts_one_item(sim):
     outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL))
     assert outcome.outcome == "single" and outcome.lifted == (1,)
     assert outcome.sealed_cups >= 6 and scene.bags == []
+
+
+def test_creased_film_under_every_lip_leaks_and_the_verdict_repeats(sim):
+    """At a density where every lip lies across a crease nothing seals; the creases are
+    the bag's, so a second look at the same grasp gives the same verdicts."""
+    import dataclasses
+
+    from picksim.robot.picking import _crosses_crease
+    creased = dataclasses.replace(CONFIG, film_crease_density=400.0)
+    bag = flat_bag(0.30, 0.24)
+    scene = scripted_scene(sim, creased, [(bag, 0.5, on_floor(0.0, 0.0, bag))])
+    centres = cup_offsets(0.0)
+    z = scene.sim.client.getBasePositionAndOrientation(scene.bags[0].body)[0][2]
+    first = [_crosses_crease(scene, scene.bags[0], -1, np.array([*c, z])) for c in centres]
+    again = [_crosses_crease(scene, scene.bags[0], -1, np.array([*c, z])) for c in centres]
+    assert first == again and all(first)
+    outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL))
+    assert outcome.outcome == "miss" and outcome.failure == "no_seal"
+    assert {c.reason for c in outcome.cups} == {"crease"}
+
+
+def test_a_world_point_maps_into_its_compartments_bag_frame(sim):
+    from picksim.robot.picking import _bag_frame_xy
+    bag = flat_bag(0.16, 0.12)
+    pack = joined_shape(bag, bag, 0.002)
+    pose = Pose2D(x=0.03, y=-0.02, z=pack.thickness / 2 + 0.003, yaw=0.4)
+    scene = scripted_scene(sim, CONFIG, [(pack, 0.5, pose)])
+    placed = scene.bags[0]
+    c = scene.sim.client
+    for link, (lo, hi) in zip((-1, 0), pack.segment_bounds, strict=True):
+        com = (c.getBasePositionAndOrientation(placed.body)[0] if link < 0
+               else c.getLinkState(placed.body, link)[0])
+        np.testing.assert_allclose(_bag_frame_xy(scene, placed, link, np.array(com)),
+                                   [(lo + hi) / 2, 0.0], atol=1e-6)

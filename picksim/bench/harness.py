@@ -77,9 +77,11 @@ class RunSpec:
 
     @property
     def label(self) -> str:
-        """How the run appears in tables: 'oracle', 'latent confidence p=0.9 K=16', ..."""
+        """How the run appears in tables: 'oracle', 'latent confidence p=0.9 K=16', ...; a
+        run on weights other than the shipped ones names their file."""
         text = resolve(self.model).label(self)
-        return text + (f" erode={self.erode}px" if self.erode else "")
+        text += f" erode={self.erode}px" if self.erode else ""
+        return text + (f" ({Path(self.weights).name})" if self.weights else "")
 
 
 def make_segmenter(spec: RunSpec) -> Segmenter:

@@ -17,12 +17,15 @@ from typing import Any
 import numpy as np
 
 from picksim.robot.arm import Arm
+from picksim.robot.creases import Creases, draw_creases, under_lip
 from picksim.robot.gripper import BELLOWS_COMPLIANCE, CUP_RADIUS, CUPS, Grasp, cup_offsets
 from picksim.robot.seal import SealLimits, cup_ray_pattern, seal_test
-from picksim.sim.scene import Scene, settle
+from picksim.seeds import child_rng
+from picksim.sim.scene import Bag, Scene, settle
 
 RAY_TOP = 1.0  # metres: rays start above anything in the tote
 RAY_BOTTOM = -0.05
+CREASE_STREAM = 2  # a tote's creases: [tote seed, attempt, 2, instance] (picksim.seeds)
 
 
 @dataclass(frozen=True)
@@ -108,6 +111,37 @@ def _com_frame(scene: Scene, body: int, link: int) -> tuple[np.ndarray, np.ndarr
     return np.array(pos), np.array(orn)
 
 
+def creases_of(scene: Scene, bag: Bag) -> Creases:
+    """A bag's film creases (picksim.robot.creases), the same at every grasp on it."""
+    rng = child_rng(scene.seed, scene.attempt, CREASE_STREAM, bag.instance)
+    return draw_creases(bag.plan.shape, scene.config.film_crease_density, rng)
+
+
+def _bag_frame_xy(scene: Scene, bag: Bag, link: int, point: np.ndarray) -> np.ndarray:
+    """A world point in the bag's own frame (x along its length, from its centre): each
+    rigid part's centre of mass sits at its segment's centre."""
+    c = scene.sim.client
+    pos, orn = _com_frame(scene, bag.body, link)
+    inv_pos, inv_orn = c.invertTransform(pos.tolist(), orn.tolist())
+    local, _ = c.multiplyTransforms(inv_pos, inv_orn, point.tolist(), (0, 0, 0, 1))
+    lo, hi = bag.plan.shape.segment_bounds[link + 1]
+    return np.array([local[0] + (lo + hi) / 2, local[1]])
+
+
+def _crosses_crease(scene: Scene, bag: Bag, link: int, centre: np.ndarray) -> bool:
+    """Whether the lip of a cup centred at `centre` (world, on the bag's surface) lies
+    across one of the bag's film creases."""
+    if scene.config.film_crease_density <= 0:
+        return False
+    return under_lip(creases_of(scene, bag), _bag_frame_xy(scene, bag, link, centre),
+                     CUP_RADIUS)
+
+
+def _main_link(links: np.ndarray) -> int:
+    """The link most of a cup's rim rays hit (-1: the base)."""
+    return int(np.bincount(links + 1).argmax()) - 1
+
+
 def _part_heights(scene: Scene, body: int) -> np.ndarray:
     c = scene.sim.client
     heights = [c.getBasePositionAndOrientation(body)[0][2]]
@@ -134,6 +168,8 @@ def execute(scene: Scene, arm: Arm, grasp: Grasp, config: PickConfig = PickConfi
         return _miss(grasp, "no_surface", 0.0, timings, start)
     lip = float(tops[open_cups].max() - BELLOWS_COMPLIANCE
                 - config.give_share * _thickness_under_top(scene, bodies, tops, open_cups))
+    bags = {bag.body: bag for bag in scene.bags}
+    centres = np.array([grasp.x, grasp.y]) + cup_offsets(grasp.yaw)
     results = []
     for k in range(CUPS):
         if not open_cups[k]:
@@ -144,6 +180,9 @@ def execute(scene: Scene, arm: Arm, grasp: Grasp, config: PickConfig = PickConfi
         on_bag = seal.body in instance_of
         sealed = seal.sealed and on_bag
         reason = seal.reason if (on_bag or not seal.sealed) else "on_tote"
+        if sealed and _crosses_crease(scene, bags[seal.body], _main_link(links[k, :n_rim]),
+                                      np.array([*centres[k], points[k, :n_rim, 2].mean()])):
+            sealed, reason = False, "crease"
         results.append(CupResult(k, True, sealed, instance_of.get(seal.body, 0), reason))
     timings["seal"] = time.perf_counter() - start
 
@@ -159,13 +198,12 @@ def execute(scene: Scene, arm: Arm, grasp: Grasp, config: PickConfig = PickConfi
         return _miss(grasp, "no_seal", lip, timings, start, results)
 
     t = time.perf_counter()
-    centres = np.array([grasp.x, grasp.y]) + cup_offsets(grasp.yaw)
     constraints = []
     for r in sealed:
         rim = points[r.cup, :n_rim]
         contact = np.array([*centres[r.cup], rim[:, 2].mean()])
         body = int(bodies[r.cup, 0])
-        link = int(np.bincount(links[r.cup, :n_rim] + 1).argmax()) - 1  # the rim's main link
+        link = _main_link(links[r.cup, :n_rim])
         pos, orn = _com_frame(scene, body, link)
         inv_pos, inv_orn = c.invertTransform(pos.tolist(), orn.tolist())
         local, _ = c.multiplyTransforms(inv_pos, inv_orn, contact.tolist(), (0, 0, 0, 1))
