@@ -22,6 +22,7 @@ import json
 from pathlib import Path
 
 from picksim.bench.harness import RunSpec, run
+from picksim.bench.results import cups_text, rate_text
 from picksim.config import SceneConfig
 from picksim.protocol import NAMED_RUNS
 from picksim.provenance import ROOT, provenance
@@ -64,11 +65,9 @@ def main() -> None:
           "| creases per m | a lip leaks | run | attempts | double picks (95 % CI) | misses "
           "| sealed cups per lift (95 % CI) |", "|---|---|---|---|---|---|---|"]
     for r in rows:
-        (dlo, dhi), (clo, chi) = r["dpr_ci95"], r["sealed_cups_ci95"]
         md.append(f"| {r['density']:g} | {100 * r['lip_leak_probability']:.0f} % | {r['model']} "
-                  f"| {r['attempts']} | {r['double_picks']} = {100 * r['dpr']:.2f} % "
-                  f"[{100 * dlo:.2f}, {100 * dhi:.2f}] | {r['misses']} | "
-                  f"{r['mean_sealed_cups']:.2f} [{clo:.2f}, {chi:.2f}] |")
+                  f"| {r['attempts']} | {r['double_picks']} = {rate_text(r)} | {r['misses']} | "
+                  f"{cups_text(r)} |")
     (out / "crease_sweep.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
 

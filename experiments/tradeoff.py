@@ -20,6 +20,7 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from picksim.bench.harness import RunSpec, run
+from picksim.bench.results import cups_text, rate_text
 from picksim.provenance import ROOT, provenance
 
 
@@ -84,11 +85,8 @@ def main() -> None:
           "| run | attempts | double picks (95 % CI) | mean sealed cups (95 % CI) | misses | "
           "circle DPR | DPR per grasp that opened a cup |", "|---|---|---|---|---|---|---|"]
     for r in rows:
-        lo, hi = r["dpr_ci95"]
-        c_lo, c_hi = r["sealed_cups_ci95"]
-        md.append(f"| {r['model']} | {r['attempts']} | {r['double_picks']} ({100 * r['dpr']:.2f}"
-                  f" %, {100 * lo:.2f}-{100 * hi:.2f}) | {r['mean_sealed_cups']:.2f} "
-                  f"({c_lo:.2f}-{c_hi:.2f}) | {r['misses']} | {100 * r['circle_dpr']:.2f} % | "
+        md.append(f"| {r['model']} | {r['attempts']} | {r['double_picks']} = {rate_text(r)} | "
+                  f"{cups_text(r)} | {r['misses']} | {100 * r['circle_dpr']:.2f} % | "
                   f"{r['double_picks']}/{r['grasps_with_open_cups']} |")
     (results / "tradeoff.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))

@@ -19,7 +19,7 @@ from tqdm import tqdm
 
 from picksim.bench.env import TotePickEnv
 from picksim.bench.replay import attempt_picture, load_run_settings, replay
-from picksim.bench.results import load_run
+from picksim.bench.results import cups_text, load_run, rate_text
 from picksim.outdir import write_atomic
 
 STYLE = """
@@ -63,12 +63,9 @@ def _summary_table(summaries: list[dict[str, Any]]) -> str:
             "<th>misses</th><th>protocol</th></tr>")
     rows = []
     for folder, s in summaries:
-        lo, hi = s["dpr_ci95"]
-        c_lo, c_hi = s["sealed_cups_ci95"]
         rows.append(f"<tr><td>{html.escape(str(folder))}</td><td>{html.escape(s['model'])}</td>"
                     f"<td>{s['attempts']}</td><td>{s['double_picks']}</td>"
-                    f"<td>{100 * s['dpr']:.2f} % [{100 * lo:.2f}, {100 * hi:.2f}]</td>"
-                    f"<td>{s['mean_sealed_cups']:.2f} [{c_lo:.2f}, {c_hi:.2f}]</td>"
+                    f"<td>{rate_text(s)}</td><td>{cups_text(s)}</td>"
                     f"<td>{s['misses']}</td><td>{html.escape(str(s.get('protocol')))}</td></tr>")
     return f"<table>{head}{''.join(rows)}</table>"
 

@@ -88,15 +88,24 @@ def compare(folders: list[Path], alpha: float = 0.05, allow_protocol_mismatch: b
                        f"at p < {alpha} (Fisher's exact test)."])
 
 
+def rate_text(summary: dict[str, Any]) -> str:
+    """A run's double-pick rate with its Wilson interval: '4.09 % [3.03, 5.50]'."""
+    lo, hi = summary["dpr_ci95"]
+    return f"{100 * summary['dpr']:.2f} % [{100 * lo:.2f}, {100 * hi:.2f}]"
+
+
+def cups_text(summary: dict[str, Any]) -> str:
+    """A run's mean sealed cups with its interval: '7.67 [7.56, 7.77]'."""
+    lo, hi = summary["sealed_cups_ci95"]
+    return f"{summary['mean_sealed_cups']:.2f} [{lo:.2f}, {hi:.2f}]"
+
+
 def format_table(rows: list[dict[str, Any]], marks: list[str] | None = None) -> str:
     """The paper's robot table: model, double-pick rate with CI, sealed cups with CI, misses."""
     lines = ["| model | attempts | double pick rate (95 % CI) | avg sealed cups (95 % CI) | "
              "misses |", "|---|---|---|---|---|"]
     for k, s in enumerate(rows):
-        lo, hi = s["dpr_ci95"]
-        c_lo, c_hi = s["sealed_cups_ci95"]
         mark = marks[k] if marks else ""
-        lines.append(f"| {s['model']} | {s['attempts']} | {100 * s['dpr']:.2f} % "
-                     f"[{100 * lo:.2f}, {100 * hi:.2f}]{mark} | {s['mean_sealed_cups']:.2f} "
-                     f"[{c_lo:.2f}, {c_hi:.2f}] | {s['misses']} |")
+        lines.append(f"| {s['model']} | {s['attempts']} | {rate_text(s)}{mark} | "
+                     f"{cups_text(s)} | {s['misses']} |")
     return "\n".join(lines)
