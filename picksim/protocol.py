@@ -20,10 +20,6 @@ NAMED_RUNS: dict[str, dict[str, Any]] = {
     "maskrcnn-erode3": {"model": "maskrcnn", "erode": 3},
     "latent-p0.9": {"model": "latent", "mode": "confidence", "p": 0.9},
     "latent-mean": {"model": "latent", "mode": "mean"},
-    # The spatial-z ablation (segmentation/latent.py), shipped beside the paper's model;
-    # a path from the repository root, where experiment scripts run.
-    "latent-spatial-p0.9": {"model": "latent", "mode": "confidence", "p": 0.9,
-                            "weights": "assets/weights/latent_spatial.pt"},
 }
 
 # The protocol's SimApparel-5K (the paper's split sizes plus a test split of its own), where
