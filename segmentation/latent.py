@@ -323,7 +323,8 @@ class LatentMaskRCNN(MaskRCNN):
         if config.layout not in LAYOUTS:
             raise ValueError(f"layout must be one of {', '.join(LAYOUTS)}, got {config.layout!r}")
         if config.layout == "spatial" and config.injection != "convs":
-            raise ValueError("a spatial z needs the convs injection (a bias is the same everywhere)")
+            raise ValueError("a spatial z needs the convs injection (a bias is one shift "
+                             "everywhere)")
         if config.layout == "spatial":
             self.prior, self.encoder = SpatialPrior(c, config), SpatialEncoder(c, config)
         else:

@@ -88,7 +88,8 @@ def test_spatial_samples_are_maps_and_reproducible():
     images, _ = tiny_batch(1)
     a = model.sample(images, 3, torch.Generator().manual_seed(4))[0]
     b = model.sample(images, 3, torch.Generator().manual_seed(4))[0]
-    assert len(a) == 3 and all(torch.equal(x["scores"], y["scores"]) for x, y in zip(a, b))
+    assert len(a) == 3
+    assert all(torch.equal(x["scores"], y["scores"]) for x, y in zip(a, b, strict=True))
 
 
 def test_spatial_checkpoint_round_trip(tmp_path):
