@@ -98,4 +98,4 @@ def test_picksim_run_takes_a_maskrcnn_checkpoint(tmp_path):
                             capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
-    assert summary["model"] == "maskrcnn" and summary["attempts"] >= 2
+    assert summary["model"] == "maskrcnn (m.pt)" and summary["attempts"] >= 2
