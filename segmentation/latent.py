@@ -360,7 +360,7 @@ class LatentMaskRCNN(MaskRCNN):
         # The same KL with the posterior held fixed: its gradient moves only the prior (and
         # the features it reads) toward the posterior, the prior's half of KL balancing.
         kl_prior = gaussian_kl(mu_q.detach(), logvar_q.detach(), mu_p, logvar_p)
-        per_dim = kl.detach().flatten(2).sum(dim=2) if kl.dim() == 4 else kl.detach()  # (B, d)
+        per_dim = kl.detach().reshape(*kl.shape[:2], -1).sum(dim=2)  # (B, d): cells summed
         return {**losses, "kl": kl.flatten(1).sum(dim=1).mean(),
                 "kl_prior": kl_prior.flatten(1).sum(dim=1).mean(),
                 "kl_per_dim": per_dim.mean(dim=0)}

@@ -26,6 +26,7 @@ import numpy as np
 from picksim.sim.polybag import BagShape
 
 CREASE_LENGTH = (0.03, 0.08)  # metres: creases run a few centimetres before they flatten
+MEAN_LENGTH = sum(CREASE_LENGTH) / 2
 
 
 @dataclass(frozen=True)
@@ -38,16 +39,14 @@ class Creases:
 
 def leak_probability(density: float, radius: float) -> float:
     """The chance that a lip of `radius` laid anywhere on a bag lies across a crease."""
-    mean_length = sum(CREASE_LENGTH) / 2
-    mu = math.pi * density * radius * (1 + math.pi * radius / (2 * mean_length))
+    mu = math.pi * density * radius * (1 + math.pi * radius / (2 * MEAN_LENGTH))
     return 1.0 - math.exp(-mu)
 
 
 def draw_creases(shape: BagShape, density: float, rng: np.random.Generator) -> Creases:
     """A bag's creases: a Poisson count over its footprint, uniform centres, orientations
     and lengths in CREASE_LENGTH."""
-    mean_length = sum(CREASE_LENGTH) / 2
-    per_area = math.pi * density / (2 * mean_length)
+    per_area = math.pi * density / (2 * MEAN_LENGTH)
     n = int(rng.poisson(per_area * shape.length * shape.width))
     centres = rng.uniform([-shape.length / 2, -shape.width / 2],
                           [shape.length / 2, shape.width / 2], (n, 2))

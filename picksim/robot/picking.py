@@ -117,13 +117,18 @@ def creases_of(scene: Scene, bag: Bag) -> Creases:
     return draw_creases(bag.plan.shape, scene.config.film_crease_density, rng)
 
 
+def _in_link_frame(scene: Scene, body: int, link: int, point: np.ndarray) -> tuple:
+    """A world point in the centre-of-mass frame of a body's link (-1: the base)."""
+    c = scene.sim.client
+    pos, orn = _com_frame(scene, body, link)
+    inv_pos, inv_orn = c.invertTransform(pos.tolist(), orn.tolist())
+    return c.multiplyTransforms(inv_pos, inv_orn, point.tolist(), (0, 0, 0, 1))[0]
+
+
 def _bag_frame_xy(scene: Scene, bag: Bag, link: int, point: np.ndarray) -> np.ndarray:
     """A world point in the bag's own frame (x along its length, from its centre): each
     rigid part's centre of mass sits at its segment's centre."""
-    c = scene.sim.client
-    pos, orn = _com_frame(scene, bag.body, link)
-    inv_pos, inv_orn = c.invertTransform(pos.tolist(), orn.tolist())
-    local, _ = c.multiplyTransforms(inv_pos, inv_orn, point.tolist(), (0, 0, 0, 1))
+    local = _in_link_frame(scene, bag.body, link, point)
     lo, hi = bag.plan.shape.segment_bounds[link + 1]
     return np.array([local[0] + (lo + hi) / 2, local[1]])
 
@@ -170,6 +175,8 @@ def execute(scene: Scene, arm: Arm, grasp: Grasp, config: PickConfig = PickConfi
                 - config.give_share * _thickness_under_top(scene, bodies, tops, open_cups))
     bags = {bag.body: bag for bag in scene.bags}
     centres = np.array([grasp.x, grasp.y]) + cup_offsets(grasp.yaw)
+    # where each cup's lip meets the surface: its centre at the rim hits' mean height
+    contacts = np.column_stack([centres, points[:, :n_rim, 2].mean(axis=1)])
     results = []
     for k in range(CUPS):
         if not open_cups[k]:
@@ -181,7 +188,7 @@ def execute(scene: Scene, arm: Arm, grasp: Grasp, config: PickConfig = PickConfi
         sealed = seal.sealed and on_bag
         reason = seal.reason if (on_bag or not seal.sealed) else "on_tote"
         if sealed and _crosses_crease(scene, bags[seal.body], _main_link(links[k, :n_rim]),
-                                      np.array([*centres[k], points[k, :n_rim, 2].mean()])):
+                                      contacts[k]):
             sealed, reason = False, "crease"
         results.append(CupResult(k, True, sealed, instance_of.get(seal.body, 0), reason))
     timings["seal"] = time.perf_counter() - start
@@ -200,13 +207,10 @@ def execute(scene: Scene, arm: Arm, grasp: Grasp, config: PickConfig = PickConfi
     t = time.perf_counter()
     constraints = []
     for r in sealed:
-        rim = points[r.cup, :n_rim]
-        contact = np.array([*centres[r.cup], rim[:, 2].mean()])
+        contact = contacts[r.cup]
         body = int(bodies[r.cup, 0])
         link = _main_link(links[r.cup, :n_rim])
-        pos, orn = _com_frame(scene, body, link)
-        inv_pos, inv_orn = c.invertTransform(pos.tolist(), orn.tolist())
-        local, _ = c.multiplyTransforms(inv_pos, inv_orn, contact.tolist(), (0, 0, 0, 1))
+        local = _in_link_frame(scene, body, link, contact)
         cid = c.createConstraint(body, link, -1, -1, c.JOINT_POINT2POINT, (0, 0, 0), local,
                                  contact.tolist())
         c.changeConstraint(cid, maxForce=config.cup_force)
