@@ -31,6 +31,7 @@ from segmentation.data import DataError, ToteDataset
 from segmentation.inference import draw_samples, sample_generator
 from segmentation.maskrcnn import ModelConfig, image_tensor
 from segmentation.metrics import sample_diversity
+from segmentation.usage import posterior_usage
 
 ACTIVE_NATS = 0.01  # a latent dimension whose mean KL exceeds this carries information
 
@@ -115,7 +116,8 @@ def initialise(model: torch.nn.Module, path: Path) -> dict[str, int]:
 def latent_check(model: torch.nn.Module, dataset: ToteDataset, config: TrainConfig,
                  ) -> dict[str, Any]:
     """How much the latent matters on validation scenes: diversity of k prior samples (mean
-    pairwise instance-set distance), spread of the instance count, prior sigma."""
+    pairwise instance-set distance), spread of the instance count, prior sigma, and whether
+    the decoder uses z at all (`posterior_usage`: diversity alone can be noise)."""
     model.eval()
     diversities, count_std, sigmas = [], [], []
     for index in range(min(config.val_images, len(dataset))):
@@ -127,9 +129,10 @@ def latent_check(model: torch.nn.Module, dataset: ToteDataset, config: TrainConf
         count_std.append(float(np.std([len(m) for m in sets])))
         features = model.backbone(model.transform([image])[0].tensors)
         sigmas.append(float((0.5 * model.prior(features)[1]).exp().mean()))
+    usage = posterior_usage(model, dataset, config.val_images)
     model.train()
     return {"diversity": float(np.mean(diversities)), "count_std": float(np.mean(count_std)),
-            "prior_sigma": float(np.mean(sigmas))}
+            "prior_sigma": float(np.mean(sigmas)), "usage": usage}
 
 
 def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),

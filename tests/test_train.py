@@ -112,6 +112,8 @@ def test_latent_training_logs_kl_and_sample_diversity(data, tmp_path):
     assert all(r["kl"] > 0 and 0 <= r["kl_dims_active"] <= 64 for r in steps)
     checks = [r for r in log if "val" in r]
     assert len(checks) == 1 and set(checks[0]["val"]) == {"diversity", "count_std",
-                                                          "prior_sigma"}
+                                                          "prior_sigma", "usage"}
+    assert checks[0]["val"]["usage"]["images"] == 1  # one val scene: its own other, no gap
+    assert checks[0]["val"]["usage"]["own_minus_other"] == 0
     model, _, meta = load(path, "latent")
     assert meta["init"]["initialised"] > 0 and meta["init"]["ignored"] == 0

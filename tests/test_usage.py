@@ -1,0 +1,54 @@
+"""posterior_usage: the own-vs-other posterior loss gap that says whether the decoder uses z."""
+
+import dataclasses
+
+import pytest
+import torch
+from tiny import TINY_LATENT, tiny_batch
+
+from segmentation.latent import build_latent
+from segmentation.usage import posterior_usage
+
+
+class Scenes:
+    """A few tiny labelled scenes, as ToteDataset.load returns them."""
+
+    def __init__(self, n):
+        self.images, self.targets = tiny_batch(n, seed=3)
+
+    def __len__(self):
+        return len(self.images)
+
+    def load(self, index):
+        return self.images[index], self.targets[index]
+
+
+def model_for(layout):
+    torch.manual_seed(0)
+    return build_latent(dataclasses.replace(TINY_LATENT, layout=layout))
+
+
+@pytest.mark.parametrize("layout", ["global", "spatial"])
+def test_a_decoder_blind_to_z_shows_no_gap(layout):
+    model = model_for(layout)
+    model.injection.zero_z()
+    usage = posterior_usage(model, Scenes(3), images=3)
+    assert usage["images"] == 3
+    assert usage["loss_own_posterior"] == usage["loss_other_posterior"] == usage["loss_prior_mean"]
+    assert usage["own_minus_other"] == 0 and usage["own_better_share"] == 0
+
+
+def test_a_decoder_that_reads_z_moves_its_losses_and_the_mode_is_kept():
+    model = model_for("global")
+    with torch.no_grad():
+        model.injection.first.weight[:, -model.latent_dim:] *= 50  # z dominates the maps
+    model.eval()
+    usage = posterior_usage(model, Scenes(3), images=3)
+    assert not model.training
+    assert usage["loss_own_posterior"] != usage["loss_other_posterior"]
+    assert usage["posterior_mean_distance_in_prior_sigmas"] > 0
+
+
+def test_one_image_is_its_own_other():
+    usage = posterior_usage(model_for("global"), Scenes(1), images=5)
+    assert usage["images"] == 1 and usage["own_minus_other"] == 0
