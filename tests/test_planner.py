@@ -1,10 +1,12 @@
 import math
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from picksim.config import SceneConfig
 from picksim.robot.gripper import cup_offsets
-from picksim.robot.planner import GraspPlanner, PlannerConfig, pixel_offsets
+from picksim.robot.planner import GraspPlanner, PlannerConfig, best_placement, pixel_offsets
 from picksim.sim.fusion import TopDownGrid
 from picksim.sim.observation import Observation
 from segmentation.metrics import disc
@@ -118,3 +120,43 @@ def test_a_mask_of_bare_floor_is_not_an_item():
     assert grasp.mask == 1
     floor_only = Prediction(masks=m[:1], scores=np.ones(1))
     assert GraspPlanner().plan(observation(height), floor_only) is None
+
+
+def exhaustive_choice(obs, prediction):
+    """The planner's rule searched over every mask: the top-most masks with a placement
+    (within the tolerance of the highest), then the most cups, the higher, the first."""
+    config = PlannerConfig()
+    found = []
+    for index, mask in enumerate(prediction.masks):
+        height = float(np.median(obs.height[mask]))
+        placement = best_placement(mask, GRID, config, obs.height)
+        if height >= config.min_item_height and placement is not None:
+            found.append((index, height, placement[0]))
+    if not found:
+        return None
+    top = max(h for _, h, _ in found)
+    return max((f for f in found if f[1] >= top - config.height_tolerance),
+               key=lambda f: (f[2], f[1], -f[0]))[0]
+
+
+def test_a_top_mask_no_cup_fits_on_leaves_the_top_to_the_next():
+    m = masks((10, 70, 20, 80), (90, 96, 100, 200))  # a 6 px sliver: no cup disc fits
+    height = flat()
+    height[90:96, 100:200] += 0.2
+    grasp = GraspPlanner().plan(observation(height), Prediction(masks=m, scores=np.ones(2)))
+    assert grasp.mask == 0 and grasp.open_cups == 9
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 120), st.integers(4, 60), st.integers(0, 180),
+                          st.integers(4, 70), st.floats(0.0, 0.12)), min_size=1, max_size=5))
+def test_searching_only_the_top_masks_chooses_what_a_search_of_all_would(items):
+    height = np.zeros((GRID.rows, GRID.cols))
+    boxes = []
+    for r0, h, c0, w, top in items:  # later boxes lie on earlier ones
+        height[r0:r0 + h, c0:c0 + w] = top
+        boxes.append((r0, r0 + h, c0, c0 + w))
+    prediction = Prediction(masks=masks(*boxes), scores=np.ones(len(boxes)))
+    grasp = GraspPlanner().plan(observation(height), prediction)
+    expected = exhaustive_choice(observation(height), prediction)
+    assert (grasp is None and expected is None) or grasp.mask == expected

@@ -128,15 +128,19 @@ def _best_in(mask: np.ndarray, cx: np.ndarray, cy: np.ndarray, grid: TopDownGrid
         offsets = pixel_offsets(yaw, grid.pixel_size)
         fits = [shifted(fit, dr, dc) for dr, dc in offsets]
         margins = [shifted(margin, dr, dc) for dr, dc in offsets]
+        inside = plate_inside(cx, cy, yaw, grid, config.wall_clearance)
         anchor = None
         if cup_top is None:
             score = sum(fits) + MARGIN_WEIGHT * sum(margins)
         else:
+            # Only a placement that could beat the best of the earlier yaws is searched:
+            # the later yaws of a roomy mask search a few pixels, not the whole window.
             score, anchor = _best_anchor(fits, margins,
                                          [shifted(cup_top, dr, dc) for dr, dc in offsets],
                                          [shifted(cup_low, dr, dc) for dr, dc in offsets],
-                                         config.height_band)
-        score = np.where(plate_inside(cx, cy, yaw, grid, config.wall_clearance), score, -1.0)
+                                         config.height_band, inside,
+                                         -np.inf if best is None else best[0])
+        score = np.where(inside, score, -1.0)
         flat = int(np.argmax(score))
         if best is None or score.flat[flat] > best[0]:
             best = (float(score.flat[flat]), flat, yaw, offsets,
@@ -158,21 +162,38 @@ def _best_in(mask: np.ndarray, cx: np.ndarray, cy: np.ndarray, grid: TopDownGrid
 
 
 def _best_anchor(fits: list[np.ndarray], margins: list[np.ndarray], tops: list[np.ndarray],
-                 lows: list[np.ndarray], band: float) -> tuple[np.ndarray, np.ndarray]:
+                 lows: list[np.ndarray], band: float, inside: np.ndarray, floor: float
+                 ) -> tuple[np.ndarray, np.ndarray]:
     """Per placement, the best score over the choice of the cup that touches first (the
     anchor, the highest top): the cups that fit, rise no higher than the anchor's top and
     reach no lower than the band below it, plus the margin tie-break; and the anchor's
     index. Every cup is tried as the anchor, because opening a cup on a bump can cost the
-    others their reach; a cup over a step deeper than the band never qualifies."""
-    high, low = np.stack(tops), np.stack(lows)  # (9, H, W): every cup at once
+    others their reach; a cup over a step deeper than the band never qualifies.
+
+    Searched only where the plate is `inside` and the score with every fitting cup open (a
+    bound: each anchor's score sums a subset of the same terms in the same order, and
+    rounding is monotonic) reaches `floor`; elsewhere the score is -inf, which cannot
+    change a choice that needs more than `floor`."""
     weight = np.stack([(fit > 0) * (1.0 + MARGIN_WEIGHT * margin)
-                       for fit, margin in zip(fits, margins, strict=True)])
+                       for fit, margin in zip(fits, margins, strict=True)])  # (9, H, W)
     best = np.full(fits[0].shape, -np.inf)
     anchor = np.zeros(fits[0].shape, dtype=np.int64)
+    where = np.flatnonzero(inside & (weight.sum(axis=0) >= floor))
+    if where.size == 0:
+        return best, anchor
+    weight = weight.reshape(len(fits), -1)[:, where]
+    high = np.stack(tops).reshape(len(tops), -1)[:, where]
+    low = np.stack(lows).reshape(len(lows), -1)[:, where]
+    found = np.full(where.size, -np.inf)
+    chosen = np.zeros(where.size, dtype=np.int64)
     for a, top in enumerate(high):
-        score = (weight * ((high <= top) & (low >= top - band))).sum(axis=0)  # cups in order
-        better = score > best
-        best, anchor = np.where(better, score, best), np.where(better, a, anchor)
+        terms = weight * ((high <= top) & (low >= top - band))
+        score = terms[0].copy()
+        for term in terms[1:]:  # cup by cup, as a sum over the first axis of a window adds
+            score += term  # them: a (9, N) sum adds in another order and moves float ties
+        better = score > found
+        found, chosen = np.where(better, score, found), np.where(better, a, chosen)
+    best.flat[where], anchor.flat[where] = found, chosen
     return best, anchor
 
 
@@ -188,7 +209,7 @@ class GraspPlanner:
         grasps that just failed on this unchanged tote) are skipped."""
         grid, cfg = observation.grid, self.config
         avoid_px = [grid.tote_to_pixel(np.array(x), np.array(y)) for x, y in avoid]
-        candidates = []
+        surfaces = []  # (median height, index, mask) of every mask that can be an item
         for index, mask in enumerate(prediction.masks):
             if any(0 <= r < grid.rows and 0 <= c < grid.cols and mask[r, c] for r, c in avoid_px):
                 continue
@@ -197,16 +218,23 @@ class GraspPlanner:
             if not mask.any():
                 continue
             height = float(np.median(observation.height[mask]))
-            if height < cfg.min_item_height:
-                continue
+            if height >= cfg.min_item_height:
+                surfaces.append((height, index, mask))
+        # Highest first: the first mask with a placement sets the top, and no mask lower than
+        # the top's tolerance can win, so their placements (most of the planning time on a
+        # full tote) are never searched. The choice is the one over every mask's placement.
+        surfaces.sort(key=lambda s: (-s[0], s[1]))
+        top, eligible = None, []
+        for height, index, mask in surfaces:
+            if top is not None and height < top - cfg.height_tolerance:
+                break
             placement = best_placement(mask, grid, cfg, observation.height)
             if placement is None or placement[0] < cfg.min_cups:
                 continue
-            candidates.append((index, height, placement))
-        if not candidates:
+            top = height if top is None else top
+            eligible.append((index, height, placement))
+        if not eligible:
             return None
-        top = max(h for _, h, _ in candidates)
-        eligible = [c for c in candidates if c[1] >= top - cfg.height_tolerance]
         index, height, (_, row, col, yaw, cups) = max(
             eligible, key=lambda c: (c[2][0], c[1], -c[0]))
         x, y = grid.pixel_to_tote(np.array(row), np.array(col))
