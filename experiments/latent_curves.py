@@ -1,0 +1,90 @@
+"""Latent checks over training, side by side: does z carry the scene, and when does it stop?
+
+    python experiments/latent_curves.py --run NAME=runs/train-X [--run ...] --name latent_curves
+
+Reads each training folder's `train.jsonl` (the `val` records of `picksim train`'s latent
+checks) and `last.pt` (the training configuration) and writes
+experiments/results/NAME.{json,md}: per check the KL weight in force, the diversity of
+prior samples, the prior's sigma, and `segmentation/usage.py`'s losses decoding the own
+posterior, another image's and the prior mean, with the own-minus-other gap (negative: z
+carries the scene) and how far apart two images' posterior means lie.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+import torch
+
+from picksim.provenance import provenance, repository_path
+from segmentation.train import TrainConfig, kl_beta
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+
+def read_run(folder: Path) -> dict[str, Any]:
+    """The configuration and the latent checks of one training folder."""
+    config = torch.load(folder / "last.pt", map_location="cpu", weights_only=True)["config"]
+    train_config = TrainConfig(**config)
+    checks = []
+    for line in (folder / "train.jsonl").read_text().splitlines():
+        record = json.loads(line)
+        if "val" in record and "usage" in record["val"]:
+            val, usage = record["val"], record["val"]["usage"]
+            checks.append({"step": record["step"],
+                           "beta": kl_beta(record["step"] - 1, train_config),
+                           "diversity": round(val["diversity"], 3),
+                           "prior_sigma": round(val["prior_sigma"], 3),
+                           **{k: usage[k] for k in ("loss_own_posterior", "loss_other_posterior",
+                                                    "loss_prior_mean", "own_minus_other",
+                                                    "posterior_mean_distance_in_prior_sigmas",
+                                                    "images")}})
+    return {"folder": repository_path(folder), "train_config": config, "checks": checks}
+
+
+def table(runs: dict[str, dict[str, Any]]) -> str:
+    lines = ["| run | step | beta | own | other | prior mean | own - other | posterior "
+             "means apart (prior sigmas) | diversity | prior sigma |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
+    for name, run in runs.items():
+        for c in run["checks"]:
+            lines.append(f"| {name} | {c['step']} | {c['beta']:g} | {c['loss_own_posterior']:.4f} "
+                         f"| {c['loss_other_posterior']:.4f} | {c['loss_prior_mean']:.4f} "
+                         f"| {c['own_minus_other']:+.4f} "
+                         f"| {c['posterior_mean_distance_in_prior_sigmas']:.3f} "
+                         f"| {c['diversity']:.3f} | {c['prior_sigma']:.3f} |")
+    return "\n".join(lines)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--run", action="append", required=True, metavar="NAME=FOLDER")
+    parser.add_argument("--name", default="latent_curves")
+    args = parser.parse_args()
+    runs = {}
+    for item in args.run:
+        name, _, folder = item.partition("=")
+        path = Path(folder)
+        if not name or not (path / "train.jsonl").exists() or not (path / "last.pt").exists():
+            print(f"latent_curves: {item!r} is not NAME=FOLDER of a picksim train folder "
+                  "(train.jsonl and last.pt); train it first with picksim train --model latent")
+            return 2
+        runs[name] = read_run(path)
+    meta = provenance()
+    (RESULTS / f"{args.name}.json").write_text(json.dumps({**meta, "runs": runs}, indent=2) + "\n")
+    (RESULTS / f"{args.name}.md").write_text(
+        f"# Latent checks over training\n\n`{meta['command']}` at `{meta['commit']}` "
+        f"({meta['machine']}); each check on the first `val_images` val scenes of its run "
+        "(8 unless its train_config says otherwise).\n\n"
+        f"{table(runs)}\n")
+    print(table(runs))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
