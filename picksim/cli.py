@@ -151,14 +151,19 @@ def _latent_config(args: argparse.Namespace):
     from segmentation.latent import LatentConfig
 
     if args.model != "latent":
-        if args.layout != "global" or args.latent_dim is not None:
-            raise UsageError("--layout and --latent-dim apply to --model latent only")
+        if args.layout != "global" or args.latent_dim is not None or args.encoder_truth_gain:
+            raise UsageError("--layout, --latent-dim and --encoder-truth-gain apply to "
+                             "--model latent only")
         return None
     dim = args.latent_dim or (SPATIAL_LATENT_DIM if args.layout == "spatial"
                               else LatentConfig.latent_dim)
     if dim < 1:
         raise UsageError(f"--latent-dim must be at least 1, got {dim}")
-    return LatentConfig(layout=args.layout, latent_dim=dim)
+    if args.encoder_truth_gain < 0 or (args.encoder_truth_gain and args.layout != "spatial"):
+        raise UsageError("--encoder-truth-gain must be >= 0 and applies to --layout spatial "
+                         f"only, got {args.encoder_truth_gain} with --layout {args.layout}")
+    return LatentConfig(layout=args.layout, latent_dim=dim,
+                        encoder_truth_gain=args.encoder_truth_gain)
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -365,6 +370,10 @@ def build_parser() -> argparse.ArgumentParser:
     latent.add_argument("--latent-dim", type=int, default=None,
                         help="dimensions of z (of each cell's code when spatial; default 64, "
                              "8 when spatial)")
+    latent.add_argument("--encoder-truth-gain", type=float, default=0.0,
+                        help="spatial only: start the posterior mean's dimension 0 as this "
+                             "times the cell's share of where two ground-truth bags meet "
+                             "(0: no such path)")
     tr.set_defaults(func=cmd_train)
 
     ev = sub.add_parser("eval", help="data-set metrics: Tables II and III, double-pick plots")

@@ -62,6 +62,13 @@ class LatentConfig(ModelConfig):
     injection_init_std: float = 0.01  # "bias" only: of the z part of its 1 x 1 conv
     posterior_logvar_init: float = -4.0  # started at 0, the posterior collapsed in the first probe
     layout: str = "global"  # "global": the paper's one z per image; "spatial": the ablation
+    # Spatial only: > 0 adds a 1 x 1 conv from the pooled ground-truth maps to the posterior
+    # mean, started so that dimension 0 is this gain times the share of the cell on a
+    # meeting line. The learned encoder never passed the meeting map on (one channel beside
+    # 256 FPN channels), while a decoder given it as the code read it within 200 steps
+    # (experiments/results/README.md, "Can a decoder read a seam's truth at all?"). 0: no
+    # such path (the ablation as first trained).
+    encoder_truth_gain: float = 0.0
 
 
 def gaussian_kl(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor) -> Tensor:
@@ -218,6 +225,13 @@ class SpatialEncoder(nn.Module):
             nn.Conv2d(w, w, 3, padding=1), nn.ReLU())
         self.head = _gaussian_head(w, config.latent_dim, config.posterior_logvar_init,
                                    spread_means=True, per_cell=True)
+        self.truth = None
+        if config.encoder_truth_gain > 0:
+            self.truth = nn.Conv2d(2, config.latent_dim, 1)
+            with torch.no_grad():
+                self.truth.weight.zero_()
+                self.truth.bias.zero_()
+                self.truth.weight[0, 1] = config.encoder_truth_gain  # meeting map -> dim 0
 
     def forward(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
                 image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
@@ -225,7 +239,10 @@ class SpatialEncoder(nn.Module):
         padded = (level.shape[-2] * SPATIAL_STRIDE, level.shape[-1] * SPATIAL_STRIDE)
         truth = torch.stack([meeting_map(t["masks"], padded) for t in targets])
         pooled = F.avg_pool2d(truth, SPATIAL_STRIDE)
-        return _split(self.head(self.conv(torch.cat([level, pooled], dim=1))), dim=1)
+        mu, logvar = _split(self.head(self.conv(torch.cat([level, pooled], dim=1))), dim=1)
+        if self.truth is not None:
+            mu = mu + self.truth(pooled)
+        return mu, logvar
 
 
 class ConvInjection(nn.Module):
