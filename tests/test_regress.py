@@ -92,7 +92,7 @@ def baseline(tmp_path_factory):
     """An oracle baseline on a small fixed set, made by --update."""
     folder = tmp_path_factory.mktemp("regress")
     path = folder / "dpr.json"
-    regress(path, folder / "runs", update=True, models=["oracle"], workers=1, progress=False,
+    regress(path, folder / "runs", update=True, models=["oracle"], workers=2, progress=False,
             new_set=SET)
     return path
 
@@ -149,7 +149,7 @@ def test_the_command_exits_1_on_a_regression_and_keeps_the_baseline(baseline, tm
     planted = write(tmp_path / "planted.json", doc)
     before = planted.read_bytes()
     result = subprocess.run([sys.executable, "-m", "picksim.cli", "regress", "--baseline",
-                             str(planted), "--out", str(tmp_path / "runs"), "--workers", "1"],
+                             str(planted), "--out", str(tmp_path / "runs"), "--workers", "2"],
                             capture_output=True, text=True)
     assert result.returncode == 1, result.stderr
     assert "FEWER SEALED CUPS" in result.stdout and "regression in oracle" in result.stdout

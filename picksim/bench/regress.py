@@ -43,10 +43,10 @@ ALPHA = 0.05
 MAX_CUPS_DROP = 0.3  # mean sealed cups per lifted grasp may fall by at most this much
 POWER = 0.8
 
-# The fixed set. 400 attempts per model is what CI's time allows: oracle, MaskRCNN and
-# latent p = 0.9 take about 8 minutes together on 2 cores (0.45, 0.57 and 1.30 s per
-# attempt on one worker, 2 workers). With 400 each, a one-sided Fisher test at alpha 0.05
-# detects with 80 % power a rise from 0.2 % to 2.2 % (oracle), 0.7 % to 3.3 % (MaskRCNN),
+# The fixed set, 400 attempts per model: oracle, MaskRCNN and latent p = 0.9 take about 8
+# minutes together on a 2-core AMD EPYC (0.45, 0.57 and 1.30 s per attempt on one worker,
+# 2 workers), 15 on a 2-core Xeon at 2.0 GHz. With 400 each, a one-sided Fisher test at
+# alpha 0.05 detects with 80 % power a rise from 0.2 % to 2.2 % (oracle), 0.7 % to 3.3 % (MaskRCNN),
 # 0.1 % to 2.0 % (latent): a model that merges every touching pair (6.5 %) is caught, a
 # latent model falling back to MaskRCNN's 0.7 % is not. The baseline records the exact
 # detectable rate of each of its models (`detectable_dpr`).
