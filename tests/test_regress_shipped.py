@@ -2,7 +2,7 @@
 the shipped baseline (experiments/baselines/dpr.json) for the oracle, whose counts rest on
 the simulator, the cell and the planner that every model's counts rest on.
 
-The learned models' rows (about 11 of the 15 minutes of all three on a 2-core Xeon at
+The learned models' rows (12 of the 15 minutes of all three on a 2-core Xeon at
 2.0 GHz) are left to `picksim regress` itself, run and recorded whenever the baseline is
 remade: with them the test command would take over the 25 minutes CI may."""
 
