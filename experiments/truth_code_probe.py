@@ -43,15 +43,11 @@ CODES = {"both": slice(0, 2), "meeting": slice(1, 2)}  # channels of meeting_map
 
 
 def truth_code(channels: slice) -> Callable[..., tuple[Tensor, Tensor]]:
-    """A SpatialEncoder.forward that returns the ground truth's `channels` of `meeting_map`
-    pooled to the cells as each cell's code, in place of q."""
+    """A SpatialEncoder.forward that returns the ground truth's `channels` of `cell_truth`
+    as each cell's code, in place of q."""
     def forward(self: latent.SpatialEncoder, features, targets: list[dict[str, Tensor]],
                 image_sizes) -> tuple[Tensor, Tensor]:
-        level = features[latent.SPATIAL_LEVEL]
-        padded = (level.shape[-2] * latent.SPATIAL_STRIDE,
-                  level.shape[-1] * latent.SPATIAL_STRIDE)
-        truth = torch.stack([latent.meeting_map(t["masks"], padded) for t in targets])
-        pooled = F.avg_pool2d(truth[:, channels], latent.SPATIAL_STRIDE) * SCALE
+        pooled = latent.cell_truth(features[latent.SPATIAL_LEVEL], targets)[:, channels] * SCALE
         dim = self.head.out_channels // 2
         mu = F.pad(pooled, (0, 0, 0, 0, 0, dim - pooled.shape[1]))
         return mu, torch.full_like(mu, latent.LOGVAR_RANGE[0])

@@ -212,6 +212,14 @@ def meeting_map(masks: Tensor, size: tuple[int, int]) -> Tensor:
     return canvas
 
 
+def cell_truth(level: Tensor, targets: list[dict[str, Tensor]]) -> Tensor:
+    """(B, 2, rows, cols): each image's `meeting_map` pooled to the cells of `level`, the
+    share of each cell under a bag and on a meeting line."""
+    padded = (level.shape[-2] * SPATIAL_STRIDE, level.shape[-1] * SPATIAL_STRIDE)
+    truth = torch.stack([meeting_map(t["masks"], padded) for t in targets])
+    return F.avg_pool2d(truth, SPATIAL_STRIDE)
+
+
 class SpatialEncoder(nn.Module):
     """q(z|x, y) per cell: the stride-16 level beside the ground truth's cover and meeting
     maps pooled to it (`meeting_map`), three 3 x 3 convs, a 1 x 1 conv to (mu, logvar)."""
@@ -236,9 +244,7 @@ class SpatialEncoder(nn.Module):
     def forward(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
                 image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
         level = features[SPATIAL_LEVEL]
-        padded = (level.shape[-2] * SPATIAL_STRIDE, level.shape[-1] * SPATIAL_STRIDE)
-        truth = torch.stack([meeting_map(t["masks"], padded) for t in targets])
-        pooled = F.avg_pool2d(truth, SPATIAL_STRIDE)
+        pooled = cell_truth(level, targets)
         mu, logvar = _split(self.head(self.conv(torch.cat([level, pooled], dim=1))), dim=1)
         if self.truth is not None:
             mu = mu + self.truth(pooled)
@@ -342,6 +348,10 @@ class LatentMaskRCNN(MaskRCNN):
         if config.layout == "spatial" and config.injection != "convs":
             raise ValueError("a spatial z needs the convs injection (a bias is one shift "
                              "everywhere)")
+        if config.encoder_truth_gain < 0 or (config.encoder_truth_gain
+                                             and config.layout != "spatial"):
+            raise ValueError("encoder_truth_gain must be >= 0 and needs the spatial layout, "
+                             f"got {config.encoder_truth_gain} with {config.layout!r}")
         if config.layout == "spatial":
             self.prior, self.encoder = SpatialPrior(c, config), SpatialEncoder(c, config)
         else:
