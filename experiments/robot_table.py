@@ -1,13 +1,15 @@
 """The paper's robot table on the protocol's scenes, written down.
 
     python experiments/robot_table.py [--grasps 500] [--workers 2] [--out runs/robot]
-        [--runs maskrcnn latent-p0.9 ...] [--config FILE] [--name robot_table]
+        [--runs maskrcnn latent-p0.9 ...] [--config FILE] [--latent-weights FILE]
+        [--name robot_table]
 
-Runs (or resumes) each run through `picksim run`'s code on the shipped weights, the same
-seed and starting totes for all, then writes experiments/results/<name>.{json,md}: the
-table with Fisher's exact test against the first run, and for each run how its double
-picks came about (grasps planned on a merged mask, cups on two bags) beside the circle
-double-pick rate of the same masks.
+Runs (or resumes) each run through `picksim run`'s code on the shipped weights (the
+latent runs on `--latent-weights` where given: a trained candidate against the shipped
+MaskRCNN), the same seed and starting totes for all, then writes
+experiments/results/<name>.{json,md}: the table with Fisher's exact test against the
+first run, and for each run how its double picks came about (grasps planned on a merged
+mask, cups on two bags) beside the circle double-pick rate of the same masks.
 """
 
 from __future__ import annotations
@@ -33,13 +35,17 @@ def main() -> None:
     parser.add_argument("--runs", nargs="+", default=["maskrcnn", "latent-p0.9"],
                         choices=sorted(NAMED_RUNS))
     parser.add_argument("--config", help="JSON file of SceneConfig overrides (a named tote)")
+    parser.add_argument("--latent-weights", help="checkpoint for the latent runs "
+                        "(default: the shipped latent)")
     parser.add_argument("--name", default="robot_table")
     args = parser.parse_args()
     scene = SceneConfig.load(args.config) if args.config else SceneConfig()
     folders, rows = [], []
     for name in args.runs:
         folder = Path(args.out) / name
-        summary = run(RunSpec(grasps=args.grasps, seed=args.seed, **NAMED_RUNS[name]), folder,
+        spec = NAMED_RUNS[name]
+        weights = args.latent_weights if spec["model"] == "latent" else None
+        summary = run(RunSpec(grasps=args.grasps, seed=args.seed, weights=weights, **spec), folder,
                       workers=args.workers, scene_config=scene)
         folders.append(folder)
         rows.append({"run": name, **{k: v for k, v in summary.items() if k != "config"}})
@@ -55,10 +61,11 @@ def main() -> None:
                    f"| {r['merge_cups_on_two_bags']} | {r['merge_cups_on_two_bags_double']} "
                    f"| {r['miss_reasons']} | {r['double_picks']}/{r['grasps_with_open_cups']} "
                    f"= {100 * r['dpr_per_open_grasp']:.2f} % |")
+    latent_note = f"; latent runs on {args.latent_weights}" if args.latent_weights else ""
     md = [f"# Robot table, protocol {rows[0]['protocol']}", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); "
           f"{'`SceneConfig` with ' + args.config if args.config else 'default `SceneConfig`'}, "
-          f"seed {args.seed}, shipped weights.", "", table, "",
+          f"seed {args.seed}, shipped weights{latent_note}.", "", table, "",
           "How the double picks came about:", "", *how]
     (results / f"{args.name}.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
