@@ -1,5 +1,7 @@
 """Does the decoder use z? MaskRCNN losses of a latent model on validation scenes when it
-decodes the image's own posterior mean, another image's posterior mean, or the prior mean.
+decodes the image's own posterior mean, another image's posterior mean, or the prior mean;
+for a spatial z also how well the prior predicts the posterior per dimension, at seam
+cells and elsewhere (`prior_fit`: can inference give the code the decoder reads?).
 
     python experiments/latent_usage.py [--weights assets/weights/latent.pt] [--data data/a23]
         [--images 32] [--json experiments/results/latent_usage.json]
@@ -18,7 +20,8 @@ from picksim.bench.registry import WEIGHTS_DIR
 from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import provenance, repository_path
 from segmentation.checkpoint import load
-from segmentation.usage import posterior_usage
+from segmentation.latent import SpatialEncoder
+from segmentation.usage import posterior_usage, prior_fit
 
 
 def main() -> None:
@@ -33,6 +36,8 @@ def main() -> None:
     dataset = open_data_set(args.data, "val", "latent_usage")
     result = {**provenance(), "weights": repository_path(args.weights),
               **posterior_usage(model, dataset, args.images)}
+    if isinstance(model.encoder, SpatialEncoder):
+        result["prior_fit"] = prior_fit(model, dataset, args.images)
     Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))
 

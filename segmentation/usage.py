@@ -1,5 +1,7 @@
-"""Does the decoder use z? A latent model's MaskRCNN losses on scenes with ground truth when
-it decodes each image's own posterior mean, another image's, or the prior mean.
+"""Does the decoder use z, and can the prior give what it reads? A latent model's MaskRCNN
+losses on scenes with ground truth when it decodes each image's own posterior mean,
+another image's, or the prior mean (`posterior_usage`); and, for a spatial z, how well
+the prior predicts the posterior cell by cell, at seams and elsewhere (`prior_fit`).
 
 If the decoder ignores z the three losses are equal; if z carries what the encoder read in
 the ground truth, the own posterior gives the lowest loss. Sample diversity cannot tell
@@ -16,7 +18,15 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from segmentation.latent import LatentMaskRCNN, gaussian_kl
+from segmentation.latent import (
+    SPATIAL_LEVEL,
+    LatentMaskRCNN,
+    SpatialEncoder,
+    cell_truth,
+    gaussian_kl,
+)
+
+SEAM_CELL_SHARE = 0.2  # a cell with at least this share on a meeting line is a seam cell
 
 
 class LabelledImages(Protocol):
@@ -61,3 +71,52 @@ def posterior_usage(model: LatentMaskRCNN, dataset: LabelledImages, images: int
             "own_better_share": float(np.mean(own < other_loss)),
             "kl_nats": round(float(np.mean(kl)), 2),
             "posterior_mean_distance_in_prior_sigmas": round(float(np.mean(spread)), 3)}
+
+
+@torch.no_grad()
+def prior_fit(model: LatentMaskRCNN, dataset: LabelledImages, images: int) -> dict[str, Any]:
+    """Per dimension of a spatial z, over the cells of `images` scenes: the spread of the
+    posterior means, the share of it the prior mean explains (R^2), the posterior's sigma,
+    and at seam cells (`SEAM_CELL_SHARE` of the cell where two instances meet) and
+    elsewhere the prior's sigma and its mean's error. A decoder that reads z needs the
+    prior to give the same code from the image alone; where it cannot (a seam the image
+    does not decide) its sigma should be high, and nowhere else."""
+    if not isinstance(model.encoder, SpatialEncoder):
+        raise ValueError("prior_fit needs a spatial z (cells to call seams)")
+    was_training = model.training
+    model.train()  # the encoder's targets pass through the transform as in training
+    cells: dict[str, list[Tensor]] = {"mu_q": [], "sigma_q": [], "mu_p": [], "sigma_p": [],
+                                      "seam": []}
+    for index in range(min(images, len(dataset))):
+        image, target = dataset.load(index)
+        batch, targets = model.transform([image], [target])
+        features = model.backbone(batch.tensors)
+        mu_q, logvar_q = model.encoder(features, targets, batch.image_sizes)
+        mu_p, logvar_p = model.prior(features)
+        seam = cell_truth(features[SPATIAL_LEVEL], targets)[:, 1] >= SEAM_CELL_SHARE
+        for name, value in (("mu_q", mu_q), ("sigma_q", (0.5 * logvar_q).exp()),
+                            ("mu_p", mu_p), ("sigma_p", (0.5 * logvar_p).exp())):
+            cells[name].append(value.permute(1, 0, 2, 3).flatten(1))  # (dims, cells)
+        cells["seam"].append(seam.flatten())
+    model.train(was_training)
+    mu_q, sigma_q, mu_p, sigma_p = (torch.cat(cells[k], dim=1)
+                                    for k in ("mu_q", "sigma_q", "mu_p", "sigma_p"))
+    seam = torch.cat(cells["seam"])
+    error = (mu_q - mu_p).abs()
+
+    def mean(values: Tensor, where: Tensor) -> float | None:
+        return round(float(values[where].mean()), 4) if bool(where.any()) else None
+
+    dims = []
+    for d in range(mu_q.shape[0]):
+        spread = float(mu_q[d].var(unbiased=False))
+        explained = 1 - float(((mu_q[d] - mu_p[d]) ** 2).mean()) / spread if spread > 0 else None
+        dims.append({"posterior_mean_sd": round(spread ** 0.5, 4),
+                     "prior_mean_r2": None if explained is None else round(explained, 4),
+                     "posterior_sigma": round(float(sigma_q[d].mean()), 4),
+                     "prior_sigma_seam": mean(sigma_p[d], seam),
+                     "prior_sigma_elsewhere": mean(sigma_p[d], ~seam),
+                     "error_seam": mean(error[d], seam),
+                     "error_elsewhere": mean(error[d], ~seam)})
+    return {"images": len(cells["seam"]), "cells": int(seam.numel()),
+            "seam_cells": int(seam.sum()), "dims": dims}

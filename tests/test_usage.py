@@ -1,13 +1,14 @@
 """posterior_usage: the own-vs-other posterior loss gap that says whether the decoder uses z."""
 
 import dataclasses
+import math
 
 import pytest
 import torch
 from tiny import TINY_LATENT, tiny_batch
 
 from segmentation.latent import build_latent
-from segmentation.usage import posterior_usage
+from segmentation.usage import posterior_usage, prior_fit
 
 
 class Scenes:
@@ -52,3 +53,64 @@ def test_a_decoder_that_reads_z_moves_its_losses_and_the_mode_is_kept():
 def test_one_image_is_its_own_other():
     usage = posterior_usage(model_for("global"), Scenes(1), images=5)
     assert usage["images"] == 1 and usage["own_minus_other"] == 0
+
+
+def touching_scene(gap: int):
+    """Two bags side by side, `gap` px apart (0: flush, a seam at column 40, mid-cell)."""
+    image = torch.zeros(4, 64, 96)
+    masks = torch.zeros(2, 64, 96, dtype=torch.uint8)
+    masks[0, 8:56, 8:40] = 1
+    masks[1, 8:56, 40 + gap:88] = 1
+    image[:3] = masks[0] * 0.4 + masks[1] * 0.8
+    boxes = torch.tensor([[8, 8, 40, 56], [40 + gap, 8, 88, 56]], dtype=torch.float32)
+    return image, {"boxes": boxes, "labels": torch.ones(2, dtype=torch.int64), "masks": masks}
+
+
+class Fixed:
+    def __init__(self, *scenes):
+        self.scenes = scenes
+
+    def __len__(self):
+        return len(self.scenes)
+
+    def load(self, index):
+        return self.scenes[index]
+
+
+def test_a_prior_equal_to_the_posterior_fits_it_exactly(monkeypatch):
+    model = model_for("spatial")
+    monkeypatch.setattr(model.encoder, "forward", lambda features, targets, sizes:
+                        model.prior(features))
+    fit = prior_fit(model, Fixed(touching_scene(0), touching_scene(20)), images=2)
+    assert fit["images"] == 2 and fit["seam_cells"] > 0
+    for d in fit["dims"]:
+        assert d["error_seam"] == d["error_elsewhere"] == 0
+        assert d["prior_mean_r2"] is None or d["prior_mean_r2"] == pytest.approx(1.0)
+
+
+def test_the_prior_s_sigma_and_error_are_split_at_seam_cells(monkeypatch):
+    model = model_for("spatial")
+    mu_q = torch.tensor([[1.0, 3.0]]).repeat(4, 3)[None, None].repeat(1, 8, 1, 1)  # 4 x 6
+
+    def prior(features):
+        rows, cols = features["2"].shape[-2:]
+        return torch.zeros(1, 8, rows, cols), torch.full((1, 8, rows, cols), 2 * math.log(2))
+
+    monkeypatch.setattr(model.prior, "forward", prior)
+    monkeypatch.setattr(model.encoder, "forward", lambda f, t, s: (mu_q, torch.zeros_like(mu_q)))
+    fit = prior_fit(model, Fixed(touching_scene(0)), images=1)
+    assert fit["cells"] == 24 and 0 < fit["seam_cells"] < 24
+    d = fit["dims"][3]
+    # Posterior means 1 and 3 in equal numbers: variance 1, mean square 5 -> R^2 = 1 - 5.
+    assert d["posterior_mean_sd"] == pytest.approx(1.0)
+    assert d["prior_mean_r2"] == pytest.approx(-4.0)
+    assert d["prior_sigma_seam"] == d["prior_sigma_elsewhere"] == pytest.approx(2.0)
+    assert d["posterior_sigma"] == pytest.approx(1.0)
+    seam_far = prior_fit(model, Fixed(touching_scene(30)), images=1)
+    assert seam_far["seam_cells"] == 0
+    assert seam_far["dims"][0]["prior_sigma_seam"] is None
+
+
+def test_prior_fit_needs_a_spatial_z():
+    with pytest.raises(ValueError, match="spatial"):
+        prior_fit(model_for("global"), Fixed(touching_scene(0)), images=1)
