@@ -34,6 +34,18 @@ class LabelledImages(Protocol):
     def load(self, index: int) -> tuple[Tensor, dict[str, Tensor]]: ...
 
 
+def encode(model: LatentMaskRCNN, dataset: LabelledImages, index: int) -> tuple[Any, ...]:
+    """Scene `index` as the model sees it in training: (batch, targets, features, mu_q,
+    logvar_q, mu_p, logvar_p). The model must be in training mode (the targets pass
+    through its transform)."""
+    image, target = dataset.load(index)
+    batch, targets = model.transform([image], [target])
+    features = model.backbone(batch.tensors)
+    mu_q, logvar_q = model.encoder(features, targets, batch.image_sizes)
+    mu_p, logvar_p = model.prior(features)
+    return batch, targets, features, mu_q, logvar_q, mu_p, logvar_p
+
+
 @torch.no_grad()
 def posterior_usage(model: LatentMaskRCNN, dataset: LabelledImages, images: int
                     ) -> dict[str, Any]:
@@ -43,14 +55,7 @@ def posterior_usage(model: LatentMaskRCNN, dataset: LabelledImages, images: int
     mode it was in."""
     was_training = model.training
     model.train()  # the losses need targets and training mode; GroupNorm has no batch stats
-    encoded = []
-    for index in range(min(images, len(dataset))):
-        image, target = dataset.load(index)
-        batch, targets = model.transform([image], [target])
-        features = model.backbone(batch.tensors)
-        mu_q, logvar_q = model.encoder(features, targets, batch.image_sizes)
-        mu_p, logvar_p = model.prior(features)
-        encoded.append((batch, targets, features, mu_q, logvar_q, mu_p, logvar_p))
+    encoded = [encode(model, dataset, index) for index in range(min(images, len(dataset)))]
     losses: dict[str, list[float]] = {"own_posterior": [], "other_posterior": [],
                                       "prior_mean": []}
     kl, spread = [], []
@@ -88,11 +93,7 @@ def prior_fit(model: LatentMaskRCNN, dataset: LabelledImages, images: int) -> di
     cells: dict[str, list[Tensor]] = {"mu_q": [], "sigma_q": [], "mu_p": [], "sigma_p": [],
                                       "seam": []}
     for index in range(min(images, len(dataset))):
-        image, target = dataset.load(index)
-        batch, targets = model.transform([image], [target])
-        features = model.backbone(batch.tensors)
-        mu_q, logvar_q = model.encoder(features, targets, batch.image_sizes)
-        mu_p, logvar_p = model.prior(features)
+        _, targets, features, mu_q, logvar_q, mu_p, logvar_p = encode(model, dataset, index)
         seam = cell_truth(features[SPATIAL_LEVEL], targets)[:, 1] >= SEAM_CELL_SHARE
         for name, value in (("mu_q", mu_q), ("sigma_q", (0.5 * logvar_q).exp()),
                             ("mu_p", mu_p), ("sigma_p", (0.5 * logvar_p).exp())):
