@@ -1,0 +1,33 @@
+"""Every file in assets/weights loads as the model its card names, within the size limit,
+and the spatial ablation is the model its card describes (a spatial z with the truth path)."""
+
+import json
+
+import pytest
+
+from picksim.bench.registry import WEIGHTS_DIR
+from segmentation.checkpoint import load
+
+LIMIT_BYTES = 25 * 10**6
+SHIPPED = sorted(WEIGHTS_DIR.glob("*.pt"))
+
+
+def test_the_expected_files_are_shipped():
+    assert {p.stem for p in SHIPPED} >= {"maskrcnn", "latent", "latent_spatial"}
+
+
+@pytest.mark.parametrize("weights", SHIPPED, ids=lambda p: p.stem)
+def test_a_shipped_file_loads_as_its_card_says(weights):
+    card = json.loads(weights.with_suffix(".json").read_text())
+    assert weights.stat().st_size <= LIMIT_BYTES
+    assert card["file"] == f"assets/weights/{weights.name}"
+    assert card["bytes"] == weights.stat().st_size
+    _, config, _ = load(weights, card["kind"])
+    loaded = json.loads(json.dumps(vars(config)))  # tuples as the card's lists
+    # A card written before a config field existed lacks it; the loader fills its default.
+    assert {k: loaded[k] for k in card["model_config"]} == card["model_config"]
+
+
+def test_the_spatial_ablation_carries_the_truth_path():
+    _, config, _ = load(WEIGHTS_DIR / "latent_spatial.pt", "latent")
+    assert config.layout == "spatial" and config.encoder_truth_gain == 3.0
