@@ -12,7 +12,7 @@ RoI sampling serves all three decodes (torch is seeded identically before each).
 
 from __future__ import annotations
 
-from typing import Any, Protocol
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 import torch
@@ -34,16 +34,27 @@ class LabelledImages(Protocol):
     def load(self, index: int) -> tuple[Tensor, dict[str, Tensor]]: ...
 
 
-def encode(model: LatentMaskRCNN, dataset: LabelledImages, index: int) -> tuple[Any, ...]:
-    """Scene `index` as the model sees it in training: (batch, targets, features, mu_q,
-    logvar_q, mu_p, logvar_p). The model must be in training mode (the targets pass
-    through its transform)."""
+class Encoded(NamedTuple):
+    """One scene as the model sees it in training, and its posterior and prior."""
+
+    batch: Any  # torchvision's ImageList
+    targets: list[dict[str, Tensor]]
+    features: Any  # OrderedDict of FPN levels
+    mu_q: Tensor
+    logvar_q: Tensor
+    mu_p: Tensor
+    logvar_p: Tensor
+
+
+def encode(model: LatentMaskRCNN, dataset: LabelledImages, index: int) -> Encoded:
+    """Scene `index` through the transform, backbone, encoder and prior. The model must be
+    in training mode (the targets pass through its transform)."""
     image, target = dataset.load(index)
     batch, targets = model.transform([image], [target])
     features = model.backbone(batch.tensors)
     mu_q, logvar_q = model.encoder(features, targets, batch.image_sizes)
     mu_p, logvar_p = model.prior(features)
-    return batch, targets, features, mu_q, logvar_q, mu_p, logvar_p
+    return Encoded(batch, targets, features, mu_q, logvar_q, mu_p, logvar_p)
 
 
 @torch.no_grad()
@@ -60,7 +71,7 @@ def posterior_usage(model: LatentMaskRCNN, dataset: LabelledImages, images: int
                                       "prior_mean": []}
     kl, spread = [], []
     for i, (batch, targets, features, mu_q, logvar_q, mu_p, logvar_p) in enumerate(encoded):
-        other = encoded[(i + 1) % len(encoded)][3]
+        other = encoded[(i + 1) % len(encoded)].mu_q
         for name, z in (("own_posterior", mu_q), ("other_posterior", other),
                         ("prior_mean", mu_p)):
             torch.manual_seed(i)
@@ -93,10 +104,10 @@ def prior_fit(model: LatentMaskRCNN, dataset: LabelledImages, images: int) -> di
     cells: dict[str, list[Tensor]] = {"mu_q": [], "sigma_q": [], "mu_p": [], "sigma_p": [],
                                       "seam": []}
     for index in range(min(images, len(dataset))):
-        _, targets, features, mu_q, logvar_q, mu_p, logvar_p = encode(model, dataset, index)
-        seam = cell_truth(features[SPATIAL_LEVEL], targets)[:, 1] >= SEAM_CELL_SHARE
-        for name, value in (("mu_q", mu_q), ("sigma_q", (0.5 * logvar_q).exp()),
-                            ("mu_p", mu_p), ("sigma_p", (0.5 * logvar_p).exp())):
+        scene = encode(model, dataset, index)
+        seam = cell_truth(scene.features[SPATIAL_LEVEL], scene.targets)[:, 1] >= SEAM_CELL_SHARE
+        for name, value in (("mu_q", scene.mu_q), ("sigma_q", (0.5 * scene.logvar_q).exp()),
+                            ("mu_p", scene.mu_p), ("sigma_p", (0.5 * scene.logvar_p).exp())):
             cells[name].append(value.permute(1, 0, 2, 3).flatten(1))  # (dims, cells)
         cells["seam"].append(seam.flatten())
     model.train(was_training)
