@@ -3,11 +3,13 @@ for the latent model's confidence masks at several p, and for MaskRCNN eroded by
 
     python experiments/tradeoff.py [--grasps 500] [--p 0.5,0.7,0.8,0.9,0.95]
         [--erode 0,2,4,6] [--workers 2] [--seed 0] [--out runs/tradeoff]
+        [--latent-weights FILE] [--name tradeoff]
 
 Every point is an ordinary resumable run folder under --out, on the same seed and so the
 same starting totes; shrinking masks lowers double picks by lowering the holding force on
-every item, confidence masks should do it only where the bags are ambiguous. Writes
-experiments/results/tradeoff.{json,md} and docs/img/tradeoff.png.
+every item, confidence masks should do it only where the bags are ambiguous. The latent
+points run on --latent-weights where given (a candidate against the shipped MaskRCNN).
+Writes experiments/results/<name>.{json,md} and docs/img/<name>.png.
 """
 
 from __future__ import annotations
@@ -60,8 +62,12 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="runs/tradeoff")
+    parser.add_argument("--latent-weights", help="checkpoint for the latent points "
+                        "(default: the shipped latent)")
+    parser.add_argument("--name", default="tradeoff")
     args = parser.parse_args()
-    points = ([("latent", f"p={p:g}", RunSpec(model="latent", p=p)) for p in numbers(args.p, float)]
+    points = ([("latent", f"p={p:g}", RunSpec(model="latent", p=p, weights=args.latent_weights))
+               for p in numbers(args.p, float)]
               + [("maskrcnn", f"{px} px", RunSpec(model="maskrcnn", erode=px))
                  for px in numbers(args.erode, int)])
     rows = []
@@ -75,20 +81,21 @@ def main() -> None:
                                           "mean_sealed_cups", "sealed_cups_ci95", "misses",
                                           "circle_dpr", "grasps_with_open_cups",
                                           "dpr_per_open_grasp")}})
-    result = {**provenance(), "seed": args.seed, "rows": rows}
+    weights = args.latent_weights or "the shipped latent"
+    result = {**provenance(), "seed": args.seed, "latent_weights": weights, "rows": rows}
     results = ROOT / "experiments" / "results"
-    (results / "tradeoff.json").write_text(json.dumps(result, indent=2) + "\n")
-    plot(rows, ROOT / "docs" / "img" / "tradeoff.png")
+    (results / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
+    plot(rows, ROOT / "docs" / "img" / f"{args.name}.png")
     md = ["# Double picks against sealed cups on the robot", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); default "
-          f"`SceneConfig`, seed {args.seed}, shipped weights.", "",
+          f"`SceneConfig`, seed {args.seed}, shipped MaskRCNN, latent points on {weights}.", "",
           "| run | attempts | double picks (95 % CI) | mean sealed cups (95 % CI) | misses | "
           "circle DPR | DPR per grasp that opened a cup |", "|---|---|---|---|---|---|---|"]
     for r in rows:
         md.append(f"| {r['model']} | {r['attempts']} | {r['double_picks']} = {rate_text(r)} | "
                   f"{cups_text(r)} | {r['misses']} | {100 * r['circle_dpr']:.2f} % | "
                   f"{r['double_picks']}/{r['grasps_with_open_cups']} |")
-    (results / "tradeoff.md").write_text("\n".join(md) + "\n")
+    (results / f"{args.name}.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
 
 
