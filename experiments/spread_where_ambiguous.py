@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -43,20 +42,14 @@ from scipy import ndimage
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.config import SceneConfig
 from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import ROOT, provenance, repository_path
-from picksim.sim.bullet import BulletSim
-from picksim.sim.compartments import compartment_labels
-from picksim.sim.observation import Viewer
-from picksim.sim.scene import build_scene
+from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
 from segmentation.checkpoint import load
-from segmentation.data import ToteDataset
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import label_map, truths_found
 
-MIN_BAG_PX = 200  # visible pixels a bag needs to be counted (a cup's disc is about 100)
 FOUND_SHARE = 0.9  # samples that must find a bag for a 0.9-confidence mask to keep it
 FLUSH = 0.010  # metres between two bags' median heights under which their seam is flush
 NEAR_PX = 1  # a boundary this close to a seam pixel splits the seam there
@@ -114,44 +107,6 @@ def seam_pixels(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int]
             places[kind] |= seam
     interior = (parts > 0) & ~ndimage.binary_dilation(boundaries(parts), iterations=INTERIOR_PX)
     return {**places, "interior": interior}
-
-
-class CompartmentTruth:
-    """Rebuilds each image's tote from its seed to label a joined pack's compartments;
-    for a data set without packs the items are the compartments."""
-
-    def __init__(self, dataset: ToteDataset) -> None:
-        recorded = dataset.info["scene_config"]  # made before joined pairs existed: none
-        self.config = SceneConfig.from_dict({"joined_pair_share": 0.0, **recorded})
-        self.sim = BulletSim(self.config.time_step) if self.config.joined_pair_share else None
-        self.viewer = Viewer.from_config(self.config)
-
-    def labels(self, dataset: ToteDataset, index: int, truths: np.ndarray
-               ) -> tuple[np.ndarray, dict[int, int]]:
-        """(compartment label map numbered as `label_map(truths)` for items, packs' second
-        compartments after them; {label: item label})."""
-        items = label_map(truths)
-        if self.sim is None:
-            return items, {int(i): int(i) for i in np.unique(items) if i > 0}
-        scene = build_scene(self.sim, self.config, int(dataset.images[index]["scene_seed"]))
-        observed = self.viewer.observe(scene, scene.noise_rng()).instances
-        ids = [int(i) for i in np.unique(observed) if i > 0]
-        if len(ids) != len(truths) or not all(
-                np.array_equal(observed == i, t) for i, t in zip(ids, truths, strict=True)):
-            print(f"spread_where_ambiguous: image {index} rebuilt from its seed differs from "
-                  "the data set: made by another version of the scene code?", file=sys.stderr)
-            sys.exit(2)
-        labels, pack_of = compartment_labels(scene, observed, self.viewer.grid)
-        number = {old: k + 1 for k, old in enumerate(ids)}
-        parts = np.zeros_like(items)
-        item_of = {}
-        for old, new in number.items():
-            parts[labels == old] = new
-            item_of[new] = new
-        for k, (label, instance) in enumerate(pack_of.items()):
-            parts[labels == label] = len(ids) + 1 + k
-            item_of[len(ids) + 1 + k] = number[instance]
-        return parts, item_of
 
 
 def main() -> None:
