@@ -2,11 +2,11 @@
 
     python experiments/robot_table.py [--grasps 500] [--workers 2] [--out runs/robot]
         [--runs maskrcnn latent-p0.9 ...] [--config FILE] [--latent-weights FILE]
-        [--name robot_table]
+        [--maskrcnn-weights FILE] [--name robot_table]
 
 Runs (or resumes) each run through `picksim run`'s code on the shipped weights (the
-latent runs on `--latent-weights` where given: a trained candidate against the shipped
-MaskRCNN), the same seed and starting totes for all, then writes
+latent runs on `--latent-weights`, the MaskRCNN runs on `--maskrcnn-weights` where given:
+trained candidates against each other), the same seed and starting totes for all, then writes
 experiments/results/<name>.{json,md}: the table with Fisher's exact test against the
 first run, and for each run how its double picks came about (grasps planned on a merged
 mask, cups on two bags) beside the circle double-pick rate of the same masks.
@@ -37,6 +37,8 @@ def main() -> None:
     parser.add_argument("--config", help="JSON file of SceneConfig overrides (a named tote)")
     parser.add_argument("--latent-weights", help="checkpoint for the latent runs "
                         "(default: the shipped latent)")
+    parser.add_argument("--maskrcnn-weights", help="checkpoint for the MaskRCNN runs "
+                        "(default: the shipped MaskRCNN)")
     parser.add_argument("--name", default="robot_table")
     args = parser.parse_args()
     scene = SceneConfig.load(args.config) if args.config else SceneConfig()
@@ -44,7 +46,8 @@ def main() -> None:
     for name in args.runs:
         folder = Path(args.out) / name
         spec = NAMED_RUNS[name]
-        weights = args.latent_weights if spec["model"] == "latent" else None
+        weights = {"latent": args.latent_weights,
+                   "maskrcnn": args.maskrcnn_weights}.get(spec["model"])
         summary = run(RunSpec(grasps=args.grasps, seed=args.seed, weights=weights, **spec), folder,
                       workers=args.workers, scene_config=scene)
         folders.append(folder)
