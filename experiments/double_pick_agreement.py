@@ -25,12 +25,12 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from picksim.bench.diagnosis import MERGE_COVER
 from picksim.bench.replay import BagPose, replay
 from picksim.bench.results import read_records
 from picksim.provenance import ROOT, provenance, repository_path
 
 NEAR = 0.03  # metres of slack in "a bag's length away" and "in line"
-COVER = 0.3  # share of a bag's visible pixels a mask must cover to hold it
 
 
 def relation(a: BagPose, b: BagPose) -> str:
@@ -50,12 +50,12 @@ def relation(a: BagPose, b: BagPose) -> str:
 
 
 def merged_by(masks: np.ndarray, one: np.ndarray, other: np.ndarray) -> bool:
-    """Whether one of `masks` covers COVER of each of the two bags' pixels."""
+    """Whether one of `masks` covers MERGE_COVER of each of the two bags' pixels."""
     if len(masks) == 0:
         return False
     cover_one = (masks & one).sum(axis=(1, 2)) / max(one.sum(), 1)
     cover_other = (masks & other).sum(axis=(1, 2)) / max(other.sum(), 1)
-    return bool(((cover_one >= COVER) & (cover_other >= COVER)).any())
+    return bool(((cover_one >= MERGE_COVER) & (cover_other >= MERGE_COVER)).any())
 
 
 def main() -> None:

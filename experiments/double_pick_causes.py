@@ -7,7 +7,7 @@ neighbour's edge? And do the latent model's samples agree on them?
 A double-pick site is a pixel where a cup (12 mm radius) centred there lies inside exactly
 one predicted mask and touches two or more ground-truth bags (the circle DPR's event,
 `metrics.double_pick_sites`). Each site is blamed on the mask it lies in: a *merge* when
-that mask covers at least `MERGE_SHARE` of a second bag, else *bleed* (the mask spills
+that mask covers at least `MERGE_COVER` of a second bag, else *bleed* (the mask spills
 over a neighbour's edge). For MaskRCNN, the latent prior mean, its 0.9-confidence masks
 and the prior mean eroded by 3 px (about the same area), this counts sites of each kind;
 and for the prior mean's sites, the share that are sites again in each of the 16
@@ -31,6 +31,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from picksim.bench.diagnosis import MERGE_COVER
 from picksim.bench.figures import overlay_instances
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.protocol import DATA_SET, open_data_set
@@ -45,17 +46,16 @@ from segmentation.postprocess import confidence_masks
 K, P, ERODE_PX = 16, 0.9, 3
 SHOWN_SCENES = 3
 MERGE_RGB, BLEED_RGB = (255, 0, 0), (255, 230, 0)
-MERGE_SHARE = 0.3  # of a second bag's area inside one mask: that mask merged two bags
 
 
 def merged(masks: np.ndarray, truths: np.ndarray) -> np.ndarray:
-    """(N,) bool: does mask i cover MERGE_SHARE of at least two ground-truth bags?"""
+    """(N,) bool: does mask i cover MERGE_COVER of at least two ground-truth bags?"""
     if not len(masks) or not len(truths):
         return np.zeros(len(masks), bool)
     inter = masks.reshape(len(masks), -1).astype(np.float32) @ truths.reshape(
         len(truths), -1).T.astype(np.float32)
     share = inter / np.maximum(truths.reshape(len(truths), -1).sum(axis=1), 1)
-    return (share >= MERGE_SHARE).sum(axis=1) >= 2
+    return (share >= MERGE_COVER).sum(axis=1) >= 2
 
 
 def sites(masks: np.ndarray, truths: np.ndarray, gt: np.ndarray, radius: float
@@ -154,7 +154,7 @@ def main() -> None:
         rows[way] = {**t, "site_rate": t["double"] / max(t["inside_one"], 1),
                      "merge_share_of_sites": t["from_merge"] / max(t["double"], 1)}
     sites_total = max(kept["prior_mean_sites"], 1)
-    result = {**provenance(), "images": count, "K": K, "p": P, "merge_share": MERGE_SHARE,
+    result = {**provenance(), "images": count, "K": K, "p": P, "merge_share": MERGE_COVER,
               "ways": rows,
               "prior_mean_sites_again_in_a_sample": sum(kept["in_samples"]) / (K * sites_total),
               "prior_mean_sites_left_in_confidence_masks": kept["in_confidence"] / sites_total}
@@ -163,7 +163,7 @@ def main() -> None:
     lines = ["# Causes of simulated double picks", "",
              f"`{result['command']}` at `{result['commit']}` ({result['machine']})", "",
              f"{count} val images. Sites: pixels where a centred cup lies inside one mask and "
-             f"touches two bags; merge: the mask covers >= {MERGE_SHARE:.0%} of two bags.", "",
+             f"touches two bags; merge: the mask covers >= {MERGE_COVER:.0%} of two bags.", "",
              "| way | masks | merged masks | sites / inside-one sites | sites from merges |",
              "|---|---|---|---|---|"]
     for way, r in rows.items():

@@ -7,7 +7,8 @@ fragments is not the same as one that splits two bags where they meet.
 
 Reads the predictions `picksim eval` wrote (every row of each folder's metrics.json: the
 masks as the robot gets them) and classes each mask against the ground truth, first
-match wins: a *merge* covers at least 30 % of the visible pixels of two or more bags; a
+match wins: a *merge* covers at least MERGE_COVER (30 %) of the visible pixels of two or
+more bags (the robot table's "grasp planned on a merged mask"); a
 *compartment* has IoU >= 0.5 with one compartment of a joined pack (one item that looks
 as two bags do: a harmless false split, the grasp still lifts one item), higher than
 with the pack; a *whole* mask has IoU >= 0.5 with a bag; a *part* lies at least 80 %
@@ -29,12 +30,12 @@ import numpy as np
 from pycocotools import mask as mask_utils
 from tqdm import tqdm
 
+from picksim.bench.diagnosis import MERGE_COVER
 from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
 from segmentation.data import ToteDataset
 
-COVER = 0.3  # share of a bag's visible pixels a mask must cover to hold it
 WHOLE_IOU = 0.5  # the data-set metrics' "correct"
 INSIDE = 0.8  # share of a part's pixels inside its one bag
 MASK_KINDS = ("merge", "whole", "compartment", "part", "other")
@@ -46,7 +47,7 @@ def mask_kind(mask: np.ndarray, items: np.ndarray, compartments: list[np.ndarray
     packs' compartments (each (H, W))."""
     inter = (items & mask).sum(axis=(1, 2))
     size = items.sum(axis=(1, 2))
-    if (inter >= COVER * np.maximum(size, 1)).sum() >= 2:
+    if (inter >= MERGE_COVER * np.maximum(size, 1)).sum() >= 2:
         return "merge"
     item_iou = (inter / np.maximum(size + mask.sum() - inter, 1)).max(initial=0.0)
     half_iou = max(((part & mask).sum() / max((part | mask).sum(), 1) for part in compartments),
@@ -64,7 +65,7 @@ def bag_fate(bag: np.ndarray, masks: np.ndarray, kinds: list[str]) -> str:
     """What became of one ground-truth bag (H, W) under the masks (N, H, W)."""
     inter = (masks & bag).sum(axis=(1, 2))
     iou = inter / np.maximum((masks | bag).sum(axis=(1, 2)), 1)
-    held = inter >= COVER * bag.sum()
+    held = inter >= MERGE_COVER * bag.sum()
     if any(i >= WHOLE_IOU and k != "merge" for i, k in zip(iou, kinds, strict=True)):
         return "whole"
     if any(h and k == "merge" for h, k in zip(held, kinds, strict=True)):
