@@ -14,6 +14,8 @@ from typing import Any
 
 from picksim.errors import UsageError
 
+JOINED_PAIR_SCOPES = ("pair", "tote")  # where a joined pack is decided (SceneConfig)
+
 
 @dataclass(frozen=True)
 class SceneConfig:
@@ -82,6 +84,14 @@ class SceneConfig:
     # gap (50.5 % of end-to-end seams at 0.6, results/seal_share.md; docs/PROTOCOL.md,
     # "What changed from 2.2 to 2.3").
     joined_pair_share: float = 0.6
+    # Where the join is decided. "pair" (the protocol): every end-to-end pair on its own, so
+    # seals and gaps are mixed in one tote and which seam is which is a coin flip per seam.
+    # "tote": one draw per tote, with chance `joined_pair_share`, decides whether the main
+    # product comes as two-packs (a product property: a SKU is sold as a two-pack or not);
+    # then every packed bag is joined to its free neighbour along its length. The ambiguity
+    # is then one question per tote, the kind one image-wide z can carry (the paper's model);
+    # per seam it cannot (experiments/results/README.md, "One z per tote").
+    joined_pair_scope: str = "pair"
     label_probability: float = 0.3  # share of products with a printed label
     color_noise: float = 3.0  # std of colour noise, 0-255 units, per camera pixel
     depth_noise: float = 0.001  # std of depth noise in metres, per camera pixel
@@ -118,6 +128,9 @@ class SceneConfig:
                      "segmented_share"):
             value = getattr(self, name)
             checks.append((0.0 <= value <= 1.0, f"{name} must lie in [0, 1], got {value}"))
+        checks.append((self.joined_pair_scope in JOINED_PAIR_SCOPES,
+                       f"joined_pair_scope must be one of {JOINED_PAIR_SCOPES}, "
+                       f"got {self.joined_pair_scope!r}"))
         for name in ("bag_length_range", "bag_width_range", "bag_thickness_range",
                      "bag_mass_range"):
             lo, hi = getattr(self, name)
@@ -151,6 +164,9 @@ class SceneConfig:
                 if not isinstance(value, list | tuple) or len(value) != len(default):
                     raise UsageError(f"scene config key {key} needs {len(default)} numbers")
                 value = tuple(float(v) for v in value)
+            elif isinstance(default, str):
+                if not isinstance(value, str):
+                    raise UsageError(f"scene config key {key} needs a string, got {value!r}")
             elif isinstance(default, bool) or not isinstance(value, int | float):
                 raise UsageError(f"scene config key {key} needs a number, got {value!r}")
             elif isinstance(default, int) and not isinstance(default, bool):

@@ -25,6 +25,8 @@ def test_from_dict_round_trip():
     ({"bags_min": 9, "bags_max": 8}, "bags_min <= bags_max"),
     ({"bag_width_range": [0.1]}, "needs 2 numbers"),
     ({"fold_contrast": "high"}, "needs a number"),
+    ({"joined_pair_scope": 1}, "joined_pair_scope needs a string"),
+    ({"joined_pair_scope": "row"}, "joined_pair_scope must be one of"),
 ])
 def test_bad_values_name_the_problem(data, words):
     with pytest.raises(UsageError, match=words.replace("[", r"\[").replace("]", r"\]")):

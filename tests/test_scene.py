@@ -224,6 +224,32 @@ def test_joined_pairs_replace_two_end_to_end_bags_by_one_pack(seed):
             assert xy in centres
 
 
+def test_tote_scope_joins_every_free_pair_or_none():
+    config = SceneConfig(joined_pair_share=0.5, joined_pair_scope="tote", whole_layers=0.0)
+    two_pack_totes = 0
+    for seed in range(12):
+        rng = np.random.default_rng(seed)
+        _, plans = sample_contents(config, rng)
+        slots = layout_slots(config, plans, rng)
+        joined_plans, joined_slots = join_pairs(config, plans, slots, rng)
+        if not any(p.shape.compartments for p in joined_plans):
+            continue
+        two_pack_totes += 1
+        # A two-pack tote: no two single main-product bags left touching end to end.
+        singles = [s for s in joined_slots if s.cell is not None
+                   and not joined_plans[s.bag].shape.compartments
+                   and joined_plans[s.bag].product == 0]
+        assert not _length_neighbours(singles)
+    assert 0 < two_pack_totes < 12
+
+
+def test_tote_scope_decides_once_per_tote():
+    config = SceneConfig(joined_pair_share=0.5, joined_pair_scope="tote")
+    with_packs = [any(b.shape.compartments for b in plan_scene(
+        config, np.random.default_rng(seed)).bags) for seed in range(200)]
+    assert 0.38 < np.mean(with_packs) < 0.62  # binomial(200, 0.5): 3 sigma is 0.106
+
+
 def test_no_joined_pairs_without_the_knob():
     config = SceneConfig(joined_pair_share=0.0)
     for seed in range(10):

@@ -245,9 +245,13 @@ def joined_shape(first: BagShape, second: BagShape, gap: float) -> BagShape:
 
 def join_pairs(config: SceneConfig, plans: list[BagPlan], slots: list[Slot],
                rng: np.random.Generator) -> tuple[list[BagPlan], list[Slot]]:
-    """Join packed bags of the main product to their neighbour along their length, each
-    with chance `joined_pair_share`: the pair becomes one plan (both masses) in one slot
-    between the two. Returns the plans and slots renumbered in stacking order."""
+    """Join packed bags of the main product to their neighbour along their length: each
+    pair with chance `joined_pair_share`, or with `joined_pair_scope` "tote" every pair
+    of a tote whose one draw made its main product a two-pack. A pair becomes one plan
+    (both masses) in one slot between the two. Returns the plans and slots renumbered in
+    stacking order."""
+    per_tote = config.joined_pair_scope == "tote"
+    two_pack = per_tote and rng.random() < config.joined_pair_share
     by_cell = {slot.cell: slot for slot in slots if slot.cell is not None}
     partner: dict[int, Slot] = {}
     taken: set[int] = set()
@@ -255,8 +259,9 @@ def join_pairs(config: SceneConfig, plans: list[BagPlan], slots: list[Slot],
         if slot.cell is None or slot.bag in taken or plans[slot.bag].product != 0:
             continue
         other = by_cell.get(next_along_length(slot.cell, slot.turned))
-        if (other is None or other.bag in taken or plans[other.bag].product != 0
-                or rng.random() >= config.joined_pair_share):
+        if other is None or other.bag in taken or plans[other.bag].product != 0:
+            continue
+        if not two_pack if per_tote else rng.random() >= config.joined_pair_share:
             continue
         partner[slot.bag] = other
         taken.update((slot.bag, other.bag))
