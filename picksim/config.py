@@ -88,9 +88,12 @@ class SceneConfig:
     # seals and gaps are mixed in one tote and which seam is which is a coin flip per seam.
     # "tote": one draw per tote, with chance `joined_pair_share`, decides whether the main
     # product comes as two-packs (a product property: a SKU is sold as a two-pack or not);
-    # then every packed bag is joined to its free neighbour along its length. The ambiguity
-    # is then one question per tote, the kind one image-wide z can carry (the paper's model);
-    # per seam it cannot (experiments/results/README.md, "One z per tote").
+    # then every packed bag is joined to its free neighbour along its length (a two-pack
+    # tote's packs still have gaps between them: 75 % of its end-to-end seams are seals,
+    # so a share of 0.7 makes 52.7 % of them seals, as 0.6 per pair makes 50.5 %:
+    # results/seal_share*.md). The ambiguity is then one question per tote, the kind one
+    # image-wide z can carry (the paper's model); per seam it cannot
+    # (experiments/results/README.md, "One z per tote").
     joined_pair_scope: str = "pair"
     label_probability: float = 0.3  # share of products with a printed label
     color_noise: float = 3.0  # std of colour noise, 0-255 units, per camera pixel
