@@ -159,9 +159,8 @@ def _latent_config(args: argparse.Namespace):
                               else LatentConfig.latent_dim)
     if dim < 1:
         raise UsageError(f"--latent-dim must be at least 1, got {dim}")
-    if args.encoder_truth_gain < 0 or (args.encoder_truth_gain and args.layout != "spatial"):
-        raise UsageError("--encoder-truth-gain must be >= 0 and applies to --layout spatial "
-                         f"only, got {args.encoder_truth_gain} with --layout {args.layout}")
+    if args.encoder_truth_gain < 0:
+        raise UsageError(f"--encoder-truth-gain must be >= 0, got {args.encoder_truth_gain}")
     return LatentConfig(layout=args.layout, latent_dim=dim,
                         encoder_truth_gain=args.encoder_truth_gain)
 
@@ -371,9 +370,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="dimensions of z (of each cell's code when spatial; default 64, "
                              "8 when spatial)")
     latent.add_argument("--encoder-truth-gain", type=float, default=0.0,
-                        help="spatial only: start the posterior mean's dimension 0 as this "
-                             "times the cell's share of where two ground-truth bags meet "
-                             "(0: no such path)")
+                        help="start the posterior mean's dimension 0 as this times the "
+                             "share of where two ground-truth bags meet: of the cell "
+                             "(spatial), of the bags' pixels (global); 0: no such path")
     tr.set_defaults(func=cmd_train)
 
     ev = sub.add_parser("eval", help="data-set metrics: Tables II and III, double-pick plots")

@@ -62,12 +62,15 @@ class LatentConfig(ModelConfig):
     injection_init_std: float = 0.01  # "bias" only: of the z part of its 1 x 1 conv
     posterior_logvar_init: float = -4.0  # started at 0, the posterior collapsed in the first probe
     layout: str = "global"  # "global": the paper's one z per image; "spatial": the ablation
-    # Spatial only: > 0 adds a 1 x 1 conv from the pooled ground-truth maps to the posterior
-    # mean, started so that dimension 0 is this gain times the share of the cell on a
-    # meeting line. The learned encoder never passed the meeting map on (one channel beside
-    # 256 FPN channels), while a decoder given it as the code read it within 200 steps
-    # (experiments/results/README.md, "Can a decoder read a seam's truth at all?"). 0: no
-    # such path (the ablation as first trained).
+    # > 0 adds a path from the ground truth's meeting map (`meeting_map`) to the posterior
+    # mean, started so that dimension 0 is this gain times a share of meeting line: spatial,
+    # a 1 x 1 conv from each cell's cover and meeting shares (the cell's share on a meeting
+    # line); global, a linear map from the image's (cover share, share of the cover on a
+    # meeting line). The learned spatial encoder never passed the meeting map on (one
+    # channel beside 256 FPN channels), while a decoder given it as the code read it within
+    # 200 steps (experiments/results/README.md, "Can a decoder read a seam's truth at
+    # all?"); the learned global encoder never passed on a tote's two-pack question
+    # ("One z per tote"). 0: no such path (the models as first trained).
     encoder_truth_gain: float = 0.0
 
 
@@ -152,9 +155,17 @@ class LatentEncoder(nn.Module):
         self.graph = nn.ModuleList(GraphLayer(w) for _ in range(config.graph_layers))
         self.head = _gaussian_head(w, config.latent_dim, config.posterior_logvar_init,
                                    spread_means=True)
+        self.truth = _truth_path(nn.Linear(2, config.latent_dim), config.encoder_truth_gain)
 
     def forward(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
                 image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
+        mu, logvar = self._learned(features, targets, image_sizes)
+        if self.truth is not None:
+            mu = mu + self.truth(image_truth(targets))
+        return mu, logvar
+
+    def _learned(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
+                 image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
         boxes = [t["boxes"] for t in targets]
         crops = self.roi_pool(features, boxes, image_sizes)  # (sum N, C, 14, 14)
         masks = []
@@ -179,6 +190,30 @@ class LatentEncoder(nn.Module):
 
 SPATIAL_LEVEL, SPATIAL_STRIDE = "2", 16  # the level a spatial z lives on: a cell 4 cm across
 TOUCH_PX = 3  # pixels within which two instances count as meeting (the film gap is ~2 px)
+
+
+def _truth_path(path: nn.Linear | nn.Conv2d, gain: float) -> nn.Linear | nn.Conv2d | None:
+    """`path` started as gain x (input 1, the share on a meeting line) in dimension 0 and
+    nothing elsewhere; None where the gain is 0 (no path, as checkpoints made before)."""
+    if gain <= 0:
+        return None
+    with torch.no_grad():
+        path.weight.zero_()
+        path.bias.zero_()
+        path.weight.view(path.weight.shape[0], -1)[0, 1] = gain
+    return path
+
+
+def image_truth(targets: list[dict[str, Tensor]]) -> Tensor:
+    """(B, 2): each image's share under a bag and the share of that cover on a meeting line
+    (`meeting_map`): fewer meetings per bag pixel where packs join what would otherwise be
+    two bags."""
+    rows = []
+    for t in targets:
+        cover, meeting = meeting_map(t["masks"], tuple(t["masks"].shape[-2:])).flatten(1).sum(1)
+        rows.append(torch.stack([cover / t["masks"][0].numel() if len(t["masks"]) else cover,
+                                 meeting / cover.clamp(min=1.0)]))
+    return torch.stack(rows)
 
 
 class SpatialPrior(nn.Module):
@@ -233,13 +268,7 @@ class SpatialEncoder(nn.Module):
             nn.Conv2d(w, w, 3, padding=1), nn.ReLU())
         self.head = _gaussian_head(w, config.latent_dim, config.posterior_logvar_init,
                                    spread_means=True, per_cell=True)
-        self.truth = None
-        if config.encoder_truth_gain > 0:
-            self.truth = nn.Conv2d(2, config.latent_dim, 1)
-            with torch.no_grad():
-                self.truth.weight.zero_()
-                self.truth.bias.zero_()
-                self.truth.weight[0, 1] = config.encoder_truth_gain  # meeting map -> dim 0
+        self.truth = _truth_path(nn.Conv2d(2, config.latent_dim, 1), config.encoder_truth_gain)
 
     def forward(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
                 image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
@@ -348,10 +377,8 @@ class LatentMaskRCNN(MaskRCNN):
         if config.layout == "spatial" and config.injection != "convs":
             raise ValueError("a spatial z needs the convs injection (a bias is one shift "
                              "everywhere)")
-        if config.encoder_truth_gain < 0 or (config.encoder_truth_gain
-                                             and config.layout != "spatial"):
-            raise ValueError("encoder_truth_gain must be >= 0 and needs the spatial layout, "
-                             f"got {config.encoder_truth_gain} with {config.layout!r}")
+        if config.encoder_truth_gain < 0:
+            raise ValueError(f"encoder_truth_gain must be >= 0, got {config.encoder_truth_gain}")
         if config.layout == "spatial":
             self.prior, self.encoder = SpatialPrior(c, config), SpatialEncoder(c, config)
         else:

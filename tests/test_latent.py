@@ -235,3 +235,41 @@ def test_a_checkpoint_from_before_the_injection_field_loads_as_the_bias_ablation
     torch.save(payload, tmp_path / "old.pt")
     model, loaded, _ = load(tmp_path / "old.pt", "latent")
     assert loaded.injection == "bias" and isinstance(model.injection, BiasInjection)
+
+
+def test_image_truth_counts_meetings_per_bag_pixel():
+    """Two 10 x 10 bags 2 px apart meet (within 3 px) along a band; joined into one
+    instance they do not: the pack's seal is no meeting."""
+    from segmentation.latent import image_truth
+
+    masks = torch.zeros(2, 20, 40, dtype=torch.uint8)
+    masks[0, 5:15, 5:15] = 1
+    masks[1, 5:15, 17:27] = 1
+    separate, = image_truth([{"masks": masks}])
+    assert separate[0] == pytest.approx(200 / 800)
+    assert 0 < separate[1] < 0.5
+    joined, = image_truth([{"masks": masks.amax(dim=0, keepdim=True)}])
+    assert joined[0] == separate[0] and joined[1] == 0
+    empty, = image_truth([{"masks": torch.zeros(0, 20, 40, dtype=torch.uint8)}])
+    assert torch.equal(empty, torch.zeros(2))
+
+
+def test_a_global_truth_path_adds_gain_times_the_meeting_share():
+    from segmentation.latent import image_truth
+
+    gain = 10.0
+    torch.manual_seed(0)
+    plain = build_latent(TINY_LATENT)
+    torch.manual_seed(0)
+    carried = build_latent(dataclasses.replace(TINY_LATENT, encoder_truth_gain=gain))
+    carried.load_state_dict(plain.state_dict(), strict=False)  # the same learned encoder
+    images, targets = tiny_batch(2)
+    batch, targets = plain.transform(images, targets)
+    features = plain.backbone(batch.tensors)
+    mu_plain, logvar_plain = plain.encoder(features, targets, batch.image_sizes)
+    mu, logvar = carried.encoder(features, targets, batch.image_sizes)
+    share = image_truth(targets)[:, 1]
+    assert (share > 0).all()  # the tiny scenes' bags meet
+    assert torch.allclose(mu[:, 0], mu_plain[:, 0] + gain * share, atol=1e-5)
+    assert torch.allclose(mu[:, 1:], mu_plain[:, 1:]) and torch.equal(logvar, logvar_plain)
+    assert "encoder.truth.weight" not in plain.state_dict()

@@ -104,8 +104,6 @@ def test_unknown_layouts_and_a_spatial_bias_are_refused():
         build_latent(dataclasses.replace(TINY_LATENT, layout="local"))
     with pytest.raises(ValueError, match="needs the convs injection"):
         build_latent(dataclasses.replace(SPATIAL, injection="bias"))
-    with pytest.raises(ValueError, match="needs the spatial layout"):
-        build_latent(dataclasses.replace(TINY_LATENT, encoder_truth_gain=3.0))
     with pytest.raises(ValueError, match="must be >= 0"):
         build_latent(dataclasses.replace(SPATIAL, encoder_truth_gain=-1.0))
 

@@ -97,8 +97,8 @@ def test_train_command_errors(tmp_path, data):
     init = run("--model", "latent", "--data", str(data), "--init", str(tmp_path / "x.pt"),
                "--out", str(tmp_path / "out"))
     assert init.returncode == 2 and "x.pt does not exist" in init.stderr
-    truth = run("--model", "latent", "--data", str(data), "--encoder-truth-gain", "3")
-    assert truth.returncode == 2 and "applies to --layout spatial only" in truth.stderr
+    truth = run("--model", "latent", "--data", str(data), "--encoder-truth-gain", "-1")
+    assert truth.returncode == 2 and "--encoder-truth-gain must be >= 0" in truth.stderr
     plain = run("--model", "maskrcnn", "--data", str(data), "--layout", "spatial")
     assert plain.returncode == 2 and "apply to --model latent only" in plain.stderr
 
