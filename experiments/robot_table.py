@@ -16,11 +16,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 from picksim.bench.harness import RunSpec, run
 from picksim.bench.results import compare
 from picksim.config import SceneConfig
+from picksim.errors import UsageError
 from picksim.protocol import NAMED_RUNS
 from picksim.provenance import ROOT, provenance
 
@@ -76,4 +78,8 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except UsageError as exc:  # a bad --config, or an --out holding other settings' work
+        print(f"robot_table: {exc}", file=sys.stderr)
+        sys.exit(2)

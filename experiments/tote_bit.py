@@ -17,6 +17,12 @@ separations below are not fitted to the scenes they are measured on:
   two kinds' posterior means apart along it: samples span both answers only where the
   prior's sd is a fair share of that gap.
 
+Beside them, how much of the answer the ground truth's masks hold in plain statistics
+(`truth_auc`, ROC AUC for a two-pack tote, below 0.5 where low values mean two-packs):
+the share of the bags' pixels on a meeting line (what the global truth path adds,
+`segmentation.latent.image_truth`), the mean instance area and the instance count. An
+encoder that reads the truth could pass this much on.
+
 Writes experiments/results/<name>.{json,md}; needs the data set (its command below) and
 a global latent's weights.
 """
@@ -36,7 +42,7 @@ from picksim.protocol import open_data_set
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.data_compartments import CompartmentTruth
 from segmentation.checkpoint import load
-from segmentation.latent import LatentEncoder
+from segmentation.latent import LatentEncoder, image_truth
 from segmentation.metrics import roc_auc
 from segmentation.usage import encode
 
@@ -87,15 +93,19 @@ def main() -> None:
             truths = dataset.truth_masks(index).astype(bool)
             _, item_of = packs.labels(dataset, index, truths)
             scene = encode(model, dataset, index)
+            masks = torch.from_numpy(truths)
             rows.append((any(label != item for label, item in item_of.items()),
                          scene.mu_q[0].numpy(), scene.mu_p[0].numpy(),
-                         (0.5 * scene.logvar_p[0]).exp().numpy()))
+                         (0.5 * scene.logvar_p[0]).exp().numpy(),
+                         (float(image_truth([{"masks": masks}])[0, 1]),
+                          float(truths.sum()) / max(len(truths), 1), len(truths))))
     kind = np.array([r[0] for r in rows])
     mu_q, mu_p, sigma_p = (np.stack([r[k] for r in rows]) for k in (1, 2, 3))
     fit, read = np.arange(len(rows)) % 2 == 0, np.arange(len(rows)) % 2 == 1
     if min(kind[fit].sum(), (~kind[fit]).sum(), kind[read].sum(), (~kind[read]).sum()) < 2:
         print("tote_bit: too few totes of each kind; use more --images", file=sys.stderr)
         sys.exit(2)
+    stats = np.array([r[4] for r in rows])
     direction = fitted_direction(mu_q[fit], kind[fit])
     along_q, along_p = mu_q[read] @ direction, mu_p[read] @ direction
     sigma_along = np.sqrt((sigma_p[read] ** 2) @ direction ** 2)
@@ -109,6 +119,8 @@ def main() -> None:
         "prior_sigma_over_posterior_gap": round(float(sigma_along.mean()
                                                       / abs(posterior["gap"])), 3),
         "posterior_mean_sd_along": round(float(along_q.std()), 4),
+        "truth_auc": {name: round(roc_auc(stats[:, k], kind), 3) for k, name in enumerate(
+            ("meeting_share_of_cover", "mean_instance_area", "instance_count"))},
     }
     out = ROOT / "experiments" / "results"
     (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
@@ -132,6 +144,10 @@ def markdown(r: dict) -> str:
         "",
         f"Prior sd along the direction: {r['prior_sigma_along']} "
         f"({r['prior_sigma_over_posterior_gap']} of the posterior gap).",
+        "",
+        "What the ground truth's masks hold, ROC AUC for a two-pack tote over all "
+        f"{r['images']} totes: " + ", ".join(f"{k.replace('_', ' ')} {v}"
+                                             for k, v in r["truth_auc"].items()) + ".",
         ""])
 
 

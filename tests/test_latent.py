@@ -6,7 +6,7 @@ import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tiny import TINY, TINY_LATENT, tiny_batch
+from tiny import TINY, TINY_LATENT, posteriors_with_a_truth_path, tiny_batch
 
 from segmentation.checkpoint import CheckpointError, load, save
 from segmentation.latent import BiasInjection, build_latent, gaussian_kl
@@ -258,18 +258,9 @@ def test_a_global_truth_path_adds_gain_times_the_meeting_share():
     from segmentation.latent import image_truth
 
     gain = 10.0
-    torch.manual_seed(0)
-    plain = build_latent(TINY_LATENT)
-    torch.manual_seed(0)
-    carried = build_latent(dataclasses.replace(TINY_LATENT, encoder_truth_gain=gain))
-    carried.load_state_dict(plain.state_dict(), strict=False)  # the same learned encoder
-    images, targets = tiny_batch(2)
-    batch, targets = plain.transform(images, targets)
-    features = plain.backbone(batch.tensors)
-    mu_plain, logvar_plain = plain.encoder(features, targets, batch.image_sizes)
-    mu, logvar = carried.encoder(features, targets, batch.image_sizes)
+    _, _, targets, _, (mu_plain, logvar_plain), (mu, logvar) = posteriors_with_a_truth_path(
+        TINY_LATENT, gain, n=2)
     share = image_truth(targets)[:, 1]
     assert (share > 0).all()  # the tiny scenes' bags meet
     assert torch.allclose(mu[:, 0], mu_plain[:, 0] + gain * share, atol=1e-5)
     assert torch.allclose(mu[:, 1:], mu_plain[:, 1:]) and torch.equal(logvar, logvar_plain)
-    assert "encoder.truth.weight" not in plain.state_dict()

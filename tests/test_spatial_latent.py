@@ -4,7 +4,7 @@ import dataclasses
 
 import pytest
 import torch
-from tiny import TINY_LATENT, tiny_batch
+from tiny import TINY_LATENT, posteriors_with_a_truth_path, tiny_batch
 
 from segmentation.checkpoint import load, save
 from segmentation.latent import SPATIAL_LEVEL, build_latent, meeting_map
@@ -112,23 +112,14 @@ def test_a_truth_path_starts_the_posterior_carrying_the_meeting_map():
     """With `encoder_truth_gain` g, dimension 0 of the posterior mean starts as the learned
     encoder's plus g x the cell's share of meeting line; the other dimensions as without."""
     gain = 3.0
-    torch.manual_seed(0)
-    plain = build_latent(SPATIAL)
-    torch.manual_seed(0)
-    carried = build_latent(dataclasses.replace(SPATIAL, encoder_truth_gain=gain))
-    carried.load_state_dict(plain.state_dict(), strict=False)  # the same learned encoder
-    images, targets = tiny_batch(1)
-    batch, targets = plain.transform(images, targets)
-    features = plain.backbone(batch.tensors)
-    mu_plain, logvar_plain = plain.encoder(features, targets, batch.image_sizes)
-    mu, logvar = carried.encoder(features, targets, batch.image_sizes)
+    carried, images, targets, features, (mu_plain, logvar_plain), (mu, logvar) = (
+        posteriors_with_a_truth_path(SPATIAL, gain))
     level = features[SPATIAL_LEVEL]
     padded = (level.shape[-2] * 16, level.shape[-1] * 16)
     share = torch.nn.functional.avg_pool2d(meeting_map(targets[0]["masks"], padded)[None], 16)
     assert share[0, 1].max() > 0  # the tiny scene's two bags meet somewhere
     assert torch.allclose(mu[:, 0], mu_plain[:, 0] + gain * share[:, 1], atol=1e-5)
     assert torch.allclose(mu[:, 1:], mu_plain[:, 1:]) and torch.equal(logvar, logvar_plain)
-    assert "encoder.truth.weight" not in plain.state_dict()  # gain 0: no path, old checkpoints
     carried.posterior_share = 1.0  # decode from the posterior: the losses reach the path
     out = carried(images, [dict(t) for t in tiny_batch(1)[1]])
     sum(v for k, v in out.items() if k.startswith("loss_")).backward()

@@ -3,7 +3,7 @@
 import numpy as np
 import torch
 
-from segmentation.latent import LatentConfig
+from segmentation.latent import LatentConfig, build_latent
 from segmentation.maskrcnn import ModelConfig
 
 TINY = ModelConfig(image_size=(64, 96), anchor_sizes=(8, 16, 32, 64))
@@ -31,3 +31,23 @@ def tiny_batch(n=4, seed=0):
                         "labels": torch.ones(len(boxes), dtype=torch.int64),
                         "masks": torch.stack(masks)})
     return images, targets
+
+
+def posteriors_with_a_truth_path(config, gain, n=1):
+    """The posterior of `n` tiny scenes from one learned encoder, without and with a truth
+    path of `gain`: (model with the path, images, targets as transformed, FPN features,
+    (mu, logvar) without, (mu, logvar) with)."""
+    import dataclasses
+
+    torch.manual_seed(0)
+    plain = build_latent(config)
+    torch.manual_seed(0)
+    carried = build_latent(dataclasses.replace(config, encoder_truth_gain=gain))
+    carried.load_state_dict(plain.state_dict(), strict=False)  # the same learned encoder
+    assert "encoder.truth.weight" not in plain.state_dict()  # gain 0: no path, old checkpoints
+    images, targets = tiny_batch(n)
+    batch, targets = plain.transform(images, targets)
+    features = plain.backbone(batch.tensors)
+    return (carried, images, targets, features,
+            plain.encoder(features, targets, batch.image_sizes),
+            carried.encoder(features, targets, batch.image_sizes))
