@@ -211,7 +211,7 @@ def image_truth(targets: list[dict[str, Tensor]]) -> Tensor:
     rows = []
     for t in targets:
         cover, meeting = meeting_map(t["masks"], tuple(t["masks"].shape[-2:])).flatten(1).sum(1)
-        rows.append(torch.stack([cover / t["masks"][0].numel() if len(t["masks"]) else cover,
+        rows.append(torch.stack([cover / t["masks"].shape[-2:].numel(),
                                  meeting / cover.clamp(min=1.0)]))
     return torch.stack(rows)
 

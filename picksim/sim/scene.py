@@ -250,8 +250,13 @@ def join_pairs(config: SceneConfig, plans: list[BagPlan], slots: list[Slot],
     of a tote whose one draw made its main product a two-pack. A pair becomes one plan
     (both masses) in one slot between the two. Returns the plans and slots renumbered in
     stacking order."""
-    per_tote = config.joined_pair_scope == "tote"
-    two_pack = per_tote and rng.random() < config.joined_pair_share
+    two_pack = config.joined_pair_scope == "tote" and rng.random() < config.joined_pair_share
+
+    def joins() -> bool:  # per pair: one draw each; per tote: the tote's one draw
+        if config.joined_pair_scope == "tote":
+            return two_pack
+        return rng.random() < config.joined_pair_share
+
     by_cell = {slot.cell: slot for slot in slots if slot.cell is not None}
     partner: dict[int, Slot] = {}
     taken: set[int] = set()
@@ -261,7 +266,7 @@ def join_pairs(config: SceneConfig, plans: list[BagPlan], slots: list[Slot],
         other = by_cell.get(next_along_length(slot.cell, slot.turned))
         if other is None or other.bag in taken or plans[other.bag].product != 0:
             continue
-        if not two_pack if per_tote else rng.random() >= config.joined_pair_share:
+        if not joins():
             continue
         partner[slot.bag] = other
         taken.update((slot.bag, other.bag))
