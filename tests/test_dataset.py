@@ -74,6 +74,17 @@ def test_resume_finishes_what_a_killed_run_left(dataset, tmp_path):
     assert paths["train"].read_text() == before
 
 
+def test_a_finished_scene_whose_images_were_deleted_is_made_again(dataset):
+    out, paths = dataset
+    before = paths["val"].read_text()
+    image = out / "images" / "val" / "000004_height.png"
+    kept = image.read_bytes()
+    image.unlink()  # its record stays in progress.jsonl
+    generate(out, 4, "train=3,val=1", seed=7, config=CONFIG, workers=1, progress=False)
+    assert image.read_bytes() == kept
+    assert paths["val"].read_text() == before
+
+
 def test_other_settings_in_the_same_folder_are_refused(dataset):
     out, paths = dataset
     before = paths["train"].read_text()

@@ -161,6 +161,13 @@ def read_progress(path: Path) -> dict[int, dict[str, Any]]:
     return {record["index"]: record for record in read_jsonl(path)[0]}
 
 
+def images_in_place(record: dict[str, Any], out: Path) -> bool:
+    """Whether a finished scene's two images are still on disk: a record whose images were
+    deleted since (a folder pruned to save space) is made again, not written into the
+    annotations of images that are gone."""
+    return all((out / "images" / record[key]).is_file() for key in ("file_name", "height_file"))
+
+
 def coco_split(records: list[dict[str, Any]], info: dict[str, Any]) -> dict[str, Any]:
     """The COCO dictionary of one split from its scene records."""
     images, annotations = [], []
@@ -202,7 +209,8 @@ def generate(out: Path, scenes: int, split_text: str | None, seed: int, config: 
     claim_folder(out, "generate.json", request, "data set folder",
                  subfolders=("annotations", *(f"images/{name}" for name in split)))
     log = out / "progress.jsonl"
-    done = read_progress(log)
+    done = {index: record for index, record in read_progress(log).items()
+            if images_in_place(record, out)}
     tasks = plan_tasks(split, seed)
     todo = [t for t in tasks if t.index not in done]
     with open(log, "a") as handle, tqdm(total=len(tasks), initial=len(tasks) - len(todo),
