@@ -15,7 +15,13 @@ separations below are not fitted to the scenes they are measured on:
 - `gap_in_sd`: the two kinds' mean projections apart, in their pooled within-kind sd;
 - `prior_sigma_along`: the prior's sd along the direction, against `posterior_gap`, the
   two kinds' posterior means apart along it: samples span both answers only where the
-  prior's sd is a fair share of that gap.
+  prior's sd is a fair share of that gap;
+- `prior_samples_on_two_pack_side`: of 16 prior draws per tote, the share beyond the
+  midpoint between the kinds (where the image cannot tell, about the share of two-pack
+  totes in every tote);
+- `decoder`: does the decoder act on the direction? Each reading tote decoded with the
+  mean posterior code of its own kind and of the other: the loss difference, and the
+  instances it asserts with each code.
 
 Beside them, how much of the answer the ground truth's masks hold in plain statistics
 (`truth_auc`, ROC AUC for a two-pack tote, below 0.5 where low values mean two-packs):
@@ -60,10 +66,69 @@ def separation(values: np.ndarray, kind: np.ndarray) -> dict[str, float]:
             "gap_in_sd": round(float((a.mean() - b.mean()) / pooled), 3)}
 
 
-def fitted_direction(mu_q: np.ndarray, kind: np.ndarray) -> np.ndarray:
-    """Unit vector from the singles' mean posterior to the two-packs' mean posterior."""
-    step = mu_q[kind].mean(axis=0) - mu_q[~kind].mean(axis=0)
-    return step / np.linalg.norm(step)
+SHRINKAGES = (0.01, 0.1, 1.0, 10.0)  # ridge on the within-kind covariance, in mean variances
+FOLDS = 5
+SAMPLES = 16  # prior draws per tote, as many as `picksim run` decodes
+DETECTION_SCORE = 0.5  # a detection counted as an instance the decoder asserts
+
+
+def lda_direction(codes: np.ndarray, kind: np.ndarray, shrinkage: float) -> np.ndarray:
+    """Unit vector of Fisher's discriminant (two-packs positive), the within-kind covariance
+    shrunk toward its mean variance. In 64 dimensions from some 50 totes the plain step
+    between the kinds' means is mostly noise: the first version of this probe used that
+    step and read a posterior AUC of 0.48 where this reads 0.98 on the same model."""
+    step = codes[kind].mean(axis=0) - codes[~kind].mean(axis=0)
+    centred = np.concatenate([codes[kind] - codes[kind].mean(axis=0),
+                              codes[~kind] - codes[~kind].mean(axis=0)])
+    within = np.atleast_2d(np.cov(centred.T))
+    ridge = shrinkage * np.trace(within) / len(within) * np.eye(len(within))
+    direction = np.linalg.solve(within + ridge, step)
+    return direction / np.linalg.norm(direction)
+
+
+def chosen_shrinkage(codes: np.ndarray, kind: np.ndarray) -> float:
+    """The shrinkage whose direction, fitted on FOLDS - 1 folds of the fitting totes, best
+    tells the kinds apart in the held-out fold (projections pooled over folds), so that
+    the reading totes choose nothing."""
+    fold = np.arange(len(codes)) % FOLDS
+    best, best_auc = SHRINKAGES[0], -1.0
+    for shrinkage in SHRINKAGES:
+        projected = np.empty(len(codes))
+        for f in range(FOLDS):
+            w = lda_direction(codes[fold != f], kind[fold != f], shrinkage)
+            projected[fold == f] = codes[fold == f] @ w
+        auc = roc_auc(projected, kind)
+        if auc > best_auc:
+            best, best_auc = shrinkage, auc
+    return best
+
+
+def two_pack_side_share(mu_p: np.ndarray, sigma_p: np.ndarray, direction: np.ndarray,
+                        midpoint: float, rng: np.random.Generator) -> np.ndarray:
+    """Per tote, the share of SAMPLES prior draws on the two-pack side of `midpoint` along
+    `direction`. Where the image cannot tell, every tote should read about the share of
+    two-pack totes; 0 or 1 everywhere means the prior gives one answer (its samples agree)."""
+    draws = mu_p[:, None] + sigma_p[:, None] * rng.standard_normal((*mu_p.shape[:1], SAMPLES,
+                                                                    mu_p.shape[1]))
+    return ((draws @ direction) > midpoint).mean(axis=1)
+
+
+def decoder_response(model, scene, codes: dict[bool, torch.Tensor], two_pack: bool,
+                     index: int) -> tuple[float, int, int]:
+    """The tote decoded with the two kinds' mean posterior codes: its loss with its own
+    kind's code minus with the other's (negative: the decoder acts on the answer), and its
+    instances (score >= DETECTION_SCORE) with the singles' and the two-packs' code."""
+    losses = {}
+    for own in (True, False):
+        torch.manual_seed(index)  # the same RoI sampling for both
+        _, parts = model._decode(scene.batch, scene.features, codes[two_pack == own][None],
+                                 scene.targets)
+        losses[own] = float(sum(parts.values()))
+    model.eval()
+    counts = [int((model._decode(scene.batch, scene.features, codes[k][None])[0][0]["scores"]
+                   >= DETECTION_SCORE).sum()) for k in (False, True)]
+    model.train()
+    return losses[True] - losses[False], counts[0], counts[1]
 
 
 def main() -> None:
@@ -106,21 +171,48 @@ def main() -> None:
         print("tote_bit: too few totes of each kind; use more --images", file=sys.stderr)
         sys.exit(2)
     stats = np.array([r[4] for r in rows])
-    direction = fitted_direction(mu_q[fit], kind[fit])
+    shrinkage = chosen_shrinkage(mu_q[fit], kind[fit])
+    direction = lda_direction(mu_q[fit], kind[fit], shrinkage)
     along_q, along_p = mu_q[read] @ direction, mu_p[read] @ direction
     sigma_along = np.sqrt((sigma_p[read] ** 2) @ direction ** 2)
     posterior = separation(along_q, kind[read])
+    fitted = mu_q[fit] @ direction
+    midpoint = 0.5 * (fitted[kind[fit]].mean() + fitted[~kind[fit]].mean())
+    side = two_pack_side_share(mu_p[read], sigma_p[read], direction, midpoint,
+                               np.random.default_rng(0))
+    codes = {k: torch.from_numpy(mu_q[fit][kind[fit] == k].mean(axis=0)) for k in (False, True)}
+    responses = []
+    with torch.no_grad():
+        for index in tqdm(np.flatnonzero(read), desc="decoder", unit="img"):
+            responses.append(decoder_response(model, encode(model, dataset, int(index)), codes,
+                                              bool(kind[index]), int(index)))
+    gap, singles_count, packs_count = (np.array(c, float) for c in zip(*responses, strict=True))
     result = {
         **provenance(), "weights": repository_path(args.weights),
         "data": repository_path(args.data), "images": len(rows),
-        "two_pack_totes": int(kind.sum()),
+        "two_pack_totes": int(kind.sum()), "shrinkage": shrinkage,
         "posterior_mean": posterior, "prior_mean": separation(along_p, kind[read]),
         "prior_sigma_along": round(float(sigma_along.mean()), 4),
         "prior_sigma_over_posterior_gap": round(float(sigma_along.mean()
                                                       / abs(posterior["gap"])), 3),
         "posterior_mean_sd_along": round(float(along_q.std()), 4),
+        "prior_samples_on_two_pack_side": {
+            "mean": round(float(side.mean()), 3),
+            "two_pack_totes": round(float(side[kind[read]].mean()), 3),
+            "single_totes": round(float(side[~kind[read]].mean()), 3),
+            "totes_with_both_sides": round(float(((side > 0) & (side < 1)).mean()), 3)},
+        "decoder": {
+            "own_kind_minus_other_kind_loss": round(float(gap.mean()), 4),
+            "own_kind_wins": round(float((gap < 0).mean()), 3),
+            "instances_with_singles_code": round(float(singles_count.mean()), 2),
+            "instances_with_two_pack_code": round(float(packs_count.mean()), 2),
+            "totes_counting_differently": round(float((singles_count != packs_count).mean()),
+                                                3)},
         "truth_auc": {name: round(roc_auc(stats[:, k], kind), 3) for k, name in enumerate(
             ("meeting_share_of_cover", "mean_instance_area", "instance_count"))},
+        "truth_instances_per_read_tote": {
+            "two_pack_totes": round(float(stats[read][kind[read], 2].mean()), 2),
+            "single_totes": round(float(stats[read][~kind[read], 2].mean()), 2)},
     }
     out = ROOT / "experiments" / "results"
     (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
@@ -130,12 +222,15 @@ def main() -> None:
 
 def markdown(r: dict) -> str:
     q, p = r["posterior_mean"], r["prior_mean"]
+    side, dec, counts = (r["prior_samples_on_two_pack_side"], r["decoder"],
+                         r["truth_instances_per_read_tote"])
     return "\n".join([
         f"# Does z carry the tote's two-pack question? ({r['weights']}, {r['data']})",
         "",
         f"`{r['command']}` at {r['commit']} on {r['machine']}. {r['images']} val totes, "
-        f"{r['two_pack_totes']} of them two-pack totes; direction fitted on the even-numbered, "
-        "read on the odd-numbered.",
+        f"{r['two_pack_totes']} of them two-pack totes; Fisher's discriminant (shrinkage "
+        f"{r['shrinkage']}, chosen by {FOLDS}-fold cross-validation) fitted on the "
+        "even-numbered, read on the odd-numbered.",
         "",
         "| along the fitted direction | ROC AUC | gap | gap in within-kind sd |",
         "|---|---|---|---|",
@@ -143,7 +238,19 @@ def markdown(r: dict) -> str:
         f"| prior mean (image alone) | {p['auc']} | {p['gap']} | {p['gap_in_sd']} |",
         "",
         f"Prior sd along the direction: {r['prior_sigma_along']} "
-        f"({r['prior_sigma_over_posterior_gap']} of the posterior gap).",
+        f"({r['prior_sigma_over_posterior_gap']} of the posterior gap). Of {SAMPLES} prior "
+        f"draws per tote, {side['mean']} lie on the two-pack side ({side['two_pack_totes']} "
+        f"in two-pack totes, {side['single_totes']} in single totes); "
+        f"{side['totes_with_both_sides']} of the totes have draws on both sides.",
+        "",
+        "The decoder given the two kinds' mean posterior codes: loss with the tote's own "
+        f"kind's code minus the other's {dec['own_kind_minus_other_kind_loss']} (own wins in "
+        f"{dec['own_kind_wins']} of the totes); instances at score >= {DETECTION_SCORE}: "
+        f"{dec['instances_with_singles_code']} with the singles' code, "
+        f"{dec['instances_with_two_pack_code']} with the two-packs' "
+        f"({dec['totes_counting_differently']} of the totes count differently); the truth "
+        f"has {counts['two_pack_totes']} per two-pack tote, {counts['single_totes']} per "
+        "single tote.",
         "",
         "What the ground truth's masks hold, ROC AUC for a two-pack tote over all "
         f"{r['images']} totes: " + ", ".join(f"{k.replace('_', ' ')} {v}"
