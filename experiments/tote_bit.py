@@ -162,15 +162,16 @@ def main() -> None:
             rows.append((any(label != item for label, item in item_of.items()),
                          scene.mu_q[0].numpy(), scene.mu_p[0].numpy(),
                          (0.5 * scene.logvar_p[0]).exp().numpy(),
+                         (0.5 * scene.logvar_q[0]).exp().numpy(),
                          (float(image_truth([{"masks": masks}])[0, 1]),
                           float(truths.sum()) / max(len(truths), 1), len(truths))))
     kind = np.array([r[0] for r in rows])
-    mu_q, mu_p, sigma_p = (np.stack([r[k] for r in rows]) for k in (1, 2, 3))
+    mu_q, mu_p, sigma_p, sigma_q = (np.stack([r[k] for r in rows]) for k in (1, 2, 3, 4))
     fit, read = np.arange(len(rows)) % 2 == 0, np.arange(len(rows)) % 2 == 1
     if min(kind[fit].sum(), (~kind[fit]).sum(), kind[read].sum(), (~kind[read]).sum()) < 2:
         print("tote_bit: too few totes of each kind; use more --images", file=sys.stderr)
         sys.exit(2)
-    stats = np.array([r[4] for r in rows])
+    stats = np.array([r[5] for r in rows])
     shrinkage = chosen_shrinkage(mu_q[fit], kind[fit])
     direction = lda_direction(mu_q[fit], kind[fit], shrinkage)
     along_q, along_p = mu_q[read] @ direction, mu_p[read] @ direction
@@ -187,6 +188,12 @@ def main() -> None:
             responses.append(decoder_response(model, encode(model, dataset, int(index)), codes,
                                               bool(kind[index]), int(index)))
     gap, singles_count, packs_count = (np.array(c, float) for c in zip(*responses, strict=True))
+    packs_read = kind[read]
+
+    def instances(counts: np.ndarray) -> dict[str, float]:
+        return {"two_pack_totes": round(float(counts[packs_read].mean()), 2),
+                "single_totes": round(float(counts[~packs_read].mean()), 2)}
+
     result = {
         **provenance(), "weights": repository_path(args.weights),
         "data": repository_path(args.data), "images": len(rows),
@@ -195,6 +202,8 @@ def main() -> None:
         "prior_sigma_along": round(float(sigma_along.mean()), 4),
         "prior_sigma_over_posterior_gap": round(float(sigma_along.mean()
                                                       / abs(posterior["gap"])), 3),
+        "posterior_sigma_along": round(float(np.sqrt((sigma_q[read] ** 2) @ direction ** 2)
+                                             .mean()), 4),
         "posterior_mean_sd_along": round(float(along_q.std()), 4),
         "prior_samples_on_two_pack_side": {
             "mean": round(float(side.mean()), 3),
@@ -204,8 +213,8 @@ def main() -> None:
         "decoder": {
             "own_kind_minus_other_kind_loss": round(float(gap.mean()), 4),
             "own_kind_wins": round(float((gap < 0).mean()), 3),
-            "instances_with_singles_code": round(float(singles_count.mean()), 2),
-            "instances_with_two_pack_code": round(float(packs_count.mean()), 2),
+            "instances_with_singles_code": instances(singles_count),
+            "instances_with_two_pack_code": instances(packs_count),
             "totes_counting_differently": round(float((singles_count != packs_count).mean()),
                                                 3)},
         "truth_auc": {name: round(roc_auc(stats[:, k], kind), 3) for k, name in enumerate(
@@ -237,7 +246,8 @@ def markdown(r: dict) -> str:
         f"| posterior mean (image and truth) | {q['auc']} | {q['gap']} | {q['gap_in_sd']} |",
         f"| prior mean (image alone) | {p['auc']} | {p['gap']} | {p['gap_in_sd']} |",
         "",
-        f"Prior sd along the direction: {r['prior_sigma_along']} "
+        f"Posterior sd along the direction: {r['posterior_sigma_along']}. "
+        f"Prior sd along it: {r['prior_sigma_along']} "
         f"({r['prior_sigma_over_posterior_gap']} of the posterior gap). Of {SAMPLES} prior "
         f"draws per tote, {side['mean']} lie on the two-pack side ({side['two_pack_totes']} "
         f"in two-pack totes, {side['single_totes']} in single totes); "
@@ -245,12 +255,15 @@ def markdown(r: dict) -> str:
         "",
         "The decoder given the two kinds' mean posterior codes: loss with the tote's own "
         f"kind's code minus the other's {dec['own_kind_minus_other_kind_loss']} (own wins in "
-        f"{dec['own_kind_wins']} of the totes); instances at score >= {DETECTION_SCORE}: "
-        f"{dec['instances_with_singles_code']} with the singles' code, "
-        f"{dec['instances_with_two_pack_code']} with the two-packs' "
-        f"({dec['totes_counting_differently']} of the totes count differently); the truth "
-        f"has {counts['two_pack_totes']} per two-pack tote, {counts['single_totes']} per "
-        "single tote.",
+        f"{dec['own_kind_wins']} of the totes); {dec['totes_counting_differently']} of the "
+        "totes count differently with the two codes.",
+        "",
+        f"| instances per tote (score >= {DETECTION_SCORE}) | two-pack totes | single totes |",
+        "|---|---|---|",
+        *(f"| {label} | {c['two_pack_totes']} | {c['single_totes']} |" for label, c in (
+            ("decoded with the singles' code", dec["instances_with_singles_code"]),
+            ("decoded with the two-packs' code", dec["instances_with_two_pack_code"]),
+            ("ground truth", counts))),
         "",
         "What the ground truth's masks hold, ROC AUC for a two-pack tote over all "
         f"{r['images']} totes: " + ", ".join(f"{k.replace('_', ' ')} {v}"
