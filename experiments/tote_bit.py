@@ -50,7 +50,7 @@ from picksim.sim.data_compartments import CompartmentTruth
 from segmentation.checkpoint import load
 from segmentation.latent import LatentEncoder, image_truth
 from segmentation.metrics import roc_auc
-from segmentation.usage import encode
+from segmentation.usage import DETECTION_SCORE, encode, kind_code_response
 
 TWO_PACK_DATA = ("picksim generate --scenes 2400 --split train=2000,val=200,test=200 "
                  "--out data/a23t --workers 2 --config assets/totes/two_pack_totes.json")
@@ -69,7 +69,6 @@ def separation(values: np.ndarray, kind: np.ndarray) -> dict[str, float]:
 SHRINKAGES = (0.01, 0.1, 1.0, 10.0)  # ridge on the within-kind covariance, in mean variances
 FOLDS = 5
 SAMPLES = 16  # prior draws per tote, as many as `picksim run` decodes
-DETECTION_SCORE = 0.5  # a detection counted as an instance the decoder asserts
 
 
 def lda_direction(codes: np.ndarray, kind: np.ndarray, shrinkage: float) -> np.ndarray:
@@ -111,24 +110,6 @@ def two_pack_side_share(mu_p: np.ndarray, sigma_p: np.ndarray, direction: np.nda
     draws = mu_p[:, None] + sigma_p[:, None] * rng.standard_normal((*mu_p.shape[:1], SAMPLES,
                                                                     mu_p.shape[1]))
     return ((draws @ direction) > midpoint).mean(axis=1)
-
-
-def decoder_response(model, scene, codes: dict[bool, torch.Tensor], two_pack: bool,
-                     index: int) -> tuple[float, int, int]:
-    """The tote decoded with the two kinds' mean posterior codes: its loss with its own
-    kind's code minus with the other's (negative: the decoder acts on the answer), and its
-    instances (score >= DETECTION_SCORE) with the singles' and the two-packs' code."""
-    losses = {}
-    for own in (True, False):
-        torch.manual_seed(index)  # the same RoI sampling for both
-        _, parts = model._decode(scene.batch, scene.features, codes[two_pack == own][None],
-                                 scene.targets)
-        losses[own] = float(sum(parts.values()))
-    model.eval()
-    counts = [int((model._decode(scene.batch, scene.features, codes[k][None])[0][0]["scores"]
-                   >= DETECTION_SCORE).sum()) for k in (False, True)]
-    model.train()
-    return losses[True] - losses[False], counts[0], counts[1]
 
 
 def main() -> None:
@@ -185,8 +166,8 @@ def main() -> None:
     responses = []
     with torch.no_grad():
         for index in tqdm(np.flatnonzero(read), desc="decoder", unit="img"):
-            responses.append(decoder_response(model, encode(model, dataset, int(index)), codes,
-                                              bool(kind[index]), int(index)))
+            responses.append(kind_code_response(model, encode(model, dataset, int(index)),
+                                                codes, bool(kind[index]), int(index)))
     gap, singles_count, packs_count = (np.array(c, float) for c in zip(*responses, strict=True))
     packs_read = kind[read]
 

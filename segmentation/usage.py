@@ -27,6 +27,7 @@ from segmentation.latent import (
 )
 
 SEAM_CELL_SHARE = 0.2  # a cell with at least this share on a meeting line is a seam cell
+DETECTION_SCORE = 0.5  # a detection counted as an instance the decoder asserts
 
 
 class LabelledImages(Protocol):
@@ -87,6 +88,27 @@ def posterior_usage(model: LatentMaskRCNN, dataset: LabelledImages, images: int
             "own_better_share": float(np.mean(own < other_loss)),
             "kl_nats": round(float(np.mean(kl)), 2),
             "posterior_mean_distance_in_prior_sigmas": round(float(np.mean(spread)), 3)}
+
+
+@torch.no_grad()
+def kind_code_response(model: LatentMaskRCNN, scene: Encoded, codes: dict[bool, Tensor],
+                       kind: bool, seed: int) -> tuple[float, int, int]:
+    """Does the decoder act on a code that tells two kinds of scene apart? The scene decoded
+    with each kind's code (`codes[True]`, `codes[False]`, one z each): its loss with its own
+    kind's code minus with the other's (negative: the decoder uses what the code says), and
+    the instances it asserts (score >= DETECTION_SCORE) with the False and the True code.
+    The model must be in training mode and comes back in it."""
+    losses = {}
+    for own in (True, False):
+        torch.manual_seed(seed)  # the same RoI sampling for both
+        _, parts = model._decode(scene.batch, scene.features, codes[kind == own][None],
+                                 scene.targets)
+        losses[own] = float(sum(parts.values()))
+    model.eval()
+    counts = [int((model._decode(scene.batch, scene.features, codes[k][None])[0][0]["scores"]
+                   >= DETECTION_SCORE).sum()) for k in (False, True)]
+    model.train()
+    return losses[True] - losses[False], counts[0], counts[1]
 
 
 @torch.no_grad()

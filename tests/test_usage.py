@@ -8,7 +8,7 @@ import torch
 from tiny import TINY_LATENT, tiny_batch
 
 from segmentation.latent import build_latent
-from segmentation.usage import posterior_usage, prior_fit
+from segmentation.usage import encode, kind_code_response, posterior_usage, prior_fit
 
 
 class Scenes:
@@ -114,3 +114,24 @@ def test_the_prior_s_sigma_and_error_are_split_at_seam_cells(monkeypatch):
 def test_prior_fit_needs_a_spatial_z():
     with pytest.raises(ValueError, match="spatial"):
         prior_fit(model_for("global"), Fixed(touching_scene(0)), images=1)
+
+
+def test_a_decoder_blind_to_z_answers_both_kinds_codes_alike():
+    model = model_for("global")
+    model.injection.zero_z()
+    model.train()
+    scene = encode(model, Scenes(1), 0)
+    codes = {False: torch.zeros(TINY_LATENT.latent_dim), True: torch.full(
+        (TINY_LATENT.latent_dim,), 3.0)}
+    gap, singles, packs = kind_code_response(model, scene, codes, True, seed=0)
+    assert gap == 0 and singles == packs
+    assert model.training
+
+
+def test_a_decoder_that_reads_z_answers_two_codes_differently():
+    model = model_for("global")
+    model.train()
+    scene = encode(model, Scenes(1), 0)
+    codes = {False: torch.full((TINY_LATENT.latent_dim,), -3.0),
+             True: torch.full((TINY_LATENT.latent_dim,), 3.0)}
+    assert kind_code_response(model, scene, codes, True, seed=0)[0] != 0
