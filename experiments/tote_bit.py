@@ -137,10 +137,9 @@ def main() -> None:
     with torch.no_grad():
         for index in tqdm(range(min(args.images, len(dataset))), desc="images", unit="img"):
             truths = dataset.truth_masks(index).astype(bool)
-            _, item_of = packs.labels(dataset, index, truths)
             scene = encode(model, dataset, index)
             masks = torch.from_numpy(truths)
-            rows.append((any(label != item for label, item in item_of.items()),
+            rows.append((packs.holds_a_pack(dataset, index, truths),
                          scene.mu_q[0].numpy(), scene.mu_p[0].numpy(),
                          (0.5 * scene.logvar_p[0]).exp().numpy(),
                          (0.5 * scene.logvar_q[0]).exp().numpy(),

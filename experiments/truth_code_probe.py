@@ -3,7 +3,7 @@ posterior replaced by the ground truth itself, then the own-vs-other posterior l
 
     python experiments/truth_code_probe.py [--data data/a23] [--init assets/weights/maskrcnn.pt]
         [--iters 400] [--threads 2] [--out runs/truth-code-probe]
-        [--json experiments/results/truth_code_probe.json] [--code both|meeting]
+        [--json experiments/results/truth_code_probe.json] [--code both|meeting|tote-area]
 
 Each cell's code is the bag cover and the meeting map of `meeting_map` (where two different
 ground-truth instances lie within 3 px, which the seal inside a pack is not), pooled to
@@ -15,6 +15,14 @@ own-minus-other gap says a decoder can use the seam's truth, and a learned encod
 failed in the spatial runs; a gap near 0 says the MaskRCNN losses give the decoder no
 reason to read it (an auxiliary loss would have to). A probe, not a model: its weights
 are not shipped.
+
+`--code tote-area` asks the same of the paper's global z, on totes whose two-pack question
+is one per tote (`assets/totes/two_pack_totes.json`): one code per image, dimension 0 the
+tote's mean instance area on a log scale (`tote_area_code`; a pack is two bags' area, so
+this tells a two-pack tote from a tote of singles with ROC AUC 0.92, `tote_bit.json`).
+After training, each of 100 val totes is decoded with the two kinds' mean codes
+(`segmentation.usage.kind_code_response`): does the decoder assert fewer instances where
+the code says two-packs?
 """
 
 from __future__ import annotations
@@ -25,21 +33,32 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import Tensor
+from tqdm import tqdm
 
 import segmentation.latent as latent
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.protocol import DATA_SET
+from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import provenance, repository_path
+from picksim.sim.data_compartments import CompartmentTruth
+from segmentation.checkpoint import load
 from segmentation.train import TrainConfig, train
+from segmentation.usage import encode, kind_code_response
 
 SCALE = 3.0  # a cell fully on a meeting line gets a code of 3, the span of a unit prior
 
 
 CODES = {"both": slice(0, 2), "meeting": slice(1, 2)}  # channels of meeting_map's output
+TOTE_CODE = "tote-area"
+# The geometric mean of the two kinds' mean instance areas on data/a23t's val totes (2705 px
+# for singles, 4845 for two-packs, `experiments/results/tote_bit.md`): the code's zero.
+AREA_MIDPOINT_PX = 3620.0
+RESPONSE_TOTES = 100
 
 
 def truth_code(channels: slice) -> Callable[..., tuple[Tensor, Tensor]]:
@@ -54,6 +73,50 @@ def truth_code(channels: slice) -> Callable[..., tuple[Tensor, Tensor]]:
     return forward
 
 
+def tote_area_code(targets: list[dict[str, Tensor]], dim: int) -> Tensor:
+    """(B, dim): dimension 0 is SCALE x tanh(2 log2(mean instance area / AREA_MIDPOINT_PX)),
+    about -2 for a tote of singles and +2 for a two-pack tote; the rest 0."""
+    area = torch.stack([t["masks"].flatten(1).sum(1).float().mean() if len(t["masks"])
+                        else torch.tensor(AREA_MIDPOINT_PX) for t in targets])
+    code = torch.zeros(len(targets), dim)
+    code[:, 0] = SCALE * torch.tanh(2.0 * torch.log2(area / AREA_MIDPOINT_PX))
+    return code
+
+
+def tote_code_forward(self: latent.LatentEncoder, features, targets: list[dict[str, Tensor]],
+                      image_sizes) -> tuple[Tensor, Tensor]:
+    """A LatentEncoder.forward that returns `tote_area_code` in place of q."""
+    mu = tote_area_code(targets, self.head.out_features // 2).to(features["0"].device)
+    return mu, torch.full_like(mu, latent.LOGVAR_RANGE[0])
+
+
+def tote_code_response(weights: Path, data: Path) -> dict[str, Any]:
+    """Each of RESPONSE_TOTES val totes decoded with the two kinds' mean codes: the loss
+    with its own kind's code minus the other's, and instances per tote by kind."""
+    dataset = open_data_set(str(data), "val", "truth_code_probe")
+    model, _, _ = load(str(weights), "latent")
+    model.train()
+    packs = CompartmentTruth(dataset)
+    scenes, kinds = [], []
+    with torch.no_grad():
+        for index in tqdm(range(min(RESPONSE_TOTES, len(dataset))), desc="totes", unit="img"):
+            truths = dataset.truth_masks(index).astype(bool)
+            kinds.append(packs.holds_a_pack(dataset, index, truths))
+            scenes.append(encode(model, dataset, index).mu_q[0])
+        kind = np.array(kinds)
+        codes = {k: torch.stack([c for c, s in zip(scenes, kinds, strict=True) if s == k])
+                 .mean(dim=0) for k in (False, True)}
+        rows = np.array([kind_code_response(model, encode(model, dataset, i), codes, kinds[i], i)
+                         for i in tqdm(range(len(kinds)), desc="decoder", unit="img")])
+    return {"totes": len(kinds), "two_pack_totes": int(kind.sum()),
+            "own_kind_minus_other_kind_loss": round(float(rows[:, 0].mean()), 4),
+            "own_kind_wins": round(float((rows[:, 0] < 0).mean()), 3),
+            **{f"instances_with_{name}_code": {
+                "two_pack_totes": round(float(rows[kind, col].mean()), 2),
+                "single_totes": round(float(rows[~kind, col].mean()), 2)}
+               for name, col in (("singles", 1), ("two_pack", 2))}}
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -63,24 +126,31 @@ def main() -> int:
     parser.add_argument("--threads", type=int)
     parser.add_argument("--out", default="runs/truth-code-probe")
     parser.add_argument("--json", default="experiments/results/truth_code_probe.json")
-    parser.add_argument("--code", choices=CODES, default="both")
+    parser.add_argument("--code", choices=[*CODES, TOTE_CODE], default="both")
     args = parser.parse_args()
     if not (Path(args.data) / "generate.json").exists():
         print(f"truth_code_probe: no data set at {args.data}; make it first with picksim "
               "generate (README, 'How the shipped weights were made')")
         return 2
-    latent.SpatialEncoder.forward = truth_code(CODES[args.code])
+    tote = args.code == TOTE_CODE
+    if tote:
+        latent.LatentEncoder.forward = tote_code_forward
+    else:
+        latent.SpatialEncoder.forward = truth_code(CODES[args.code])
     config = TrainConfig(iters=args.iters, batch=4, threads=args.threads, kl_weight=0.0,
                          posterior_share=1.0, val_every=100)
     begin = time.monotonic()
-    train("latent", Path(args.data), Path(args.out), config, init=Path(args.init),
-          resume=True, model_config=latent.LatentConfig(layout="spatial", latent_dim=8))
+    weights = train("latent", Path(args.data), Path(args.out), config, init=Path(args.init),
+                    resume=True, model_config=latent.LatentConfig(
+                        layout="global" if tote else "spatial", latent_dim=8))
     log = [json.loads(line) for line in (Path(args.out) / "train.jsonl").read_text().splitlines()]
     result = {**provenance(), "data": repository_path(args.data),
               "init": repository_path(args.init), "iters": args.iters, "scale": SCALE,
               "code": args.code,
               "train_seconds_this_call": round(time.monotonic() - begin, 1),
               "checks": [{"step": r["step"], **r["val"]["usage"]} for r in log if "val" in r]}
+    if tote:
+        result["kind_code_response"] = tote_code_response(weights, Path(args.data))
     Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result["checks"], indent=2))
     return 0

@@ -56,3 +56,9 @@ class CompartmentTruth:
             parts[labels == label] = len(ids) + 1 + k
             item_of[len(ids) + 1 + k] = number[instance]
         return parts, item_of
+
+    def holds_a_pack(self, dataset: ToteDataset, index: int, truths: np.ndarray) -> bool:
+        """Whether some visible item of image `index` has two compartments (on two-pack
+        totes, `joined_pair_scope` "tote": whether the tote's product is a two-pack)."""
+        _, item_of = self.labels(dataset, index, truths)
+        return any(label != item for label, item in item_of.items())
