@@ -66,12 +66,13 @@ def main() -> None:
                    f"| {r['merge_cups_on_two_bags']} | {r['merge_cups_on_two_bags_double']} "
                    f"| {r['miss_reasons']} | {r['double_picks']}/{r['grasps_with_open_cups']} "
                    f"= {100 * r['dpr_per_open_grasp']:.2f} % |")
-    weights_note = "".join(f"; {kind} runs on {weights}" for kind, weights in (
-        ("MaskRCNN", args.maskrcnn_weights), ("latent", args.latent_weights)) if weights)
+    weights_note = "; ".join(f"{kind} runs on {weights or 'the shipped weights'}"
+                             for kind, weights in (("MaskRCNN", args.maskrcnn_weights),
+                                                   ("latent", args.latent_weights)))
     md = [f"# Robot table, protocol {rows[0]['protocol']}", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); "
           f"{'`SceneConfig` with ' + args.config if args.config else 'default `SceneConfig`'}, "
-          f"seed {args.seed}, shipped weights{weights_note}.", "", table, "",
+          f"seed {args.seed}; {weights_note}.", "", table, "",
           "How the double picks came about:", "", *how]
     (results / f"{args.name}.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
