@@ -112,6 +112,16 @@ def two_pack_side_share(mu_p: np.ndarray, sigma_p: np.ndarray, direction: np.nda
     return ((draws @ direction) > midpoint).mean(axis=1)
 
 
+@torch.no_grad()
+def maskrcnn_instances(weights: str, dataset, indices: np.ndarray) -> np.ndarray:
+    """A deterministic model's instances (score >= DETECTION_SCORE) per tote: what it
+    guesses where the image cannot tell a seal from a gap."""
+    model, _, _ = load(weights, "maskrcnn")
+    model.eval()
+    return np.array([int((model([dataset.load(int(i))[0]])[0]["scores"] >= DETECTION_SCORE)
+                          .sum()) for i in tqdm(indices, desc="maskrcnn", unit="img")])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -120,6 +130,8 @@ def main() -> None:
     parser.add_argument("--images", type=int, default=100)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     parser.add_argument("--name", default="tote_bit")
+    parser.add_argument("--maskrcnn-weights",
+                        help="also count this MaskRCNN's instances on the reading totes")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     dataset = open_data_set(args.data, "val", "tote_bit")
@@ -139,12 +151,14 @@ def main() -> None:
             truths = dataset.truth_masks(index).astype(bool)
             scene = encode(model, dataset, index)
             masks = torch.from_numpy(truths)
-            rows.append((packs.holds_a_pack(dataset, index, truths),
+            compartments = packs.compartments(dataset, index, truths)
+            rows.append((compartments > len(truths),
                          scene.mu_q[0].numpy(), scene.mu_p[0].numpy(),
                          (0.5 * scene.logvar_p[0]).exp().numpy(),
                          (0.5 * scene.logvar_q[0]).exp().numpy(),
                          (float(image_truth([{"masks": masks}])[0, 1]),
-                          float(truths.sum()) / max(len(truths), 1), len(truths))))
+                          float(truths.sum()) / max(len(truths), 1), len(truths),
+                          compartments)))
     kind = np.array([r[0] for r in rows])
     mu_q, mu_p, sigma_p, sigma_q = (np.stack([r[k] for r in rows]) for k in (1, 2, 3, 4))
     fit, read = np.arange(len(rows)) % 2 == 0, np.arange(len(rows)) % 2 == 1
@@ -199,9 +213,12 @@ def main() -> None:
                                                 3)},
         "truth_auc": {name: round(roc_auc(stats[:, k], kind), 3) for k, name in enumerate(
             ("meeting_share_of_cover", "mean_instance_area", "instance_count"))},
-        "truth_instances_per_read_tote": {
-            "two_pack_totes": round(float(stats[read][kind[read], 2].mean()), 2),
-            "single_totes": round(float(stats[read][~kind[read], 2].mean()), 2)},
+        **({"maskrcnn": repository_path(args.maskrcnn_weights),
+            "maskrcnn_instances": instances(maskrcnn_instances(args.maskrcnn_weights, dataset,
+                                                               np.flatnonzero(read)))}
+           if args.maskrcnn_weights else {}),
+        "truth_instances_per_read_tote": instances(stats[read][:, 2]),
+        "truth_compartments_per_read_tote": instances(stats[read][:, 3]),
     }
     out = ROOT / "experiments" / "results"
     (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
@@ -243,7 +260,9 @@ def markdown(r: dict) -> str:
         *(f"| {label} | {c['two_pack_totes']} | {c['single_totes']} |" for label, c in (
             ("decoded with the singles' code", dec["instances_with_singles_code"]),
             ("decoded with the two-packs' code", dec["instances_with_two_pack_code"]),
-            ("ground truth", counts))),
+            *((("MaskRCNN", r["maskrcnn_instances"]),) if "maskrcnn" in r else ()),
+            ("ground truth: items", counts),
+            ("ground truth: visible compartments", r["truth_compartments_per_read_tote"]))),
         "",
         "What the ground truth's masks hold, ROC AUC for a two-pack tote over all "
         f"{r['images']} totes: " + ", ".join(f"{k.replace('_', ' ')} {v}"

@@ -101,7 +101,7 @@ def tote_code_response(weights: Path, data: Path) -> dict[str, Any]:
     with torch.no_grad():
         for index in tqdm(range(min(RESPONSE_TOTES, len(dataset))), desc="totes", unit="img"):
             truths = dataset.truth_masks(index).astype(bool)
-            kinds.append(packs.holds_a_pack(dataset, index, truths))
+            kinds.append(packs.compartments(dataset, index, truths) > len(truths))
             scenes.append(encode(model, dataset, index).mu_q[0])
         kind = np.array(kinds)
         codes = {k: torch.stack([c for c, s in zip(scenes, kinds, strict=True) if s == k])

@@ -57,8 +57,8 @@ class CompartmentTruth:
             item_of[len(ids) + 1 + k] = number[instance]
         return parts, item_of
 
-    def holds_a_pack(self, dataset: ToteDataset, index: int, truths: np.ndarray) -> bool:
-        """Whether some visible item of image `index` has two compartments (on two-pack
-        totes, `joined_pair_scope` "tote": whether the tote's product is a two-pack)."""
-        _, item_of = self.labels(dataset, index, truths)
-        return any(label != item for label, item in item_of.items())
+    def compartments(self, dataset: ToteDataset, index: int, truths: np.ndarray) -> int:
+        """How many compartments image `index`'s visible items have: more than its items
+        where some item is a joined pack (on two-pack totes, `joined_pair_scope` "tote":
+        where the tote's product is a two-pack)."""
+        return len(self.labels(dataset, index, truths)[1])
