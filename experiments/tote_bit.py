@@ -21,7 +21,9 @@ separations below are not fitted to the scenes they are measured on:
   totes in every tote);
 - `decoder`: does the decoder act on the direction? Each reading tote decoded with the
   mean posterior code of its own kind and of the other: the loss difference, and the
-  instances it asserts with each code.
+  detections (score >= 0.5) with each code. Detections overlap (a pack and its two halves
+  can all be found), so their count does not say whether a pack is joined or cut; per
+  seam pixel, `spread_where_ambiguous.py --data data/a23t` does.
 
 Beside them, how much of the answer the ground truth's masks hold in plain statistics
 (`truth_auc`, ROC AUC for a two-pack tote, below 0.5 where low values mean two-packs):
@@ -114,8 +116,8 @@ def two_pack_side_share(mu_p: np.ndarray, sigma_p: np.ndarray, direction: np.nda
 
 @torch.no_grad()
 def maskrcnn_instances(weights: str, dataset, indices: np.ndarray) -> np.ndarray:
-    """A deterministic model's instances (score >= DETECTION_SCORE) per tote: what it
-    guesses where the image cannot tell a seal from a gap."""
+    """A deterministic model's detections (score >= DETECTION_SCORE) per tote, beside the
+    latent's."""
     model, _, _ = load(weights, "maskrcnn")
     model.eval()
     return np.array([int((model([dataset.load(int(i))[0]])[0]["scores"] >= DETECTION_SCORE)
@@ -131,7 +133,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     parser.add_argument("--name", default="tote_bit")
     parser.add_argument("--maskrcnn-weights",
-                        help="also count this MaskRCNN's instances on the reading totes")
+                        help="also count this MaskRCNN's detections on the reading totes")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     dataset = open_data_set(args.data, "val", "tote_bit")
@@ -255,7 +257,8 @@ def markdown(r: dict) -> str:
         f"{dec['own_kind_wins']} of the totes); {dec['totes_counting_differently']} of the "
         "totes count differently with the two codes.",
         "",
-        f"| instances per tote (score >= {DETECTION_SCORE}) | two-pack totes | single totes |",
+        f"| detections per tote (score >= {DETECTION_SCORE}; they overlap) | two-pack totes "
+        "| single totes |",
         "|---|---|---|",
         *(f"| {label} | {c['two_pack_totes']} | {c['single_totes']} |" for label, c in (
             ("decoded with the singles' code", dec["instances_with_singles_code"]),

@@ -21,8 +21,8 @@ is one per tote (`assets/totes/two_pack_totes.json`): one code per image, dimens
 tote's mean instance area on a log scale (`tote_area_code`; a pack is two bags' area, so
 this tells a two-pack tote from a tote of singles with ROC AUC 0.92, `tote_bit.json`).
 After training, each of 100 val totes is decoded with the two kinds' mean codes
-(`segmentation.usage.kind_code_response`): does the decoder assert fewer instances where
-the code says two-packs?
+(`segmentation.usage.kind_code_response`): does the decoder's loss answer the code, and
+does it make fewer detections where the code says two-packs?
 """
 
 from __future__ import annotations
@@ -92,7 +92,7 @@ def tote_code_forward(self: latent.LatentEncoder, features, targets: list[dict[s
 
 def tote_code_response(weights: Path, data: Path) -> dict[str, Any]:
     """Each of RESPONSE_TOTES val totes decoded with the two kinds' mean codes: the loss
-    with its own kind's code minus the other's, and instances per tote by kind."""
+    with its own kind's code minus the other's, and detections per tote by kind."""
     dataset = open_data_set(str(data), "val", "truth_code_probe")
     model, _, _ = load(str(weights), "latent")
     model.train()

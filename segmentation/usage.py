@@ -27,7 +27,7 @@ from segmentation.latent import (
 )
 
 SEAM_CELL_SHARE = 0.2  # a cell with at least this share on a meeting line is a seam cell
-DETECTION_SCORE = 0.5  # a detection counted as an instance the decoder asserts
+DETECTION_SCORE = 0.5  # a detection counted as one the decoder asserts
 
 
 class LabelledImages(Protocol):
@@ -96,7 +96,8 @@ def kind_code_response(model: LatentMaskRCNN, scene: Encoded, codes: dict[bool, 
     """Does the decoder act on a code that tells two kinds of scene apart? The scene decoded
     with each kind's code (`codes[True]`, `codes[False]`, one z each): its loss with its own
     kind's code minus with the other's (negative: the decoder uses what the code says), and
-    the instances it asserts (score >= DETECTION_SCORE) with the False and the True code.
+    its detections (score >= DETECTION_SCORE; they may overlap) with the False and the True
+    code.
     The model must be in training mode and comes back in it."""
     losses = {}
     for own in (True, False):
