@@ -18,7 +18,8 @@ are not shipped.
 
 `--code tote-area` asks the same of the paper's global z, on totes whose two-pack question
 is one per tote (`assets/totes/two_pack_totes.json`): one code per image, dimension 0 the
-tote's mean instance area on a log scale (`tote_area_code`; a pack is two bags' area, so
+tote's mean instance area on a log scale (`tote_area_code`, 3 x the area statistic of
+`segmentation.latent.image_truth`; a pack is two bags' area, so
 this tells a two-pack tote from a tote of singles with ROC AUC 0.92, `tote_bit.json`).
 After training, each of 100 val totes is decoded with the two kinds' mean codes
 (`segmentation.usage.kind_code_response`): does the decoder's loss answer the code, and
@@ -55,9 +56,6 @@ SCALE = 3.0  # a cell fully on a meeting line gets a code of 3, the span of a un
 
 CODES = {"both": slice(0, 2), "meeting": slice(1, 2)}  # channels of meeting_map's output
 TOTE_CODE = "tote-area"
-# The geometric mean of the two kinds' mean instance areas on data/a23t's val totes (2705 px
-# for singles, 4845 for two-packs, `experiments/results/tote_bit.md`): the code's zero.
-AREA_MIDPOINT_PX = 3620.0
 RESPONSE_TOTES = 100
 
 
@@ -74,12 +72,10 @@ def truth_code(channels: slice) -> Callable[..., tuple[Tensor, Tensor]]:
 
 
 def tote_area_code(targets: list[dict[str, Tensor]], dim: int) -> Tensor:
-    """(B, dim): dimension 0 is SCALE x tanh(2 log2(mean instance area / AREA_MIDPOINT_PX)),
-    about -2 for a tote of singles and +2 for a two-pack tote; the rest 0."""
-    area = torch.stack([t["masks"].flatten(1).sum(1).float().mean() if len(t["masks"])
-                        else torch.tensor(AREA_MIDPOINT_PX) for t in targets])
+    """(B, dim): dimension 0 is SCALE x the area statistic of `latent.image_truth`, about -2
+    for a tote of singles and +2 for a two-pack tote; the rest 0."""
     code = torch.zeros(len(targets), dim)
-    code[:, 0] = SCALE * torch.tanh(2.0 * torch.log2(area / AREA_MIDPOINT_PX))
+    code[:, 0] = SCALE * latent.image_truth(targets, "area")[:, 1]
     return code
 
 

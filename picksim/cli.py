@@ -151,9 +151,10 @@ def _latent_config(args: argparse.Namespace):
     from segmentation.latent import LatentConfig
 
     if args.model != "latent":
-        if args.layout != "global" or args.latent_dim is not None or args.encoder_truth_gain:
-            raise UsageError("--layout, --latent-dim and --encoder-truth-gain apply to "
-                             "--model latent only")
+        if (args.layout != "global" or args.latent_dim is not None or args.encoder_truth_gain
+                or args.encoder_truth_statistic != "meeting"):
+            raise UsageError("--layout, --latent-dim, --encoder-truth-gain and "
+                             "--encoder-truth-statistic apply to --model latent only")
         return None
     dim = args.latent_dim or (SPATIAL_LATENT_DIM if args.layout == "spatial"
                               else LatentConfig.latent_dim)
@@ -161,8 +162,12 @@ def _latent_config(args: argparse.Namespace):
         raise UsageError(f"--latent-dim must be at least 1, got {dim}")
     if args.encoder_truth_gain < 0:
         raise UsageError(f"--encoder-truth-gain must be >= 0, got {args.encoder_truth_gain}")
+    if args.encoder_truth_statistic != "meeting" and args.layout != "global":
+        raise UsageError("--encoder-truth-statistic area is one per image: it needs the "
+                         "global layout")
     return LatentConfig(layout=args.layout, latent_dim=dim,
-                        encoder_truth_gain=args.encoder_truth_gain)
+                        encoder_truth_gain=args.encoder_truth_gain,
+                        encoder_truth_statistic=args.encoder_truth_statistic)
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -373,6 +378,10 @@ def build_parser() -> argparse.ArgumentParser:
                         help="start the posterior mean's dimension 0 as this times the "
                              "share of where two ground-truth bags meet: of the cell "
                              "(spatial), of the bags' pixels (global); 0: no such path")
+    latent.add_argument("--encoder-truth-statistic", choices=["meeting", "area"],
+                        default="meeting",
+                        help="global layout: what the truth path starts from, the meeting "
+                             "share or the mean instance area (log scale)")
     tr.set_defaults(func=cmd_train)
 
     ev = sub.add_parser("eval", help="data-set metrics: Tables II and III, double-pick plots")

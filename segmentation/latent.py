@@ -72,6 +72,13 @@ class LatentConfig(ModelConfig):
     # all?"); the learned global encoder never passed on a tote's two-pack question
     # ("One z per tote"). 0: no such path (the models as first trained).
     encoder_truth_gain: float = 0.0
+    # Global layout: which per-image statistic dimension 0 starts from (`image_truth`):
+    # "meeting", the share of the bags' pixels on a meeting line; "area", the mean
+    # instance's share of the image on a log scale. On two-pack totes the area tells a
+    # two-pack tote from one of singles far better (ROC AUC 0.92 against 0.76), and at gain
+    # 3 it puts the two kinds about 4 apart, the code a decoder acted on within 400 steps
+    # (experiments/results/README.md, "One z per tote").
+    encoder_truth_statistic: str = "meeting"
 
 
 def gaussian_kl(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor) -> Tensor:
@@ -156,12 +163,13 @@ class LatentEncoder(nn.Module):
         self.head = _gaussian_head(w, config.latent_dim, config.posterior_logvar_init,
                                    spread_means=True)
         self.truth = _truth_path(nn.Linear(2, config.latent_dim), config.encoder_truth_gain)
+        self.truth_statistic = config.encoder_truth_statistic
 
     def forward(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
                 image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
         mu, logvar = self._learned(features, targets, image_sizes)
         if self.truth is not None:
-            mu = mu + self.truth(image_truth(targets))
+            mu = mu + self.truth(image_truth(targets, self.truth_statistic))
         return mu, logvar
 
     def _learned(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
@@ -193,8 +201,9 @@ TOUCH_PX = 3  # pixels within which two instances count as meeting (the film gap
 
 
 def _truth_path(path: nn.Linear | nn.Conv2d, gain: float) -> nn.Linear | nn.Conv2d | None:
-    """`path` started as gain x (input 1, the share on a meeting line) in dimension 0 and
-    nothing elsewhere; None where the gain is 0 (no path, as checkpoints made before)."""
+    """`path` started as gain x (input 1: the share on a meeting line, or the global area
+    statistic) in dimension 0 and nothing elsewhere; None where the gain is 0 (no path, as
+    checkpoints made before)."""
     if gain <= 0:
         return None
     with torch.no_grad():
@@ -204,15 +213,31 @@ def _truth_path(path: nn.Linear | nn.Conv2d, gain: float) -> nn.Linear | nn.Conv
     return path
 
 
-def image_truth(targets: list[dict[str, Tensor]]) -> Tensor:
-    """(B, 2): each image's share under a bag and the share of that cover on a meeting line
-    (`meeting_map`): fewer meetings per bag pixel where packs join what would otherwise be
-    two bags."""
+TRUTH_STATISTICS = ("meeting", "area")
+# The geometric mean of the two kinds' mean instance shares of the image on data/a23t's val
+# totes (0.0704 for singles, 0.1262 for two-packs: 2705 and 4845 of 240 x 160 px): the
+# area statistic's zero.
+AREA_MIDPOINT_SHARE = 0.0943
+
+
+def image_truth(targets: list[dict[str, Tensor]], statistic: str = "meeting") -> Tensor:
+    """(B, 2): each image's share under a bag, then `statistic`. "meeting": the share of
+    that cover on a meeting line (`meeting_map`), lower where packs join what would
+    otherwise be two bags. "area": tanh(2 log2(mean instance share / AREA_MIDPOINT_SHARE)),
+    about -0.7 for a tote of singles and +0.7 for a two-pack tote (a pack is two bags'
+    area); 0 for an empty tote."""
     rows = []
     for t in targets:
-        cover, meeting = meeting_map(t["masks"], tuple(t["masks"].shape[-2:])).flatten(1).sum(1)
-        rows.append(torch.stack([cover / t["masks"].shape[-2:].numel(),
-                                 meeting / cover.clamp(min=1.0)]))
+        masks = t["masks"]
+        size = masks.shape[-2:].numel()
+        cover, meeting = meeting_map(masks, tuple(masks.shape[-2:])).flatten(1).sum(1)
+        if statistic == "meeting":
+            second = meeting / cover.clamp(min=1.0)
+        else:
+            share = masks.flatten(1).sum(1).float().mean() / size if len(masks) else None
+            second = (cover.new_zeros(()) if share is None else
+                      torch.tanh(2.0 * torch.log2(share / AREA_MIDPOINT_SHARE)))
+        rows.append(torch.stack([cover / size, second]))
     return torch.stack(rows)
 
 
@@ -379,6 +404,13 @@ class LatentMaskRCNN(MaskRCNN):
                              "everywhere)")
         if config.encoder_truth_gain < 0:
             raise ValueError(f"encoder_truth_gain must be >= 0, got {config.encoder_truth_gain}")
+        if config.encoder_truth_statistic not in TRUTH_STATISTICS:
+            raise ValueError(f"encoder_truth_statistic must be one of "
+                             f"{', '.join(TRUTH_STATISTICS)}, got "
+                             f"{config.encoder_truth_statistic!r}")
+        if config.layout == "spatial" and config.encoder_truth_statistic != "meeting":
+            raise ValueError("a spatial truth path reads each cell's meeting map; the area "
+                             "statistic is one per image (global layout)")
         if config.layout == "spatial":
             self.prior, self.encoder = SpatialPrior(c, config), SpatialEncoder(c, config)
         else:

@@ -1,4 +1,5 @@
 import dataclasses
+import math
 from types import SimpleNamespace
 
 import numpy as np
@@ -264,3 +265,37 @@ def test_a_global_truth_path_adds_gain_times_the_meeting_share():
     assert (share > 0).all()  # the tiny scenes' bags meet
     assert torch.allclose(mu[:, 0], mu_plain[:, 0] + gain * share, atol=1e-5)
     assert torch.allclose(mu[:, 1:], mu_plain[:, 1:]) and torch.equal(logvar, logvar_plain)
+
+
+def test_the_area_statistic_is_zero_at_the_midpoint_and_doubles_to_tanh_2():
+    from segmentation.latent import AREA_MIDPOINT_SHARE, image_truth
+
+    def tote(share, n):
+        masks = torch.zeros(n, 100, 100, dtype=torch.uint8)
+        for k in range(n):
+            masks[k].view(-1)[k * 3000:k * 3000 + round(share * 10000)] = 1
+        return {"masks": masks}
+
+    mid, double = image_truth([tote(AREA_MIDPOINT_SHARE, 2), tote(2 * AREA_MIDPOINT_SHARE, 1)],
+                              "area")[:, 1]
+    assert mid == pytest.approx(0.0, abs=2e-3)
+    assert double == pytest.approx(math.tanh(2.0), rel=1e-3)
+    empty = image_truth([{"masks": torch.zeros(0, 20, 40, dtype=torch.uint8)}], "area")
+    assert torch.equal(empty, torch.zeros(1, 2))
+
+
+def test_a_global_truth_path_can_start_from_the_area_statistic():
+    from segmentation.latent import image_truth
+
+    config = dataclasses.replace(TINY_LATENT, encoder_truth_statistic="area")
+    _, _, targets, _, (mu_plain, _), (mu, _) = posteriors_with_a_truth_path(config, 3.0, n=2)
+    area = image_truth(targets, "area")[:, 1]
+    assert torch.allclose(mu[:, 0], mu_plain[:, 0] + 3.0 * area, atol=1e-5)
+    assert not torch.allclose(area, image_truth(targets)[:, 1])
+
+
+def test_the_area_statistic_is_refused_for_a_spatial_z_or_a_bad_name():
+    for layout, statistic in (("spatial", "area"), ("global", "volume")):
+        with pytest.raises(ValueError, match="statistic"):
+            build_latent(dataclasses.replace(TINY_LATENT, layout=layout,
+                                             encoder_truth_statistic=statistic))

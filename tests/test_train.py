@@ -101,6 +101,9 @@ def test_train_command_errors(tmp_path, data):
     assert truth.returncode == 2 and "--encoder-truth-gain must be >= 0" in truth.stderr
     plain = run("--model", "maskrcnn", "--data", str(data), "--layout", "spatial")
     assert plain.returncode == 2 and "apply to --model latent only" in plain.stderr
+    area = run("--model", "latent", "--data", str(data), "--layout", "spatial",
+               "--encoder-truth-gain", "3", "--encoder-truth-statistic", "area")
+    assert area.returncode == 2 and "needs the global layout" in area.stderr
 
 
 @pytest.mark.slow

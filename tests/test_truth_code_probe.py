@@ -6,6 +6,7 @@ import math
 import pytest
 import torch
 
+import segmentation.latent as latent
 from picksim.provenance import ROOT
 
 spec = importlib.util.spec_from_file_location("truth_code_probe",
@@ -22,11 +23,11 @@ def masks_of(areas, side=200):
 
 
 def test_the_tote_code_is_zero_at_the_midpoint_and_signed_by_size():
-    mid = int(probe.AREA_MIDPOINT_PX)
+    mid = round(latent.AREA_MIDPOINT_SHARE * 200 * 200)
     code = probe.tote_area_code([masks_of([mid, mid]), masks_of([2 * mid]),
                                  masks_of([mid // 2, mid // 2])], dim=4)
     assert code.shape == (3, 4)
-    assert code[0, 0] == pytest.approx(0.0, abs=1e-3)
+    assert code[0, 0] == pytest.approx(0.0, abs=2e-3)
     assert code[1, 0] == pytest.approx(probe.SCALE * math.tanh(2.0), rel=1e-4)
     assert code[2, 0] == pytest.approx(-probe.SCALE * math.tanh(2.0), rel=1e-4)
     assert not code[:, 1:].any()
