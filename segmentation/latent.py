@@ -69,8 +69,9 @@ class LatentConfig(ModelConfig):
     # meeting line). The learned spatial encoder never passed the meeting map on (one
     # channel beside 256 FPN channels), while a decoder given it as the code read it within
     # 200 steps (experiments/results/README.md, "Can a decoder read a seam's truth at
-    # all?"); the learned global encoder never passed on a tote's two-pack question
-    # ("One z per tote"). 0: no such path (the models as first trained).
+    # all?"); the learned global encoder's answer to a tote's two-pack question was too
+    # small for its decoder to act on ("One z per tote"). 0: no such path (the models as
+    # first trained).
     encoder_truth_gain: float = 0.0
     # Global layout: which per-image statistic dimension 0 starts from (`image_truth`):
     # "meeting", the share of the bags' pixels on a meeting line; "area", the mean
@@ -233,10 +234,11 @@ def image_truth(targets: list[dict[str, Tensor]], statistic: str = "meeting") ->
         cover, meeting = meeting_map(masks, tuple(masks.shape[-2:])).flatten(1).sum(1)
         if statistic == "meeting":
             second = meeting / cover.clamp(min=1.0)
+        elif len(masks):
+            share = masks.flatten(1).sum(1).float().mean() / size
+            second = torch.tanh(2.0 * torch.log2(share / AREA_MIDPOINT_SHARE))
         else:
-            share = masks.flatten(1).sum(1).float().mean() / size if len(masks) else None
-            second = (cover.new_zeros(()) if share is None else
-                      torch.tanh(2.0 * torch.log2(share / AREA_MIDPOINT_SHARE)))
+            second = cover.new_zeros(())
         rows.append(torch.stack([cover / size, second]))
     return torch.stack(rows)
 

@@ -97,8 +97,7 @@ def kind_code_response(model: LatentMaskRCNN, scene: Encoded, codes: dict[bool, 
     with each kind's code (`codes[True]`, `codes[False]`, one z each): its loss with its own
     kind's code minus with the other's (negative: the decoder uses what the code says), and
     its detections (score >= DETECTION_SCORE; they may overlap) with the False and the True
-    code.
-    The model must be in training mode and comes back in it."""
+    code. The model must be in training mode and comes back in it."""
     losses = {}
     for own in (True, False):
         torch.manual_seed(seed)  # the same RoI sampling for both
