@@ -4,17 +4,10 @@ touching bags, how often its K prior samples split them, and how often MaskRCNN 
     python experiments/spread_where_ambiguous.py [--data data/a23] [--split val]
         [--images 100] [--samples 16] [--name spread_where_ambiguous]
 
-A seam pixel is a pixel of one bag within 2 px of another (the film gap between flush
-bags shows through in lines of 1-2 px). A seam is *flush* when
-the two bags' median heights differ by less than 10 mm (the pairs a merged mask turns
-into double picks, and the ones colour and height cannot tell apart when the rims are
-faint), else a *step*. A flush seam is *end to end* when the other bag lies along the
-first one's length (within 30 degrees of its long axis, from the pixels' principal
-axis): the look a joined pack's seal has, so the place a model cannot decide; else *side
-by side*, which no seal looks like. The seam between the two compartments of a joined pack (one item
-that looks as two flush bags do) is a *seal*: there a boundary is a false split, harmless
-to the robot, and merging is right; each image's tote is rebuilt from its seed to find
-them (picksim.sim.compartments), and checked against the data set's ground truth.
+The seams are those of `picksim.bench.seams`: seals of joined packs (one item: merging is
+right), flush pairs end to end (the look a seal has, so the place a model cannot decide)
+and side by side, and steps. Each image's tote is rebuilt from its seed to find the
+seals (picksim.sim.compartments), and checked against the data set's ground truth.
 At each seam pixel, `split` is the share of samples that put an
 instance boundary within 1 px of it, and the spread 4 split (1 - split) is 1 where half
 the samples split and half merge, 0 where they all agree. Interior pixels (3 px or more
@@ -38,77 +31,19 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from scipy import ndimage
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
+from picksim.bench.seams import SEAM_KINDS, seam_pixels, split_map
 from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
 from segmentation.checkpoint import load
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
-from segmentation.metrics import label_map, truths_found
+from segmentation.metrics import truths_found
 
 FOUND_SHARE = 0.9  # samples that must find a bag for a 0.9-confidence mask to keep it
-FLUSH = 0.010  # metres between two bags' median heights under which their seam is flush
-NEAR_PX = 1  # a boundary this close to a seam pixel splits the seam there
-SEAM_PX = 2  # a bag's pixels this close to another's are its seam: the film gap (4 mm) shows
-# through between flush bags in 1-2 px lines, and between a pack's compartments as well
-INTERIOR_PX = 3  # pixels this far from every ground-truth boundary are interior
-SEAM_KINDS = ("seal", "flush_end", "flush_side", "step")
-END_TO_END_COS = np.cos(np.radians(30))  # the other bag within 30 deg of the long axis
-
-
-def lie_end_to_end(one: np.ndarray, other: np.ndarray) -> bool:
-    """Whether `other`'s pixels lie along `one`'s long axis (the principal axis of its
-    pixels) rather than across it."""
-    rows, cols = np.nonzero(one)
-    points = np.stack([cols, rows], axis=1).astype(float)
-    centre = points.mean(axis=0)
-    if len(points) < 3:
-        return False
-    axis = np.linalg.eigh(np.cov((points - centre).T))[1][:, -1]
-    o_rows, o_cols = np.nonzero(other)
-    offset = np.array([o_cols.mean(), o_rows.mean()]) - centre
-    return bool(abs(offset @ axis) >= END_TO_END_COS * np.linalg.norm(offset))
-
-
-def boundaries(labels: np.ndarray) -> np.ndarray:
-    """(H, W) bool: pixels with a 4-neighbour of another label (background counts)."""
-    edge = np.zeros(labels.shape, bool)
-    edge[:, 1:] |= labels[:, 1:] != labels[:, :-1]
-    edge[:, :-1] |= labels[:, 1:] != labels[:, :-1]
-    edge[1:] |= labels[1:] != labels[:-1]
-    edge[:-1] |= labels[1:] != labels[:-1]
-    return edge
-
-
-def seam_pixels(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int]
-                ) -> dict[str, np.ndarray]:
-    """(H, W) bool maps of seal, flush (end to end, side by side) and step seam pixels, and
-    of interior pixels, from a label map of compartments (`item_of`: the item each label
-    belongs to)."""
-    ids = [int(i) for i in np.unique(parts) if i > 0]
-    medians = {i: float(np.median(height[parts == i])) for i in ids}
-    near = {i: ndimage.binary_dilation(parts == i, iterations=SEAM_PX) for i in ids}
-    places = {kind: np.zeros(parts.shape, bool) for kind in SEAM_KINDS}
-    for i in ids:
-        for j in ids:
-            seam = (parts == j) & near[i]
-            if i == j or not seam.any():
-                continue
-            if item_of[i] == item_of[j]:
-                kind = "seal"
-            elif abs(medians[i] - medians[j]) >= FLUSH:
-                kind = "step"
-            else:
-                kind = "flush_end" if lie_end_to_end(parts == i, parts == j) else "flush_side"
-            places[kind] |= seam
-    interior = (parts > 0) & ~ndimage.binary_dilation(boundaries(parts), iterations=INTERIOR_PX)
-    return {**places, "interior": interior}
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -140,9 +75,7 @@ def main() -> None:
         places = seam_pixels(parts, height, item_of)
         draws = draw_samples(latent, image, args.samples,
                              sample_generator(args.seed, color, height))
-        near = [ndimage.binary_dilation(boundaries(label_map(d.masks[np.argsort(-d.scores)])),
-                                        iterations=NEAR_PX) for d in draws]
-        split = np.mean(near, axis=0)
+        split = np.mean([split_map(d.masks, d.scores) for d in draws], axis=0)
         found = detect(baseline, image)
         share = np.mean([truths_found(d.masks, truths) for d in draws], axis=0)
         plain_found = truths_found(found.masks, truths)
@@ -155,8 +88,7 @@ def main() -> None:
             t["latent_spread"] += float(4 * share[b] * (1 - share[b]))
             t["latent_kept"] += int(share[b] >= FOUND_SHARE)
             t["maskrcnn_found"] += int(plain_found[b])
-        best_first = found.masks[np.argsort(-found.scores)]
-        plain = ndimage.binary_dilation(boundaries(label_map(best_first)), iterations=NEAR_PX)
+        plain = split_map(found.masks, found.scores)
         for kind, where in places.items():
             s = sums[kind]
             s["pixels"] += int(where.sum())

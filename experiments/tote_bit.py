@@ -46,16 +46,13 @@ import torch
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.protocol import open_data_set
+from picksim.protocol import TWO_PACK_DATA_SET, open_two_pack_data_set
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.data_compartments import CompartmentTruth
 from segmentation.checkpoint import load
 from segmentation.latent import LatentEncoder, image_truth
 from segmentation.metrics import roc_auc
 from segmentation.usage import DETECTION_SCORE, encode, kind_code_response
-
-TWO_PACK_DATA = ("picksim generate --scenes 2400 --split train=2000,val=200,test=200 "
-                 "--out data/a23t --workers 2 --config assets/totes/two_pack_totes.json")
 
 
 def separation(values: np.ndarray, kind: np.ndarray) -> dict[str, float]:
@@ -128,7 +125,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--weights", default=str(WEIGHTS_DIR / "latent.pt"))
-    parser.add_argument("--data", default="data/a23t")
+    parser.add_argument("--data", default=TWO_PACK_DATA_SET)
     parser.add_argument("--images", type=int, default=100)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     parser.add_argument("--name", default="tote_bit")
@@ -136,11 +133,7 @@ def main() -> None:
                         help="also count this MaskRCNN's detections on the reading totes")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    dataset = open_data_set(args.data, "val", "tote_bit")
-    if dataset.info["scene_config"].get("joined_pair_scope") != "tote":
-        print(f"tote_bit: {args.data} decides packs per pair, not per tote; make the data "
-              f"set first: `{TWO_PACK_DATA}`", file=sys.stderr)
-        sys.exit(2)
+    dataset = open_two_pack_data_set(args.data, "val", "tote_bit")
     model, _, _ = load(args.weights, "latent")
     if not isinstance(model.encoder, LatentEncoder):
         print(f"tote_bit: {args.weights} has no global z", file=sys.stderr)

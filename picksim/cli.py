@@ -146,13 +146,18 @@ def cmd_regress(args: argparse.Namespace) -> int:
 SPATIAL_LATENT_DIM = 8  # per cell: 150 cells of 8 carry more than one image's 64
 
 
+def _architecture_given(args: argparse.Namespace) -> bool:
+    """Whether any of the latent architecture's flags differs from its default."""
+    return (args.layout != "global" or args.latent_dim is not None
+            or bool(args.encoder_truth_gain) or args.encoder_truth_statistic != "meeting")
+
+
 def _latent_config(args: argparse.Namespace):
     """The latent model's config from --layout and --latent-dim (None: MaskRCNN's default)."""
     from segmentation.latent import LatentConfig
 
     if args.model != "latent":
-        if (args.layout != "global" or args.latent_dim is not None or args.encoder_truth_gain
-                or args.encoder_truth_statistic != "meeting"):
+        if _architecture_given(args):
             raise UsageError("--layout, --latent-dim, --encoder-truth-gain and "
                              "--encoder-truth-statistic apply to --model latent only")
         return None
@@ -171,7 +176,7 @@ def _latent_config(args: argparse.Namespace):
 
 
 def cmd_train(args: argparse.Namespace) -> int:
-    from segmentation.checkpoint import CheckpointError
+    from segmentation.checkpoint import CheckpointError, load
     from segmentation.data import DataError
     from segmentation.train import TrainConfig, train
 
@@ -184,16 +189,27 @@ def cmd_train(args: argparse.Namespace) -> int:
                          "must be >= 0")
     if not 0.0 <= args.posterior_share <= 1.0:
         raise UsageError(f"--posterior-share must lie in [0, 1], got {args.posterior_share}")
-    config = TrainConfig(iters=args.iters, batch=args.batch, threads=args.threads,
+    if args.lr <= 0:
+        raise UsageError(f"--lr must be positive, got {args.lr}")
+    if args.prior_only and (args.model != "latent" or not args.init):
+        raise UsageError("--prior-only fits the prior of a trained latent model: it needs "
+                         "--model latent and --init")
+    if args.prior_only and _architecture_given(args):
+        raise UsageError("--prior-only keeps the --init model as it is; drop --layout, "
+                         "--latent-dim and --encoder-truth-*")
+    config = TrainConfig(iters=args.iters, batch=args.batch, threads=args.threads, lr=args.lr,
                          seed=args.seed, kl_weight=args.kl_weight, kl_start=args.kl_start,
                          kl_ramp=args.kl_ramp, posterior_share=args.posterior_share,
-                         prior_kl_weight=args.prior_kl_weight,
+                         prior_kl_weight=args.prior_kl_weight, prior_only=args.prior_only,
                          val_every=args.val_every)
     out = Path(args.out or f"runs/train-{args.model}")
     try:
+        # The prior stage keeps the model it fits, truth path and all.
+        model_config = (load(args.init, "latent")[1] if args.prior_only
+                        else _latent_config(args))
         path = train(args.model, Path(args.data), out, config,
                      init=Path(args.init) if args.init else None, resume=args.resume,
-                     model_config=_latent_config(args))
+                     model_config=model_config)
     except (DataError, CheckpointError) as exc:
         raise UsageError(str(exc)) from None
     except OSError as exc:
@@ -353,6 +369,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--iters", type=int, default=2000)
     tr.add_argument("--batch", type=int, default=4)
     tr.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
+    tr.add_argument("--lr", type=float, default=1e-3, help="AdamW's learning rate")
     tr.add_argument("--seed", type=int, default=0)
     tr.add_argument("--out", help="training folder (default runs/train-MODEL)")
     tr.add_argument("--resume", action="store_true", help="go on from OUT/last.pt")
@@ -364,6 +381,9 @@ def build_parser() -> argparse.ArgumentParser:
     latent.add_argument("--prior-kl-weight", type=float, default=0.0,
                         help="KL balancing: weight on KL(sg(q) || p), which trains only the "
                              "prior")
+    latent.add_argument("--prior-only", action="store_true",
+                        help="a stage after training: fit the prior alone to KL(sg(q) || p), "
+                             "every other weight frozen (needs --init)")
     latent.add_argument("--posterior-share", type=float, default=0.5,
                         help="share of images decoded from a posterior sample, not the prior mean")
     latent.add_argument("--val-every", type=int, default=200,

@@ -27,6 +27,12 @@ NAMED_RUNS: dict[str, dict[str, Any]] = {
 DATA_SET = "data/a23"
 GENERATE_DATA_SET = ("picksim generate --scenes 5124 --split train=4198,val=463,test=463 "
                      f"--out {DATA_SET} --workers 2")
+# Totes whose two-pack question is one per tote (experiments/results/README.md, "One z per
+# tote"), where the measurements of a global z read them.
+TWO_PACK_DATA_SET = "data/a23t"
+GENERATE_TWO_PACK_DATA_SET = ("picksim generate --scenes 2400 --split train=2000,val=200,test=200 "
+                              f"--out {TWO_PACK_DATA_SET} --workers 2 "
+                              "--config assets/totes/two_pack_totes.json")
 
 
 def open_data_set(path: str, split: str, script: str) -> ToteDataset:
@@ -40,3 +46,14 @@ def open_data_set(path: str, split: str, script: str) -> ToteDataset:
         print(f"{script}: {exc}; make the data set first: `{GENERATE_DATA_SET}`",
               file=sys.stderr)
         sys.exit(2)
+
+
+def open_two_pack_data_set(path: str, split: str, script: str) -> ToteDataset:
+    """A split of a data set whose packs are decided once per tote, or one line naming the
+    command that makes one and exit 2."""
+    dataset = open_data_set(path, split, script)
+    if dataset.info["scene_config"].get("joined_pair_scope") != "tote":
+        print(f"{script}: {path} decides packs per pair, not per tote; make the data set "
+              f"first: `{GENERATE_TWO_PACK_DATA_SET}`", file=sys.stderr)
+        sys.exit(2)
+    return dataset

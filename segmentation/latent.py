@@ -453,6 +453,22 @@ class LatentMaskRCNN(MaskRCNN):
                 "kl_prior": kl_prior.flatten(1).sum(dim=1).mean(),
                 "kl_per_dim": per_dim.mean(dim=0)}
 
+    def prior_fit_loss(self, images: list[Tensor], targets: list[dict[str, Tensor]]
+                       ) -> dict[str, Tensor]:
+        """KL(sg(q) || p) for the prior alone, without decoding: the loss of the prior stage
+        (`TrainConfig.prior_only`), whose optimum is the moment match of the posteriors the
+        prior cannot tell apart: the mean of their means and a variance that spans them.
+        Backbone and encoder run without gradient."""
+        images_t, targets = self.transform(images, targets)
+        with torch.no_grad():
+            features = self.backbone(images_t.tensors)
+            mu_q, logvar_q = self.encoder(features, targets, images_t.image_sizes)
+        mu_p, logvar_p = self.prior(features)
+        kl = gaussian_kl(mu_q, logvar_q, mu_p, logvar_p)
+        per_dim = kl.detach().reshape(*kl.shape[:2], -1).sum(dim=2)
+        value = kl.flatten(1).sum(dim=1).mean()
+        return {"kl": value.detach(), "kl_prior": value, "kl_per_dim": per_dim.mean(dim=0)}
+
     @torch.no_grad()
     def sample(self, images: list[Tensor], k: int, generator: torch.Generator | None = None,
                temperature: float = 1.0) -> list[list[dict[str, Tensor]]]:
@@ -467,17 +483,31 @@ class LatentMaskRCNN(MaskRCNN):
         batch, _ = self.transform(images)
         features = self.backbone(batch.tensors)
         mu_p, logvar_p = self.prior(features)
-        out = []
-        for b in range(len(images)):
-            eps = torch.randn((k, *mu_p.shape[1:]), generator=generator, device=mu_p.device)
-            z = mu_p[b] + temperature * eps * (0.5 * logvar_p[b]).exp()
-            repeated = ImageList(batch.tensors[b:b + 1].expand(k, -1, -1, -1),
-                                 [batch.image_sizes[b]] * k)
-            feats = OrderedDict((n, f[b:b + 1]) for n, f in features.items())
-            detections, _ = self._decode(repeated, feats, z)
-            out.append(self.transform.postprocess(detections, repeated.image_sizes,
-                                                  [sizes[b]] * k))
-        return out
+        return [self.decode_codes(batch, features, b,
+                                  self.draw(mu_p[b], logvar_p[b], k, generator, temperature),
+                                  sizes[b])
+                for b in range(len(images))]
+
+    @staticmethod
+    def draw(mu_p: Tensor, logvar_p: Tensor, k: int, generator: torch.Generator | None,
+             temperature: float = 1.0) -> Tensor:
+        """k codes from one image's prior (its mu and log-variance), the prior's standard
+        deviation scaled by `temperature`: the draws `sample` decodes."""
+        eps = torch.randn((k, *mu_p.shape), generator=generator, device=mu_p.device)
+        return mu_p + temperature * eps * (0.5 * logvar_p).exp()
+
+    @torch.no_grad()
+    def decode_codes(self, batch: ImageList, features: OrderedDict[str, Tensor], b: int,
+                     z: Tensor, size: tuple[int, int]) -> list[dict[str, Tensor]]:
+        """Image `b` of a transformed batch decoded once per code in `z` (k, ...), as one
+        batch of k, the detections in the image's original `size`: a sample, or what the
+        decoder makes of any code a measurement hands it."""
+        k = len(z)
+        repeated = ImageList(batch.tensors[b:b + 1].expand(k, -1, -1, -1),
+                             [batch.image_sizes[b]] * k)
+        feats = OrderedDict((n, f[b:b + 1]) for n, f in features.items())
+        detections, _ = self._decode(repeated, feats, z)
+        return self.transform.postprocess(detections, repeated.image_sizes, [size] * k)
 
 
 def build_latent(config: LatentConfig = LatentConfig()) -> LatentMaskRCNN:

@@ -11,6 +11,14 @@ then ramps linearly to `kl_weight` over `kl_ramp` steps (0: the reference recipe
 stage, a small constant switched on at once). Because the first probe saw the latent
 collapse, every `val_every` steps the trainer draws samples on validation scenes and logs
 how much they differ.
+
+`prior_only` is a stage after those: every weight but the prior's frozen, the loss
+KL(sg(q) || p) alone, with no decoding. Trained jointly, AdamW moves each of the prior's
+weights by about lr per step whatever beta is, so in the 1000-2500 steps of our runs its
+log-variance bias went from 0 to about -0.8 (sigma 0.67) where the posteriors' sigma of
+about 0.1 asks for -4.6: its draws land far from every posterior code
+(experiments/results/README.md, "How far a prior draw moves the masks"). Alone, and at
+a larger `lr`, it can reach what the KL asks of it.
 """
 
 from __future__ import annotations
@@ -55,6 +63,7 @@ class TrainConfig:
     # KL(q || p), which also pulls the posterior toward the prior and so empties z at a weight
     # the prior would need (1e-3 collapsed it: README "Measured"). 0: the reference recipe.
     prior_kl_weight: float = 0.0
+    prior_only: bool = False  # train the prior alone on KL(sg(q) || p), the rest frozen
     val_every: int = 200  # steps between sample-diversity checks (0: never)
     val_images: int = 8
     val_samples: int = 8
@@ -160,7 +169,13 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
     if latent:
         model.posterior_share = config.posterior_share
     started_from = initialise(model, init) if init is not None else None
-    optimiser = torch.optim.AdamW(model.parameters(), lr=config.lr,
+    if config.prior_only and not latent:
+        raise ValueError("prior_only trains a latent model's prior; MaskRCNN has none")
+    if config.prior_only and (started_from is None or started_from["left_new"]):
+        raise CheckpointError(f"the prior stage fits the prior of a whole trained model; "
+                              f"{init} does not fill this one")
+    trained = model.prior if config.prior_only else model
+    optimiser = torch.optim.AdamW(trained.parameters(), lr=config.lr,
                                   weight_decay=config.weight_decay)
     start_step = 0
     last = out / "last.pt"
@@ -196,11 +211,15 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
             plan, transpose = batch_plan(config.seed, step, len(dataset), config.batch)
             images, targets = zip(*(dataset.load(i, (h, v), transpose) for i, h, v in plan),
                                   strict=True)
-            outputs = model(list(images), list(targets))
-            losses = {k: v for k, v in outputs.items() if k.startswith("loss_")}
-            loss = sum(losses.values())
-            beta = kl_beta(step, config) if latent else 0.0
-            if latent:
+            if config.prior_only:
+                outputs = model.prior_fit_loss(list(images), list(targets))
+                losses, beta, loss = {}, 0.0, outputs["kl_prior"]
+            else:
+                outputs = model(list(images), list(targets))
+                losses = {k: v for k, v in outputs.items() if k.startswith("loss_")}
+                loss = sum(losses.values())
+                beta = kl_beta(step, config) if latent else 0.0
+            if latent and not config.prior_only:
                 loss = loss + beta * outputs["kl"]
                 if config.prior_kl_weight > 0:
                     loss = loss + config.prior_kl_weight * outputs["kl_prior"]

@@ -82,6 +82,34 @@ def test_the_balanced_kl_term_trains_the_prior_and_not_the_encoder():
     assert sum(float(p.grad.abs().sum()) for p in model.prior.parameters()) > 0
 
 
+def test_the_prior_stage_loss_is_the_kl_and_trains_the_prior_alone():
+    model = latent_model()
+    images, targets = tiny_batch(2)
+    torch.manual_seed(0)
+    joint = model(images, targets)["kl"]
+    out = model.prior_fit_loss(images, targets)
+    assert torch.allclose(out["kl_prior"], joint)
+    out["kl_prior"].backward()
+    for part in (model.backbone, model.encoder, model.injection, model.rpn, model.roi_heads):
+        assert all(p.grad is None for p in part.parameters())
+    assert sum(float(p.grad.abs().sum()) for p in model.prior.parameters()) > 0
+
+
+def test_fitted_alone_the_prior_closes_most_of_its_kl():
+    # The posteriors are fixed (nothing else trains), so the KL has an optimum the prior
+    # can reach: a prior that stays near where it started cannot pass this.
+    model = latent_model()
+    images, targets = tiny_batch(2)
+    optimiser = torch.optim.Adam(model.prior.parameters(), lr=1e-2)
+    first = float(model.prior_fit_loss(images, targets)["kl_prior"])
+    for _ in range(80):
+        optimiser.zero_grad()
+        loss = model.prior_fit_loss(images, targets)["kl_prior"]
+        loss.backward()
+        optimiser.step()
+    assert float(loss) < 0.3 * first
+
+
 def test_a_maskrcnn_checkpoint_starts_the_bias_ablations_decoder_unchanged(tmp_path):
     torch.manual_seed(1)
     baseline = build_maskrcnn(TINY).eval()

@@ -1,15 +1,8 @@
-"""The seam kinds of experiments/spread_where_ambiguous.py, on hand-made label maps."""
-
-import importlib.util
+"""The seam kinds of picksim.bench.seams, on hand-made label maps."""
 
 import numpy as np
 
-from picksim.provenance import ROOT
-
-spec = importlib.util.spec_from_file_location(
-    "spread_where_ambiguous", ROOT / "experiments" / "spread_where_ambiguous.py")
-spread = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(spread)
+from picksim.bench import seams
 
 
 def three_bags():
@@ -23,19 +16,30 @@ def three_bags():
 
 def test_a_bag_along_the_long_axis_is_end_to_end_and_one_across_it_side_by_side():
     parts = three_bags()
-    assert spread.lie_end_to_end(parts == 1, parts == 2)
-    assert not spread.lie_end_to_end(parts == 1, parts == 3)
+    assert seams.lie_end_to_end(parts == 1, parts == 2)
+    assert not seams.lie_end_to_end(parts == 1, parts == 3)
 
 
 def test_seams_are_told_apart_by_item_height_and_direction():
     parts = three_bags()
     flat = np.zeros(parts.shape)
-    places = spread.seam_pixels(parts, flat, {1: 1, 2: 2, 3: 3})
+    places = seams.seam_pixels(parts, flat, {1: 1, 2: 2, 3: 3})
     assert places["flush_end"][10:30, 58:63].any() and places["flush_side"][28:33, 10:60].any()
     assert not places["seal"].any() and not places["step"].any()
-    packed = spread.seam_pixels(parts, flat, {1: 1, 2: 1, 3: 3})  # 1 and 2 one pack
+    packed = seams.seam_pixels(parts, flat, {1: 1, 2: 1, 3: 3})  # 1 and 2 one pack
     assert packed["seal"][10:30, 58:63].any() and not packed["flush_end"].any()
     raised = flat.copy()
     raised[parts == 3] = 0.03
-    stepped = spread.seam_pixels(parts, raised, {1: 1, 2: 2, 3: 3})
+    stepped = seams.seam_pixels(parts, raised, {1: 1, 2: 2, 3: 3})
     assert stepped["step"][28:33, 10:60].any() and not stepped["flush_side"].any()
+
+
+def test_split_map_marks_the_boundary_between_two_masks_and_not_inside_them():
+    masks = np.zeros((2, 20, 40), bool)
+    masks[0, 5:15, 5:20] = True
+    masks[1, 5:15, 20:35] = True
+    split = seams.split_map(masks, np.array([0.9, 0.8]))
+    assert split[10, 19] and split[10, 20]
+    assert not split[10, 12] and not split[10, 28]
+    merged = seams.split_map(masks[:1] | masks[1:], np.array([0.9]))
+    assert not merged[10, 19] and not merged[10, 20]

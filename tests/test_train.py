@@ -7,7 +7,7 @@ import torch
 
 from picksim.config import SceneConfig
 from picksim.sim.dataset import generate
-from segmentation.checkpoint import load
+from segmentation.checkpoint import CheckpointError, load
 from segmentation.data import DataError, ToteDataset
 from segmentation.train import TrainConfig, batch_plan, kl_beta, train
 
@@ -101,6 +101,11 @@ def test_train_command_errors(tmp_path, data):
     assert truth.returncode == 2 and "--encoder-truth-gain must be >= 0" in truth.stderr
     plain = run("--model", "maskrcnn", "--data", str(data), "--layout", "spatial")
     assert plain.returncode == 2 and "apply to --model latent only" in plain.stderr
+    alone = run("--model", "latent", "--data", str(data), "--prior-only")
+    assert alone.returncode == 2 and "needs --model latent and --init" in alone.stderr
+    kept = run("--model", "latent", "--data", str(data), "--prior-only", "--init",
+               str(tmp_path / "x.pt"), "--latent-dim", "8")
+    assert kept.returncode == 2 and "keeps the --init model" in kept.stderr
     area = run("--model", "latent", "--data", str(data), "--layout", "spatial",
                "--encoder-truth-gain", "3", "--encoder-truth-statistic", "area")
     assert area.returncode == 2 and "needs the global layout" in area.stderr
@@ -124,3 +129,25 @@ def test_latent_training_logs_kl_and_sample_diversity(data, tmp_path):
     assert checks[0]["val"]["usage"]["own_minus_other"] == 0
     model, _, meta = load(path, "latent")
     assert meta["init"]["initialised"] > 0 and meta["init"]["ignored"] == 0
+
+
+@pytest.mark.slow
+def test_the_prior_stage_changes_the_prior_and_nothing_else(data, tmp_path):
+    first = train("maskrcnn", data, tmp_path / "m", TrainConfig(iters=1, batch=2),
+                  progress=False)
+    with pytest.raises(CheckpointError, match="does not fill this one"):
+        train("latent", data, tmp_path / "p0", TrainConfig(iters=1, prior_only=True),
+              init=first, progress=False)
+    whole = train("latent", data, tmp_path / "l", TrainConfig(iters=1, batch=2, val_every=0),
+                  init=first, progress=False)
+    config = TrainConfig(iters=3, batch=2, log_every=1, val_every=0, prior_only=True, lr=1e-2)
+    fitted = train("latent", data, tmp_path / "p", config, init=whole, progress=False)
+    before, _, _ = load(whole, "latent")
+    after, _, meta = load(fitted, "latent")
+    assert meta["train_config"]["prior_only"]
+    changed = {name for (name, x), (_, y) in zip(before.state_dict().items(),
+                                                 after.state_dict().items(), strict=True)
+               if not torch.equal(x, y)}
+    assert changed and all(name.startswith("prior.") for name in changed)
+    log = [json.loads(line) for line in (tmp_path / "p" / "train.jsonl").read_text().splitlines()]
+    assert [r["step"] for r in log] == [1, 2, 3] and all(r["loss"] == r["kl"] for r in log)

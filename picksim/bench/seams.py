@@ -1,0 +1,81 @@
+"""The seams between touching bags of a tote, by kind, and where a set of masks puts its
+boundaries: what the measurements of where a model splits and merges bags count on.
+
+A seam pixel is a pixel of one bag within SEAM_PX of another. A seam is *flush* when the
+two bags' median heights differ by less than FLUSH (the pairs a merged mask turns into
+double picks, and the ones colour and height cannot tell apart when the rims are faint),
+else a *step*. A flush seam is *end to end* when the other bag lies along the first one's
+length (the look a joined pack's seal has), else *side by side*. The seam between the two
+compartments of a joined pack is a *seal*: one item, so merging is right there.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import ndimage
+
+from segmentation.metrics import label_map
+
+FLUSH = 0.010  # metres between two bags' median heights under which their seam is flush
+NEAR_PX = 1  # a boundary this close to a seam pixel splits the seam there
+SEAM_PX = 2  # a bag's pixels this close to another's are its seam: the film gap (4 mm) shows
+# through between flush bags in 1-2 px lines, and between a pack's compartments as well
+INTERIOR_PX = 3  # pixels this far from every ground-truth boundary are interior
+SEAM_KINDS = ("seal", "flush_end", "flush_side", "step")
+END_TO_END_COS = np.cos(np.radians(30))  # the other bag within 30 deg of the long axis
+
+
+def lie_end_to_end(one: np.ndarray, other: np.ndarray) -> bool:
+    """Whether `other`'s pixels lie along `one`'s long axis (the principal axis of its
+    pixels) rather than across it."""
+    rows, cols = np.nonzero(one)
+    points = np.stack([cols, rows], axis=1).astype(float)
+    centre = points.mean(axis=0)
+    if len(points) < 3:
+        return False
+    axis = np.linalg.eigh(np.cov((points - centre).T))[1][:, -1]
+    o_rows, o_cols = np.nonzero(other)
+    offset = np.array([o_cols.mean(), o_rows.mean()]) - centre
+    return bool(abs(offset @ axis) >= END_TO_END_COS * np.linalg.norm(offset))
+
+
+def boundaries(labels: np.ndarray) -> np.ndarray:
+    """(H, W) bool: pixels with a 4-neighbour of another label (background counts)."""
+    edge = np.zeros(labels.shape, bool)
+    edge[:, 1:] |= labels[:, 1:] != labels[:, :-1]
+    edge[:, :-1] |= labels[:, 1:] != labels[:, :-1]
+    edge[1:] |= labels[1:] != labels[:-1]
+    edge[:-1] |= labels[1:] != labels[:-1]
+    return edge
+
+
+def seam_pixels(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int]
+                ) -> dict[str, np.ndarray]:
+    """(H, W) bool maps of seal, flush (end to end, side by side) and step seam pixels, and
+    of interior pixels, from a label map of compartments (`item_of`: the item each label
+    belongs to)."""
+    ids = [int(i) for i in np.unique(parts) if i > 0]
+    medians = {i: float(np.median(height[parts == i])) for i in ids}
+    near = {i: ndimage.binary_dilation(parts == i, iterations=SEAM_PX) for i in ids}
+    places = {kind: np.zeros(parts.shape, bool) for kind in SEAM_KINDS}
+    for i in ids:
+        for j in ids:
+            seam = (parts == j) & near[i]
+            if i == j or not seam.any():
+                continue
+            if item_of[i] == item_of[j]:
+                kind = "seal"
+            elif abs(medians[i] - medians[j]) >= FLUSH:
+                kind = "step"
+            else:
+                kind = "flush_end" if lie_end_to_end(parts == i, parts == j) else "flush_side"
+            places[kind] |= seam
+    interior = (parts > 0) & ~ndimage.binary_dilation(boundaries(parts), iterations=INTERIOR_PX)
+    return {**places, "interior": interior}
+
+
+def split_map(masks: np.ndarray, scores: np.ndarray) -> np.ndarray:
+    """(H, W) bool: pixels within NEAR_PX of a boundary of the instances `masks` make
+    (best-scored first where they overlap), where a seam counts as split."""
+    return ndimage.binary_dilation(boundaries(label_map(masks[np.argsort(-scores)])),
+                                   iterations=NEAR_PX)
