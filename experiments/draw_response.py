@@ -55,12 +55,10 @@ import torch
 from tqdm import tqdm
 
 from picksim.bench.seams import seam_pixels, split_map
-from picksim.protocol import TWO_PACK_DATA_SET, open_two_pack_data_set
+from picksim.protocol import TWO_PACK_DATA_SET, open_global_latent, open_two_pack_data_set
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.data_compartments import CompartmentTruth
-from segmentation.checkpoint import load
 from segmentation.inference import detection_set, sample_generator
-from segmentation.latent import LatentEncoder
 from segmentation.maskrcnn import image_tensor
 from segmentation.usage import DETECTION_SCORE, encode
 
@@ -132,10 +130,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     dataset = open_two_pack_data_set(args.data, "val", "draw_response")
-    model, _, _ = load(args.weights, "latent")
-    if not isinstance(model.encoder, LatentEncoder):
-        print(f"draw_response: {args.weights} has no global z", file=sys.stderr)
-        sys.exit(2)
+    model = open_global_latent(args.weights, "draw_response")
     packs = CompartmentTruth(dataset)
     count = min(args.images, len(dataset))
     kinds = np.array([packs.compartments(dataset, i, dataset.truth_masks(i).astype(bool))

@@ -46,11 +46,11 @@ import torch
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.protocol import TWO_PACK_DATA_SET, open_two_pack_data_set
+from picksim.protocol import TWO_PACK_DATA_SET, open_global_latent, open_two_pack_data_set
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.data_compartments import CompartmentTruth
 from segmentation.checkpoint import load
-from segmentation.latent import LatentEncoder, image_truth
+from segmentation.latent import image_truth
 from segmentation.metrics import roc_auc
 from segmentation.usage import DETECTION_SCORE, encode, kind_code_response
 
@@ -134,10 +134,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     dataset = open_two_pack_data_set(args.data, "val", "tote_bit")
-    model, _, _ = load(args.weights, "latent")
-    if not isinstance(model.encoder, LatentEncoder):
-        print(f"tote_bit: {args.weights} has no global z", file=sys.stderr)
-        sys.exit(2)
+    model = open_global_latent(args.weights, "tote_bit")
     packs = CompartmentTruth(dataset)
     model.train()  # the encoder reads the targets through the training transform
     rows = []

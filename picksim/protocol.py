@@ -7,6 +7,8 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
+    import torch
+
     from segmentation.data import ToteDataset
 
 PROTOCOL_VERSION = "2.3"
@@ -57,3 +59,20 @@ def open_two_pack_data_set(path: str, split: str, script: str) -> ToteDataset:
               f"first: `{GENERATE_TWO_PACK_DATA_SET}`", file=sys.stderr)
         sys.exit(2)
     return dataset
+
+
+def open_global_latent(path: str, script: str) -> torch.nn.Module:
+    """A latent model with the paper's one z per image, or one line naming what is wrong
+    with `path` (missing, corrupt, another kind, a spatial z) and exit 2."""
+    from segmentation.checkpoint import CheckpointError, load
+    from segmentation.latent import LatentEncoder
+
+    try:
+        model = load(path, "latent")[0]
+    except CheckpointError as exc:
+        print(f"{script}: {exc}", file=sys.stderr)
+        sys.exit(2)
+    if not isinstance(model.encoder, LatentEncoder):
+        print(f"{script}: {path} has no global z", file=sys.stderr)
+        sys.exit(2)
+    return model
