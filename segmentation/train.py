@@ -13,12 +13,12 @@ collapse, every `val_every` steps the trainer draws samples on validation scenes
 how much they differ.
 
 `prior_only` is a stage after those: every weight but the prior's frozen, the loss
-KL(sg(q) || p) alone, with no decoding. Trained jointly, AdamW moves each of the prior's
-weights by about lr per step whatever beta is, so in the 1000-2500 steps of our runs its
-log-variance bias went from 0 to about -0.8 (sigma 0.67) where the posteriors' sigma of
-about 0.1 asks for -4.6: its draws land far from every posterior code
-(experiments/results/README.md, "How far a prior draw moves the masks"). Alone, and at
-a larger `lr`, it can reach what the KL asks of it.
+KL(sg(q) || p) alone, with no decoding. For scenes whose image cannot tell their
+posteriors apart its optimum is the moment match, the mean of their posterior means and a
+spread that covers them: what lets samples disagree where the image cannot decide. After
+joint training the prior fell short of it (experiments/results/README.md, "How far a prior
+draw moves the masks": its draws spread 0.21 of the step between two kinds' codes, 0.58
+after 800 steps of this stage).
 """
 
 from __future__ import annotations
