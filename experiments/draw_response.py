@@ -133,8 +133,12 @@ def main() -> None:
     model = open_global_latent(args.weights, "draw_response")
     packs = CompartmentTruth(dataset)
     count = min(args.images, len(dataset))
-    kinds = np.array([packs.compartments(dataset, i, dataset.truth_masks(i).astype(bool))
-                      > len(dataset.truth_masks(i)) for i in range(count)])
+    labelled, kinds = [], []  # each tote rebuilt once: its compartments and its kind
+    for i in tqdm(range(count), desc="compartments", unit="img"):
+        truths = dataset.truth_masks(i).astype(bool)
+        labelled.append(packs.labels(dataset, i, truths))
+        kinds.append(len(labelled[-1][1]) > len(truths))  # more compartments than items
+    kinds = np.array(kinds)
     fit = np.arange(count) % 2 == 0
     if min(kinds[fit].sum(), (~kinds[fit]).sum(), kinds[~fit].sum()) < 2:
         print("draw_response: too few totes of each kind; use more --images", file=sys.stderr)
@@ -150,8 +154,7 @@ def main() -> None:
     with torch.no_grad():
         for index in tqdm(np.flatnonzero(~fit), desc="draws", unit="img"):
             color, height = dataset.arrays(int(index))
-            truths = dataset.truth_masks(int(index)).astype(bool)
-            parts, item_of = packs.labels(dataset, int(index), truths)
+            parts, item_of = labelled[index]
             places = seam_pixels(parts, height, item_of)
             image = image_tensor(color, height)
             batch, _ = model.transform([image])

@@ -231,14 +231,15 @@ def image_truth(targets: list[dict[str, Tensor]], statistic: str = "meeting") ->
     for t in targets:
         masks = t["masks"]
         size = masks.shape[-2:].numel()
-        cover, meeting = meeting_map(masks, tuple(masks.shape[-2:])).flatten(1).sum(1)
         if statistic == "meeting":
+            cover, meeting = meeting_map(masks, tuple(masks.shape[-2:])).flatten(1).sum(1)
             second = meeting / cover.clamp(min=1.0)
-        elif len(masks):
+        elif len(masks):  # the area needs no meeting map (its dilation, every step)
+            cover = masks.float().amax(dim=0).sum()
             share = masks.flatten(1).sum(1).float().mean() / size
             second = torch.tanh(2.0 * torch.log2(share / AREA_MIDPOINT_SHARE))
         else:
-            second = cover.new_zeros(())
+            cover = second = masks.new_zeros((), dtype=torch.float32)
         rows.append(torch.stack([cover / size, second]))
     return torch.stack(rows)
 
