@@ -384,6 +384,20 @@ class BiasInjection(nn.Module):
                            for name, f in features.items())
 
 
+def kl_terms(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor
+             ) -> dict[str, Tensor]:
+    """The batch's mean KL(q || p) (`kl`); the same KL with the posterior held fixed
+    (`kl_prior`), whose gradient moves only the prior (and the features it reads) toward
+    the posterior, the prior's half of KL balancing and the prior stage's loss; and the KL
+    per dimension (cells summed), detached, for the log."""
+    kl = gaussian_kl(mu_q, logvar_q, mu_p, logvar_p)  # (B, d) or (B, d, rows, cols)
+    kl_prior = gaussian_kl(mu_q.detach(), logvar_q.detach(), mu_p, logvar_p)
+    per_dim = kl.detach().reshape(*kl.shape[:2], -1).sum(dim=2)  # (B, d)
+    return {"kl": kl.flatten(1).sum(dim=1).mean(),
+            "kl_prior": kl_prior.flatten(1).sum(dim=1).mean(),
+            "kl_per_dim": per_dim.mean(dim=0)}
+
+
 INJECTIONS = {"convs": ConvInjection, "bias": BiasInjection}
 LAYOUTS = ("global", "spatial")
 
@@ -445,14 +459,7 @@ class LatentMaskRCNN(MaskRCNN):
         use_posterior = torch.rand(per_image, device=mu_q.device) < self.posterior_share
         z = torch.where(use_posterior, posterior, mu_p)
         _, losses = self._decode(images, features, z, targets)
-        kl = gaussian_kl(mu_q, logvar_q, mu_p, logvar_p)  # (B, d) or (B, d, rows, cols)
-        # The same KL with the posterior held fixed: its gradient moves only the prior (and
-        # the features it reads) toward the posterior, the prior's half of KL balancing.
-        kl_prior = gaussian_kl(mu_q.detach(), logvar_q.detach(), mu_p, logvar_p)
-        per_dim = kl.detach().reshape(*kl.shape[:2], -1).sum(dim=2)  # (B, d): cells summed
-        return {**losses, "kl": kl.flatten(1).sum(dim=1).mean(),
-                "kl_prior": kl_prior.flatten(1).sum(dim=1).mean(),
-                "kl_per_dim": per_dim.mean(dim=0)}
+        return {**losses, **kl_terms(mu_q, logvar_q, mu_p, logvar_p)}
 
     def prior_fit_loss(self, images: list[Tensor], targets: list[dict[str, Tensor]]
                        ) -> dict[str, Tensor]:
@@ -464,11 +471,8 @@ class LatentMaskRCNN(MaskRCNN):
         with torch.no_grad():
             features = self.backbone(images_t.tensors)
             mu_q, logvar_q = self.encoder(features, targets, images_t.image_sizes)
-        mu_p, logvar_p = self.prior(features)
-        kl = gaussian_kl(mu_q, logvar_q, mu_p, logvar_p)
-        per_dim = kl.detach().reshape(*kl.shape[:2], -1).sum(dim=2)
-        value = kl.flatten(1).sum(dim=1).mean()
-        return {"kl": value.detach(), "kl_prior": value, "kl_per_dim": per_dim.mean(dim=0)}
+        terms = kl_terms(mu_q, logvar_q, *self.prior(features))
+        return {**terms, "kl": terms["kl"].detach()}  # only kl_prior is the stage's loss
 
     @torch.no_grad()
     def sample(self, images: list[Tensor], k: int, generator: torch.Generator | None = None,

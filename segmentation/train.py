@@ -219,10 +219,10 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
                 losses = {k: v for k, v in outputs.items() if k.startswith("loss_")}
                 loss = sum(losses.values())
                 beta = kl_beta(step, config) if latent else 0.0
-            if latent and not config.prior_only:
-                loss = loss + beta * outputs["kl"]
-                if config.prior_kl_weight > 0:
-                    loss = loss + config.prior_kl_weight * outputs["kl_prior"]
+                if latent:
+                    loss = loss + beta * outputs["kl"]
+                    if config.prior_kl_weight > 0:
+                        loss = loss + config.prior_kl_weight * outputs["kl_prior"]
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
