@@ -4,7 +4,8 @@
 
 Reads each training folder's `train.jsonl` (the `val` records of `picksim train`'s latent
 checks) and `last.pt` (the training configuration) and writes
-experiments/results/NAME.{json,md}: per check the KL weight in force, the diversity of
+experiments/results/NAME.{json,md}: per check the KL weight in force (none in a prior
+stage, whose loss is the KL alone), the KL on the check's scenes, the diversity of
 prior samples, the prior's sigma, and `segmentation/usage.py`'s losses decoding the own
 posterior, another image's and the prior mean, with the own-minus-other gap (negative: z
 carries the scene) and how far apart two images' posterior means lie.
@@ -36,7 +37,9 @@ def read_run(folder: Path) -> dict[str, Any]:
         if "val" in record and "usage" in record["val"]:
             val, usage = record["val"], record["val"]["usage"]
             checks.append({"step": record["step"],
-                           "beta": kl_beta(record["step"] - 1, train_config),
+                           "beta": (None if train_config.prior_only
+                                    else kl_beta(record["step"] - 1, train_config)),
+                           "kl_nats": usage.get("kl_nats"),  # older logs lack it
                            "diversity": round(val["diversity"], 3),
                            "prior_sigma": round(val["prior_sigma"], 3),
                            **{k: usage[k] for k in ("loss_own_posterior", "loss_other_posterior",
@@ -47,12 +50,14 @@ def read_run(folder: Path) -> dict[str, Any]:
 
 
 def table(runs: dict[str, dict[str, Any]]) -> str:
-    lines = ["| run | step | beta | own | other | prior mean | own - other | posterior "
-             "means apart (prior sigmas) | diversity | prior sigma |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| run | step | beta | KL (nats) | own | other | prior mean | own - other | "
+             "posterior means apart (prior sigmas) | diversity | prior sigma |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, run in runs.items():
         for c in run["checks"]:
-            lines.append(f"| {name} | {c['step']} | {c['beta']:g} | {c['loss_own_posterior']:.4f} "
+            beta = "prior stage" if c["beta"] is None else f"{c['beta']:g}"
+            kl = "-" if c["kl_nats"] is None else f"{c['kl_nats']:.2f}"
+            lines.append(f"| {name} | {c['step']} | {beta} | {kl} | {c['loss_own_posterior']:.4f} "
                          f"| {c['loss_other_posterior']:.4f} | {c['loss_prior_mean']:.4f} "
                          f"| {c['own_minus_other']:+.4f} "
                          f"| {c['posterior_mean_distance_in_prior_sigmas']:.3f} "

@@ -33,4 +33,16 @@ def test_checks_carry_the_kl_weight_in_force_and_the_usage_gap(tmp_path):
     assert [c["step"] for c in run["checks"]] == [200, 400]  # a check without usage: older log
     assert [c["beta"] for c in run["checks"]] == [0.0, 1e-5]  # step 200 was the last with 0
     assert [c["own_minus_other"] for c in run["checks"]] == [-0.2, 0.01]
-    assert "| a | 400 | 1e-05 |" in curves.table({"a": run})
+    assert "| a | 400 | 1e-05 | 40.00 |" in curves.table({"a": run})
+
+
+def test_a_prior_stage_has_no_kl_weight_and_an_older_log_no_kl(tmp_path):
+    config = TrainConfig(iters=400, kl_weight=1e-5, prior_only=True)
+    torch.save({"config": dataclasses.asdict(config)}, tmp_path / "last.pt")
+    older = {k: v for k, v in USAGE.items() if k != "kl_nats"}
+    records = [{"step": 400, "val": {"diversity": 0.2, "prior_sigma": 0.5, "count_std": 0.1,
+                                     "usage": older}}]
+    (tmp_path / "train.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
+    run = curves.read_run(tmp_path)
+    assert run["checks"][0]["beta"] is None and run["checks"][0]["kl_nats"] is None
+    assert "| p | 400 | prior stage | - |" in curves.table({"p": run})
