@@ -43,3 +43,24 @@ def test_split_map_marks_the_boundary_between_two_masks_and_not_inside_them():
     assert not split[10, 12] and not split[10, 28]
     merged = seams.split_map(masks[:1] | masks[1:], np.array([0.9]))
     assert not merged[10, 19] and not merged[10, 20]
+
+
+def test_seam_between_two_items_names_its_kind_and_marks_both_sides():
+    parts = three_bags()
+    flat = np.zeros(parts.shape)
+    items = {1: 1, 2: 2, 3: 3}
+    kind, seam = seams.seam_between(parts, flat, items, 1, 2)
+    assert kind == "flush_end" and seam[10:30, 58:60].any() and seam[10:30, 61:63].any()
+    assert not seam[:, :50].any() and not seam[31:].any()
+    assert seams.seam_between(parts, flat, items, 3, 1)[0] == "flush_side"
+    kind, seam = seams.seam_between(parts, flat, items, 2, 3)
+    assert kind == "apart" and not seam.any()
+
+
+def test_seam_between_a_pack_and_a_bag_takes_its_longest_seam():
+    parts = three_bags()  # 1 and 3 one pack; bag 2 touches compartment 1 end to end only
+    kind, _ = seams.seam_between(parts, np.zeros(parts.shape), {1: 1, 2: 2, 3: 1}, 1, 2)
+    assert kind == "flush_end"
+    raised = np.zeros(parts.shape)
+    raised[parts == 2] = 0.03
+    assert seams.seam_between(parts, raised, {1: 1, 2: 2, 3: 1}, 2, 1)[0] == "step"

@@ -49,29 +49,56 @@ def boundaries(labels: np.ndarray) -> np.ndarray:
     return edge
 
 
+def pair_kind(parts: np.ndarray, medians: dict[int, float], item_of: dict[int, int],
+              i: int, j: int) -> str:
+    """The kind of the seam between compartments i and j (labels of `parts`)."""
+    if item_of[i] == item_of[j]:
+        return "seal"
+    if abs(medians[i] - medians[j]) >= FLUSH:
+        return "step"
+    return "flush_end" if lie_end_to_end(parts == i, parts == j) else "flush_side"
+
+
+def _medians(parts: np.ndarray, height: np.ndarray) -> dict[int, float]:
+    return {int(i): float(np.median(height[parts == i])) for i in np.unique(parts) if i > 0}
+
+
 def seam_pixels(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int]
                 ) -> dict[str, np.ndarray]:
     """(H, W) bool maps of seal, flush (end to end, side by side) and step seam pixels, and
     of interior pixels, from a label map of compartments (`item_of`: the item each label
     belongs to)."""
-    ids = [int(i) for i in np.unique(parts) if i > 0]
-    medians = {i: float(np.median(height[parts == i])) for i in ids}
-    near = {i: ndimage.binary_dilation(parts == i, iterations=SEAM_PX) for i in ids}
+    medians = _medians(parts, height)
+    near = {i: ndimage.binary_dilation(parts == i, iterations=SEAM_PX) for i in medians}
     places = {kind: np.zeros(parts.shape, bool) for kind in SEAM_KINDS}
-    for i in ids:
-        for j in ids:
+    for i in medians:
+        for j in medians:
             seam = (parts == j) & near[i]
-            if i == j or not seam.any():
-                continue
-            if item_of[i] == item_of[j]:
-                kind = "seal"
-            elif abs(medians[i] - medians[j]) >= FLUSH:
-                kind = "step"
-            else:
-                kind = "flush_end" if lie_end_to_end(parts == i, parts == j) else "flush_side"
-            places[kind] |= seam
+            if i != j and seam.any():
+                places[pair_kind(parts, medians, item_of, i, j)] |= seam
     interior = (parts > 0) & ~ndimage.binary_dilation(boundaries(parts), iterations=INTERIOR_PX)
     return {**places, "interior": interior}
+
+
+def seam_between(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int],
+                 a: int, b: int) -> tuple[str, np.ndarray]:
+    """The kind of the seam between items a and b (values of `item_of`) and its pixels on
+    both sides: where several of their compartments touch, the kind of the longest seam;
+    "apart" (and no pixels) where no compartment of one lies within SEAM_PX of the other's,
+    as when one bag is hidden under the other."""
+    medians = _medians(parts, height)
+    seam = np.zeros(parts.shape, bool)
+    kinds: dict[str, int] = {}
+    for i in (c for c in medians if item_of[c] == a):
+        near_i = ndimage.binary_dilation(parts == i, iterations=SEAM_PX)
+        for j in (c for c in medians if item_of[c] == b):
+            pair = ((parts == j) & near_i) | (
+                (parts == i) & ndimage.binary_dilation(parts == j, iterations=SEAM_PX))
+            if pair.any():
+                kind = pair_kind(parts, medians, item_of, i, j)
+                kinds[kind] = kinds.get(kind, 0) + int(pair.sum())
+                seam |= pair
+    return (max(kinds, key=kinds.__getitem__) if kinds else "apart"), seam
 
 
 def split_map(masks: np.ndarray, scores: np.ndarray) -> np.ndarray:

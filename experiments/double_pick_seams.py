@@ -1,0 +1,203 @@
+"""Which seams do the robot's double picks sit on? If the latent model's remaining double
+picks, like MaskRCNN's, sit on flush seams end to end (the look a joined pack's seal has:
+the one place the image cannot tell one item from two), its samples do not put their
+spread where it matters; if they sit elsewhere, that is where to look next.
+
+    python experiments/double_pick_seams.py RUN [RUN ...] [--threads T]
+        [--name double_pick_seams]
+
+RUN is a folder `picksim run` or robot_table.py wrote. Each double pick is replayed
+(`picksim.bench.replay`: the tote rebuilt at that attempt, the replay checked against the
+record) and the seam between the two lifted bags (the first two, where more came up)
+classified by `picksim.bench.seams.seam_between`, on the compartments of the tote before
+the grasp: flush end to end, flush side by side, across a height step, or apart (not
+touching in view: one lay under the other). Beside each kind: how many grasps were planned
+on a mask merging the two (record `truth`: it covers >= 30 % of both), and for a latent
+run the share of its K samples that split that seam (a boundary within 1 px).
+The base rate beside them: the touching pairs of bags of each kind in the runs' starting
+totes (every episode's first observation).
+Writes experiments/results/<name>.{json,md,png}.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import Counter
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from picksim.bench.env import TotePickEnv
+from picksim.bench.harness import episode_seed
+from picksim.bench.replay import load_run_settings, replay
+from picksim.bench.seams import SEAM_KINDS, seam_between, split_map
+from picksim.errors import UsageError
+from picksim.provenance import ROOT, provenance, repository_path
+from picksim.sim.compartments import compartment_labels
+from picksim.sim.observation import Observation
+
+KINDS = tuple(k for k in SEAM_KINDS if k != "seal") + ("apart",)  # two items never share a seal
+NAMES = {"flush_end": "flush, end to end (looks like a seal)", "flush_side":
+         "flush, side by side", "step": "across a height step", "apart": "apart in view"}
+
+
+def compartments(env: TotePickEnv, observation: Observation
+                 ) -> tuple[np.ndarray, dict[int, int]]:
+    """The observation's compartment labels and {label: bag instance}."""
+    parts, pack_of = compartment_labels(env.scene, observation.instances, observation.grid)
+    items = {int(i): int(i) for i in np.unique(observation.instances) if i > 0}
+    return parts, {**items, **pack_of}
+
+
+def touching_pairs(env: TotePickEnv, observation: Observation) -> Counter[str]:
+    """Pairs of visible bags by the kind of seam between them (pairs apart not counted)."""
+    parts, item_of = compartments(env, observation)
+    bags = sorted(set(item_of.values()))
+    kinds: Counter[str] = Counter()
+    for k, a in enumerate(bags):
+        for b in bags[k + 1:]:
+            kind = seam_between(parts, observation.height, item_of, a, b)[0]
+            if kind != "apart":
+                kinds[kind] += 1
+    return kinds
+
+
+def double_pick(folder: Path, index: int, env: TotePickEnv) -> dict[str, Any]:
+    """One double pick, replayed: its seam kind, merge, cups and samples' split share."""
+    replayed = replay(folder, index, env)
+    a, b = replayed.record["lifted"][:2]
+    obs = replayed.before
+    parts, item_of = compartments(env, obs)
+    kind, seam = seam_between(parts, obs.height, item_of, a, b)
+    truth = replayed.record["truth"]
+    samples = replayed.prediction.samples
+    split = (float(np.mean([split_map(s.masks, s.scores)[seam].mean() for s in samples]))
+             if samples and seam.any() else None)
+    return {"attempt": index, "episode": replayed.record["episode"],
+            "step": replayed.record["step"], "lifted": [a, b], "kind": kind,
+            "on_merge": {a, b} <= set(truth["mask_bags"]),
+            "cups_on_both": {a, b} <= set(truth["cup_bags"]),
+            "samples_split": split, "replay_matches": replayed.matches}
+
+
+def summarise(doubles: list[dict[str, Any]], attempts: int) -> dict[str, Any]:
+    """Counts per seam kind, and the latent samples' mean split share at each."""
+    rows = {}
+    for kind in KINDS:
+        here = [d for d in doubles if d["kind"] == kind]
+        splits = [d["samples_split"] for d in here if d["samples_split"] is not None]
+        rows[kind] = {"doubles": len(here), "on_merge": sum(d["on_merge"] for d in here),
+                      "cups_on_both": sum(d["cups_on_both"] for d in here),
+                      "samples_split": float(np.mean(splits)) if splits else None}
+    return {"attempts": attempts, "doubles": len(doubles),
+            "replays_differing": sum(not d["replay_matches"] for d in doubles), "rows": rows}
+
+
+def figure(result: dict[str, Any], path: Path) -> None:
+    """Double picks per 1000 attempts by seam kind, per run, beside the base rate."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 3.8))
+    x = np.arange(len(KINDS))
+    width = 0.8 / len(result["runs"])
+    for k, (label, run) in enumerate(result["runs"].items()):
+        per_1000 = [1000 * run["rows"][kind]["doubles"] / run["attempts"] for kind in KINDS]
+        left.bar(x + k * width, per_1000, width, label=label)
+    left.set_xticks(x + 0.4 - width / 2, [NAMES[k].split(" (")[0] for k in KINDS], fontsize=8)
+    left.set_ylabel("double picks per 1000 attempts")
+    left.legend(fontsize=7)
+    base = result["starting_totes"]["touching_pairs"]
+    right.bar(x[:-1], [base[k] for k in KINDS[:-1]], 0.6, color="grey")
+    right.set_xticks(x[:-1], [NAMES[k].split(" (")[0] for k in KINDS[:-1]], fontsize=8)
+    right.set_ylabel("touching pairs in the starting totes")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def markdown(result: dict[str, Any], name: str) -> str:
+    base = result["starting_totes"]
+    pairs = sum(base["touching_pairs"].values())
+    lines = [f"# Which seams the robot's double picks sit on ({base['episodes']} starting "
+             "totes)", "", f"`{result['command']}` at `{result['commit']}` "
+             f"({result['machine']}).", "",
+             "| run | seam between the two lifted bags | double picks | per 1000 attempts | "
+             "planned on a mask merging both | cups on both | latent samples splitting "
+             "that seam |", "|---|---|---|---|---|---|---|"]
+    for label, run in result["runs"].items():
+        for kind in KINDS:
+            r = run["rows"][kind]
+            split = "" if r["samples_split"] is None else f"{r['samples_split']:.2f}"
+            lines.append(f"| {label} | {NAMES[kind]} | {r['doubles']} | "
+                         f"{1000 * r['doubles'] / run['attempts']:.1f} | {r['on_merge']} | "
+                         f"{r['cups_on_both']} | {split} |")
+        lines.append(f"| {label} | all ({run['attempts']} attempts; replays differing "
+                     f"from the record: {run['replays_differing']}) | {run['doubles']} | "
+                     f"{1000 * run['doubles'] / run['attempts']:.1f} | | | |")
+    lines += ["", f"Base rate: of the {pairs} touching pairs of bags in the starting totes, "
+              + ", ".join(f"{NAMES[k]} {base['touching_pairs'][k]} "
+                          f"({base['touching_pairs'][k] / max(pairs, 1):.0%})"
+                          for k in KINDS[:-1]) + ".", "", f"![double picks by seam]({name}.png)"]
+    return "\n".join(lines) + "\n"
+
+
+def measure(folders: list[Path]) -> dict[str, Any]:
+    """The starting totes' base rate and every run's double picks by seam kind. Raises
+    UsageError for a folder that is no run, or runs that start from different totes."""
+    settings = [load_run_settings(folder) for folder in folders]
+    starts = {(spec.seed, json.dumps(scene.to_dict(), sort_keys=True))
+              for spec, scene, _ in settings}
+    if len(starts) > 1:
+        raise UsageError("the runs start from different totes (seed or scene config); "
+                         "compare the runs of one robot table")
+    spec, scene, _ = settings[0]
+    env = TotePickEnv(scene)
+    episodes = sorted({r["episode"] for _, _, records in settings for r in records})
+    base: Counter[str] = Counter()
+    for episode in tqdm(episodes, desc="starting totes", unit="tote"):
+        env.reset(seed=episode_seed(spec.seed, episode))
+        base += touching_pairs(env, env.observation)
+    result: dict[str, Any] = {"starting_totes": {
+        "episodes": len(episodes), "touching_pairs": {k: base[k] for k in KINDS[:-1]}},
+        "runs": {}}
+    for folder, (run_spec, _, records) in zip(folders, settings, strict=True):
+        wanted = [i for i, r in enumerate(records) if r["outcome"] == "double"]
+        doubles = [double_pick(folder, i, env)
+                   for i in tqdm(wanted, desc=f"double picks of {folder.name}", unit="pick")]
+        result["runs"][run_spec.label] = {"folder": repository_path(folder),
+                                            **summarise(doubles, len(records)),
+                                            "picks": doubles}
+    return result
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("runs", nargs="+", type=Path)
+    parser.add_argument("--threads", type=int, default=torch.get_num_threads())
+    parser.add_argument("--name", default="double_pick_seams")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    try:
+        result = {**provenance(), **measure(args.runs)}
+    except UsageError as exc:
+        print(f"double_pick_seams: {exc}; make the runs first, e.g. `python "
+              "experiments/robot_table.py --grasps 1000 --out runs/robot`", file=sys.stderr)
+        sys.exit(2)
+    out = ROOT / "experiments" / "results"
+    (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
+    figure(result, out / f"{args.name}.png")
+    text = markdown(result, args.name)
+    (out / f"{args.name}.md").write_text(text)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
