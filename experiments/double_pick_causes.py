@@ -34,10 +34,9 @@ from tqdm import tqdm
 from picksim.bench.diagnosis import MERGE_COVER
 from picksim.bench.figures import overlay_instances
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.protocol import DATA_SET, open_data_set
+from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import provenance
 from picksim.robot.gripper import cup_radius_px
-from segmentation.checkpoint import load
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import double_pick_sites, erode, label_map
@@ -111,8 +110,8 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     dataset = open_data_set(args.data, "val", "double_pick_causes")
     radius = cup_radius_px(dataset.pixel_size)
-    baseline = prepare(load(Path(args.maskrcnn), "maskrcnn")[0])
-    latent = prepare(load(Path(args.latent), "latent")[0])
+    baseline = prepare(open_model(args.maskrcnn, "maskrcnn", "double_pick_causes"))
+    latent = prepare(open_model(args.latent, "latent", "double_pick_causes"))
     ways = ("maskrcnn", "prior_mean", "confidence", f"prior_mean_eroded_{ERODE_PX}px")
     totals = {w: {"double": 0, "from_merge": 0, "inside_one": 0, "merged_masks": 0,
                   "masks": 0} for w in ways}

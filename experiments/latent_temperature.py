@@ -33,10 +33,9 @@ from pycocotools.coco import COCO
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.protocol import DATA_SET, open_data_set
+from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import provenance, repository_path
 from picksim.robot.gripper import cup_radius_px
-from segmentation.checkpoint import load
 from segmentation.evaluate import EROSION_PX, row_metrics
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
@@ -133,8 +132,8 @@ def main() -> None:
     ids = [dataset.images[i]["id"] for i in range(count)]
     coco = subset_coco(Path(args.data) / "annotations" / "val.json", ids)
     truths = [dataset.truth_masks(i).astype(bool) for i in range(count)]
-    baseline = prepare(load(Path(args.maskrcnn), "maskrcnn")[0])
-    latent = prepare(load(Path(args.latent), "latent")[0])
+    baseline = prepare(open_model(args.maskrcnn, "maskrcnn", "latent_temperature"))
+    latent = prepare(open_model(args.latent, "latent", "latent_temperature"))
     plain: list[SampleSet] = []
     mean: list[SampleSet] = []
     merged = {t: {p: [] for p in args.p} for t in args.temperatures}

@@ -17,9 +17,8 @@ import json
 from pathlib import Path
 
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.protocol import DATA_SET, open_data_set
+from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import provenance, repository_path
-from segmentation.checkpoint import load
 from segmentation.latent import SpatialEncoder
 from segmentation.usage import posterior_usage, prior_fit
 
@@ -32,7 +31,7 @@ def main() -> None:
     parser.add_argument("--images", type=int, default=32)
     parser.add_argument("--json", default="experiments/results/latent_usage.json")
     args = parser.parse_args()
-    model, _, _ = load(args.weights, "latent")
+    model = open_model(args.weights, "latent", "latent_usage")
     dataset = open_data_set(args.data, "val", "latent_usage")
     result = {**provenance(), "weights": repository_path(args.weights),
               **posterior_usage(model, dataset, args.images)}

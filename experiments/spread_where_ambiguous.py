@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -35,10 +34,9 @@ from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.bench.seams import SEAM_KINDS, seam_pixels, split_map
-from picksim.protocol import DATA_SET, open_data_set
+from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
-from segmentation.checkpoint import load
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import truths_found
@@ -60,8 +58,8 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     dataset = open_data_set(args.data, args.split, "spread_where_ambiguous")
     compartments = CompartmentTruth(dataset)
-    latent = prepare(load(Path(args.latent), "latent")[0])
-    baseline = prepare(load(Path(args.maskrcnn), "maskrcnn")[0])
+    latent = prepare(open_model(args.latent, "latent", "spread_where_ambiguous"))
+    baseline = prepare(open_model(args.maskrcnn, "maskrcnn", "spread_where_ambiguous"))
     sums = {k: {"pixels": 0, "latent_split": 0.0, "latent_spread": 0.0, "maskrcnn_split": 0}
             for k in (*SEAM_KINDS, "interior")}
     bags = {k: {"bags": 0, "latent_found": 0.0, "latent_spread": 0.0, "latent_kept": 0,

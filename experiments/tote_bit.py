@@ -46,10 +46,14 @@ import torch
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.protocol import TWO_PACK_DATA_SET, open_global_latent, open_two_pack_data_set
+from picksim.protocol import (
+    TWO_PACK_DATA_SET,
+    open_global_latent,
+    open_model,
+    open_two_pack_data_set,
+)
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.data_compartments import CompartmentTruth
-from segmentation.checkpoint import load
 from segmentation.latent import image_truth
 from segmentation.metrics import roc_auc
 from segmentation.usage import DETECTION_SCORE, encode, kind_code_response
@@ -115,7 +119,7 @@ def two_pack_side_share(mu_p: np.ndarray, sigma_p: np.ndarray, direction: np.nda
 def maskrcnn_instances(weights: str, dataset, indices: np.ndarray) -> np.ndarray:
     """A deterministic model's detections (score >= DETECTION_SCORE) per tote, beside the
     latent's."""
-    model, _, _ = load(weights, "maskrcnn")
+    model = open_model(weights, "maskrcnn", "tote_bit")
     model.eval()
     return np.array([int((model([dataset.load(int(i))[0]])[0]["scores"] >= DETECTION_SCORE)
                           .sum()) for i in tqdm(indices, desc="maskrcnn", unit="img")])

@@ -44,10 +44,9 @@ from tqdm import tqdm
 
 import segmentation.latent as latent
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.protocol import DATA_SET, open_data_set
+from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import provenance, repository_path
 from picksim.sim.data_compartments import CompartmentTruth
-from segmentation.checkpoint import load
 from segmentation.train import TrainConfig, train
 from segmentation.usage import encode, kind_code_response
 
@@ -90,7 +89,7 @@ def tote_code_response(weights: Path, data: Path) -> dict[str, Any]:
     """Each of RESPONSE_TOTES val totes decoded with the two kinds' mean codes: the loss
     with its own kind's code minus the other's, and detections per tote by kind."""
     dataset = open_data_set(str(data), "val", "truth_code_probe")
-    model, _, _ = load(str(weights), "latent")
+    model = open_model(str(weights), "latent", "truth_code_probe")
     model.train()
     packs = CompartmentTruth(dataset)
     scenes, kinds = [], []

@@ -61,17 +61,24 @@ def open_two_pack_data_set(path: str, split: str, script: str) -> ToteDataset:
     return dataset
 
 
-def open_global_latent(path: str, script: str) -> torch.nn.Module:
-    """A latent model with the paper's one z per image, or one line naming what is wrong
-    with `path` (missing, corrupt, another kind, a spatial z) and exit 2."""
+def open_model(path: str, kind: str, script: str) -> torch.nn.Module:
+    """The model of a checkpoint of `kind` ("maskrcnn" or "latent"), or one line naming
+    what is wrong with `path` (missing, corrupt, another kind) and exit 2."""
     from segmentation.checkpoint import CheckpointError, load
-    from segmentation.latent import LatentEncoder
 
     try:
-        model = load(path, "latent")[0]
+        return load(path, kind)[0]
     except CheckpointError as exc:
         print(f"{script}: {exc}", file=sys.stderr)
         sys.exit(2)
+
+
+def open_global_latent(path: str, script: str) -> torch.nn.Module:
+    """A latent model with the paper's one z per image, or one line naming what is wrong
+    with `path` (missing, corrupt, another kind, a spatial z) and exit 2."""
+    from segmentation.latent import LatentEncoder
+
+    model = open_model(path, "latent", script)
     if not isinstance(model.encoder, LatentEncoder):
         print(f"{script}: {path} has no global z", file=sys.stderr)
         sys.exit(2)
