@@ -1,52 +1,64 @@
-"""Where a run's double picks came from: the two bags each lifted, whether they lay end to
-end (the look a joined pack has) or side by side, and, for a latent model, how many of its
-K samples merged them.
+"""Where a run's double picks came from: the seam between the two bags each lifted, and,
+for a latent model, how many of its K samples merged them. If the latent model's double
+picks sit on flush seams end to end (the look a joined pack's seal has: the one place the
+image cannot tell one item from two) and its samples agree there, it does not put its
+spread where it matters; if they sit elsewhere, that is where to look next.
 
-    python experiments/double_pick_agreement.py --runs runs/robot23/maskrcnn \
-        runs/robot23/latent-p0.9 [--name double_pick_agreement]
+    python experiments/double_pick_agreement.py --runs RUN [RUN ...] [--threads T]
+        [--name double_pick_agreement]
 
-Each double pick is replayed (`picksim replay`'s code, which checks the outcome again). Two
-bags lie *end to end* when some compartment of one has a compartment of the other about a
-bag's length (within 3 cm) away along its length and within 3 cm across: the pairs a
-joined pack looks like. A sample *merges* the pair when one of its masks covers at least
-30 % of the visible pixels of each. A latent model that knows where it cannot tell a pack
-from two bags has samples that disagree there, and its 0.9-confidence masks then split
-them; a double pick that most samples merge is one the model was sure of.
-Writes experiments/results/<name>.{json,md}.
+RUN is a folder `picksim run` or robot_table.py wrote; the runs must share their starting
+totes (one robot table). Each double pick is replayed (`picksim replay`'s code, which checks
+the outcome again) and the seam between the two lifted bags (the first two, where more
+came up) classified by `picksim.bench.seams.seam_between` on the compartments of the tote
+before the grasp: flush end to end, flush side by side, across a height step, or apart
+(not touching in view: one lay under the other). Beside each kind: how many grasps were
+planned on a mask merging the two (record `truth`), and for a latent run how many of its
+samples merged them (one mask covering MERGE_COVER of each: 15 or more of 16 is where a
+merge survives the 0.9-confidence masks) and the share splitting the seam (a boundary
+within 1 px). The base rate beside them: the touching pairs of bags of each kind in the
+runs' starting totes (every episode's first observation).
+Writes experiments/results/<name>.{json,md,png}.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
-import math
+import sys
+from collections import Counter
 from pathlib import Path
+from typing import Any
 
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
 import numpy as np
+import torch
 from tqdm import tqdm
 
 from picksim.bench.diagnosis import MERGE_COVER
-from picksim.bench.replay import BagPose, replay
-from picksim.bench.results import read_records
+from picksim.bench.env import TotePickEnv
+from picksim.bench.harness import episode_seed
+from picksim.bench.replay import load_run_settings, replay
+from picksim.bench.seams import SEAM_KINDS, seam_between, split_map
+from picksim.errors import UsageError
 from picksim.provenance import ROOT, provenance, repository_path
+from picksim.sim.compartments import compartment_labels
+from picksim.sim.observation import Observation
 
-NEAR = 0.03  # metres of slack in "a bag's length away" and "in line"
+KINDS = tuple(k for k in SEAM_KINDS if k != "seal") + ("apart",)  # two items never share a seal
+NAMES = {"flush_end": "flush, end to end (looks like a seal)", "flush_side":
+         "flush, side by side", "step": "across a height step", "apart": "apart in view"}
 
 
-def relation(a: BagPose, b: BagPose) -> str:
-    """'end to end' or 'side by side' (in line across the width) or 'other'."""
-    u = np.array([math.cos(a.yaw), math.sin(a.yaw)])
-    v = np.array([-u[1], u[0]])
-    best = "other"
-    for ca in a.centres:
-        for cb in b.centres:
-            d = np.subtract(cb, ca)
-            along, across = abs(float(d @ u)), abs(float(d @ v))
-            if abs(along - a.length) < NEAR and across < NEAR:
-                return "end to end"
-            if abs(across - a.width) < NEAR and along < NEAR:
-                best = "side by side"
-    return best
+def compartments(env: TotePickEnv, observation: Observation
+                 ) -> tuple[np.ndarray, dict[int, int]]:
+    """The observation's compartment labels and {label: bag instance}."""
+    parts, pack_of = compartment_labels(env.scene, observation.instances, observation.grid)
+    items = {int(i): int(i) for i in np.unique(observation.instances) if i > 0}
+    return parts, {**items, **pack_of}
 
 
 def merged_by(masks: np.ndarray, one: np.ndarray, other: np.ndarray) -> bool:
@@ -58,48 +70,153 @@ def merged_by(masks: np.ndarray, one: np.ndarray, other: np.ndarray) -> bool:
     return bool(((cover_one >= MERGE_COVER) & (cover_other >= MERGE_COVER)).any())
 
 
+def touching_pairs(env: TotePickEnv, observation: Observation) -> Counter[str]:
+    """Pairs of visible bags by the kind of seam between them (pairs apart not counted)."""
+    parts, item_of = compartments(env, observation)
+    bags = sorted(set(item_of.values()))
+    kinds: Counter[str] = Counter()
+    for k, a in enumerate(bags):
+        for b in bags[k + 1:]:
+            kind = seam_between(parts, observation.height, item_of, a, b)[0]
+            if kind != "apart":
+                kinds[kind] += 1
+    return kinds
+
+
+def double_pick(folder: Path, index: int, env: TotePickEnv) -> dict[str, Any]:
+    """One double pick, replayed: its seam kind, merge, cups, and the samples merging the
+    two bags and splitting their seam."""
+    replayed = replay(folder, index, env)
+    a, b = replayed.record["lifted"][:2]
+    obs = replayed.before
+    parts, item_of = compartments(env, obs)
+    kind, seam = seam_between(parts, obs.height, item_of, a, b)
+    truth = replayed.record["truth"]
+    samples = replayed.prediction.samples
+    split = (float(np.mean([split_map(s.masks, s.scores)[seam].mean() for s in samples]))
+             if samples and seam.any() else None)
+    one, other = obs.instances == a, obs.instances == b
+    return {"attempt": index, "episode": replayed.record["episode"],
+            "step": replayed.record["step"], "lifted": [a, b], "kind": kind,
+            "on_merge": {a, b} <= set(truth["mask_bags"]),
+            "cups_on_both": {a, b} <= set(truth["cup_bags"]),
+            "samples": len(samples),
+            "samples_merging": sum(merged_by(s.masks, one, other) for s in samples),
+            "samples_split": split, "replay_matches": replayed.matches}
+
+
+def summarise(doubles: list[dict[str, Any]], attempts: int) -> dict[str, Any]:
+    """Counts per seam kind; for a latent run the samples' mean split share at each and
+    the double picks most samples (all but at most one) merged."""
+    rows = {}
+    for kind in KINDS:
+        here = [d for d in doubles if d["kind"] == kind]
+        splits = [d["samples_split"] for d in here if d["samples_split"] is not None]
+        rows[kind] = {"doubles": len(here), "on_merge": sum(d["on_merge"] for d in here),
+                      "cups_on_both": sum(d["cups_on_both"] for d in here),
+                      "samples_split": float(np.mean(splits)) if splits else None,
+                      "most_samples_merging": sum(d["samples"] > 0 and d["samples_merging"]
+                                                  >= d["samples"] - 1 for d in here)}
+    return {"attempts": attempts, "doubles": len(doubles),
+            "replays_differing": sum(not d["replay_matches"] for d in doubles), "rows": rows}
+
+
+def figure(result: dict[str, Any], path: Path) -> None:
+    """Double picks per 1000 attempts by seam kind, per run, beside the base rate."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 3.8))
+    x = np.arange(len(KINDS))
+    width = 0.8 / len(result["runs"])
+    for k, (label, run) in enumerate(result["runs"].items()):
+        per_1000 = [1000 * run["rows"][kind]["doubles"] / run["attempts"] for kind in KINDS]
+        left.bar(x + k * width, per_1000, width, label=label)
+    left.set_xticks(x + 0.4 - width / 2, [NAMES[k].split(" (")[0] for k in KINDS], fontsize=8)
+    left.set_ylabel("double picks per 1000 attempts")
+    left.legend(fontsize=7)
+    base = result["starting_totes"]["touching_pairs"]
+    right.bar(x[:-1], [base[k] for k in KINDS[:-1]], 0.6, color="grey")
+    right.set_xticks(x[:-1], [NAMES[k].split(" (")[0] for k in KINDS[:-1]], fontsize=8)
+    right.set_ylabel("touching pairs in the starting totes")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def markdown(result: dict[str, Any], name: str) -> str:
+    base = result["starting_totes"]
+    pairs = sum(base["touching_pairs"].values())
+    lines = [f"# Which seams the robot's double picks sit on ({base['episodes']} starting "
+             "totes)", "", f"`{result['command']}` at `{result['commit']}` "
+             f"({result['machine']}).", "",
+             "| run | seam between the two lifted bags | double picks | per 1000 attempts | "
+             "planned on a mask merging both | cups on both | latent: all samples but at "
+             "most one merging them | latent: samples splitting that seam |",
+             "|---|---|---|---|---|---|---|---|"]
+    for label, run in result["runs"].items():
+        for kind in KINDS:
+            r = run["rows"][kind]
+            split = "" if r["samples_split"] is None else f"{r['samples_split']:.2f}"
+            lines.append(f"| {label} | {NAMES[kind]} | {r['doubles']} | "
+                         f"{1000 * r['doubles'] / run['attempts']:.1f} | {r['on_merge']} | "
+                         f"{r['cups_on_both']} | {r['most_samples_merging']} | {split} |")
+        lines.append(f"| {label} | all ({run['attempts']} attempts; replays differing "
+                     f"from the record: {run['replays_differing']}) | {run['doubles']} | "
+                     f"{1000 * run['doubles'] / run['attempts']:.1f} | | | | |")
+    lines += ["", f"Base rate: of the {pairs} touching pairs of bags in the starting totes, "
+              + ", ".join(f"{NAMES[k]} {base['touching_pairs'][k]} "
+                          f"({base['touching_pairs'][k] / max(pairs, 1):.0%})"
+                          for k in KINDS[:-1]) + ".", "", f"![double picks by seam]({name}.png)"]
+    return "\n".join(lines) + "\n"
+
+
+def measure(folders: list[Path]) -> dict[str, Any]:
+    """The starting totes' base rate and every run's double picks by seam kind. Raises
+    UsageError for a folder that is no run, or runs that start from different totes."""
+    settings = [load_run_settings(folder) for folder in folders]
+    starts = {(spec.seed, json.dumps(scene.to_dict(), sort_keys=True))
+              for spec, scene, _ in settings}
+    if len(starts) > 1:
+        raise UsageError("the runs start from different totes (seed or scene config); "
+                         "compare the runs of one robot table")
+    spec, scene, _ = settings[0]
+    env = TotePickEnv(scene)
+    episodes = sorted({r["episode"] for _, _, records in settings for r in records})
+    base: Counter[str] = Counter()
+    for episode in tqdm(episodes, desc="starting totes", unit="tote"):
+        env.reset(seed=episode_seed(spec.seed, episode))
+        base += touching_pairs(env, env.observation)
+    result: dict[str, Any] = {"starting_totes": {
+        "episodes": len(episodes), "touching_pairs": {k: base[k] for k in KINDS[:-1]}},
+        "runs": {}}
+    for folder, (run_spec, _, records) in zip(folders, settings, strict=True):
+        wanted = [i for i, r in enumerate(records) if r["outcome"] == "double"]
+        doubles = [double_pick(folder, i, env)
+                   for i in tqdm(wanted, desc=f"double picks of {folder.name}", unit="pick")]
+        result["runs"][run_spec.label] = {"folder": repository_path(folder),
+                                            **summarise(doubles, len(records)),
+                                            "picks": doubles}
+    return result
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--runs", nargs="+", required=True, help="run folders")
+    parser.add_argument("--runs", nargs="+", type=Path, required=True, help="run folders")
+    parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     parser.add_argument("--name", default="double_pick_agreement")
     args = parser.parse_args()
-    result = {**provenance(), "runs": {}}
-    md = ["# Where the double picks came from", "",
-          f"`{result['command']}` at `{result['commit']}` ({result['machine']}).", "",
-          "| run | double picks | end to end | side by side | other | samples merging the "
-          "pair (quartiles, of K) |", "|---|---|---|---|---|---|"]
-    for folder in map(Path, args.runs):
-        records, _ = read_records(folder / "records.jsonl")
-        doubles = [i for i, r in enumerate(records) if r["outcome"] == "double"]
-        rows = []
-        for index in tqdm(doubles, desc=folder.name, unit="pick"):
-            replayed = replay(folder, index)
-            first, second = replayed.record["lifted"][:2]
-            pose = replayed.poses
-            instances = replayed.before.instances
-            one, other = instances == first, instances == second
-            samples = replayed.prediction.samples
-            rows.append({"attempt": index, "lifted": replayed.record["lifted"],
-                         "replay_matches": replayed.matches,
-                         "relation": relation(pose[first], pose[second]),
-                         "samples": len(samples),
-                         "samples_merging": sum(merged_by(s.masks, one, other) for s in samples)})
-        counts = {k: sum(r["relation"] == k for r in rows)
-                  for k in ("end to end", "side by side", "other")}
-        merging = [r["samples_merging"] for r in rows if r["samples"]]
-        quartiles = np.percentile(merging, [25, 50, 75]).tolist() if merging else None
-        result["runs"][repository_path(folder)] = {"double_picks": len(rows), **counts,
-                                                   "samples_merging_quartiles": quartiles,
-                                                   "picks": rows}
-        k = rows[0]["samples"] if rows else 0
-        md.append(f"| {repository_path(folder)} | {len(rows)} | {counts['end to end']} | "
-                  f"{counts['side by side']} | {counts['other']} | "
-                  f"{quartiles if quartiles else '-'}{f' of {k}' if merging else ''} |")
+    torch.set_num_threads(args.threads)
+    try:
+        result = {**provenance(), **measure(args.runs)}
+    except UsageError as exc:
+        print(f"double_pick_agreement: {exc}; make the runs first, e.g. `python "
+              "experiments/robot_table.py --grasps 1000 --out runs/robot`", file=sys.stderr)
+        sys.exit(2)
     out = ROOT / "experiments" / "results"
     (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
-    (out / f"{args.name}.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    figure(result, out / f"{args.name}.png")
+    text = markdown(result, args.name)
+    (out / f"{args.name}.md").write_text(text)
+    print(text)
 
 
 if __name__ == "__main__":

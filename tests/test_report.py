@@ -39,14 +39,6 @@ def test_replay_gives_the_recorded_outcome(small_run):
         replayed = replay(small_run, index)
         assert replayed.matches, replayed.differences
         assert replayed.outcome["outcome"] == records[index]["outcome"]
-        # Where every bag lay before the grasp: the bags left plus those it lifted, each
-        # with one centre per compartment, on the tote's floor plan.
-        poses = replayed.poses
-        assert len(poses) == records[index]["bags_left"] + len(records[index]["lifted"])
-        assert set(records[index]["lifted"]) <= set(poses)
-        for pose in poses.values():
-            assert 1 <= len(pose.centres) <= 2 and 0.1 <= pose.length <= 0.25
-            assert all(abs(x) < 0.3 and abs(y) < 0.2 for x, y in pose.centres)
 
 
 @pytest.mark.slow

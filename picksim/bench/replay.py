@@ -21,24 +21,12 @@ from picksim.bench.results import read_records
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.robot.gripper import Grasp
-from picksim.sim.compartments import compartment_centres
 from picksim.sim.observation import Observation
 from segmentation.metrics import label_map
 from segmentation.prediction import Prediction
 
 COMPARED = ("outcome", "lifted", "sealed_cups", "failure")
 SCALE = 2
-
-
-@dataclass(frozen=True)
-class BagPose:
-    """A bag in the tote plane: its compartments' centres (one for a plain bag), its yaw
-    (the direction of its length) and a compartment's length and width."""
-
-    centres: tuple[tuple[float, float], ...]
-    yaw: float
-    length: float
-    width: float
 
 
 @dataclass
@@ -52,8 +40,6 @@ class Replayed:
     grasp: Grasp | None
     outcome: dict[str, Any]
     differences: list[str] = field(default_factory=list)
-    # every bag before the grasp, by instance
-    poses: dict[int, BagPose] = field(default_factory=dict)
 
     @property
     def matches(self) -> bool:
@@ -90,7 +76,6 @@ def replay(folder: Path, index: int, env: TotePickEnv | None = None) -> Replayed
     for r in earlier:
         env.step(grasp_action(_grasp(r)))
     before = env.observation
-    poses = bag_poses(env)
     prediction = make_segmenter(spec).predict(before)
     grasp = _grasp(record)
     _, _, _, _, info = env.step(grasp_action(grasp))
@@ -98,21 +83,7 @@ def replay(folder: Path, index: int, env: TotePickEnv | None = None) -> Replayed
     differences = [f"{key}: recorded {record[key]!r}, replayed {outcome[key]!r}"
                    for key in COMPARED if _plain(record[key]) != _plain(outcome[key])]
     return Replayed(index=index, record=record, before=before, prediction=prediction,
-                    grasp=grasp, outcome=outcome, differences=differences, poses=poses)
-
-
-def bag_poses(env: TotePickEnv) -> dict[int, BagPose]:
-    """Where every bag of the env's tote lies, by instance."""
-    client = env.scene.sim.client
-    poses = {}
-    for bag in env.scene.bags:
-        _, orientation = client.getBasePositionAndOrientation(bag.body)
-        lo, hi = bag.plan.shape.compartment_bounds[0]
-        poses[bag.instance] = BagPose(
-            centres=tuple(compartment_centres(env.scene, bag)),
-            yaw=float(client.getEulerFromQuaternion(orientation)[2]),
-            length=float(hi - lo), width=float(bag.plan.shape.width))
-    return poses
+                    grasp=grasp, outcome=outcome, differences=differences)
 
 
 def _plain(value: Any) -> Any:
