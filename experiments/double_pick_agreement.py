@@ -126,9 +126,9 @@ def figure(result: dict[str, Any], path: Path) -> None:
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 3.8))
     x = np.arange(len(KINDS))
     width = 0.8 / len(result["runs"])
-    for k, (label, run) in enumerate(result["runs"].items()):
+    for k, run in enumerate(result["runs"].values()):
         per_1000 = [1000 * run["rows"][kind]["doubles"] / run["attempts"] for kind in KINDS]
-        left.bar(x + k * width, per_1000, width, label=label)
+        left.bar(x + k * width, per_1000, width, label=run["label"])
     left.set_xticks(x + 0.4 - width / 2, [NAMES[k].split(" (")[0] for k in KINDS], fontsize=8)
     left.set_ylabel("double picks per 1000 attempts")
     left.legend(fontsize=7)
@@ -151,7 +151,8 @@ def markdown(result: dict[str, Any], name: str) -> str:
              "planned on a mask merging both | cups on both | latent: all samples but at "
              "most one merging them | latent: samples splitting that seam |",
              "|---|---|---|---|---|---|---|---|"]
-    for label, run in result["runs"].items():
+    for run in result["runs"].values():
+        label = run["label"]
         for kind in KINDS:
             r = run["rows"][kind]
             split = "" if r["samples_split"] is None else f"{r['samples_split']:.2f}"
@@ -191,9 +192,9 @@ def measure(folders: list[Path]) -> dict[str, Any]:
         wanted = [i for i, r in enumerate(records) if r["outcome"] == "double"]
         doubles = [double_pick(folder, i, env)
                    for i in tqdm(wanted, desc=f"double picks of {folder.name}", unit="pick")]
-        result["runs"][run_spec.label] = {"folder": repository_path(folder),
-                                            **summarise(doubles, len(records)),
-                                            "picks": doubles}
+        result["runs"][repository_path(folder)] = {"label": run_spec.label,
+                                                   **summarise(doubles, len(records)),
+                                                   "picks": doubles}
     return result
 
 

@@ -38,12 +38,16 @@ def test_merged_ground_truth_double_picks_replay_and_sit_on_seams(tmp_path, smal
     run(RunSpec(model="oracle-merge", merge=1.0, grasps=12, seed=1), folder, workers=1,
         scene_config=small_config, progress=False)
     result = double_pick_agreement.measure([folder])
-    (label, measured), = result["runs"].items()
-    assert label.startswith("oracle-merge")
+    (measured,) = result["runs"].values()
+    assert measured["label"].startswith("oracle-merge")
     assert sum(result["starting_totes"]["touching_pairs"].values()) > 0
     assert measured["doubles"] >= 1 and measured["replays_differing"] == 0
     assert sum(r["doubles"] for r in measured["rows"].values()) == measured["doubles"]
     # every touching pair is merged, so a double pick of two touching bags is on a merge
     assert all(p["on_merge"] for p in measured["picks"] if p["kind"] != "apart")
+    assert measured["label"] in double_pick_agreement.markdown({"command": "c", "commit": "x",
+                                                               "machine": "m", **result}, "f")
+    double_pick_agreement.figure(result, tmp_path / "f.png")
+    assert (tmp_path / "f.png").stat().st_size > 1000
     with pytest.raises(UsageError):
         double_pick_agreement.measure([tmp_path / "nothing"])
