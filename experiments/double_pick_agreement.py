@@ -38,11 +38,10 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from picksim.bench.diagnosis import MERGE_COVER
 from picksim.bench.env import TotePickEnv
 from picksim.bench.harness import episode_seed
 from picksim.bench.replay import load_run_settings, replay
-from picksim.bench.seams import SEAM_KINDS, seam_between, split_map
+from picksim.bench.seams import SEAM_KINDS, merged_by, seam_between, split_map
 from picksim.errors import UsageError
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.compartments import compartment_labels
@@ -59,15 +58,6 @@ def compartments(env: TotePickEnv, observation: Observation
     parts, pack_of = compartment_labels(env.scene, observation.instances, observation.grid)
     items = {int(i): int(i) for i in np.unique(observation.instances) if i > 0}
     return parts, {**items, **pack_of}
-
-
-def merged_by(masks: np.ndarray, one: np.ndarray, other: np.ndarray) -> bool:
-    """Whether one of `masks` covers MERGE_COVER of each of the two bags' pixels."""
-    if len(masks) == 0:
-        return False
-    cover_one = (masks & one).sum(axis=(1, 2)) / max(one.sum(), 1)
-    cover_other = (masks & other).sum(axis=(1, 2)) / max(other.sum(), 1)
-    return bool(((cover_one >= MERGE_COVER) & (cover_other >= MERGE_COVER)).any())
 
 
 def touching_pairs(env: TotePickEnv, observation: Observation) -> Counter[str]:

@@ -64,3 +64,20 @@ def test_seam_between_a_pack_and_a_bag_takes_its_longest_seam():
     raised = np.zeros(parts.shape)
     raised[parts == 2] = 0.03
     assert seams.seam_between(parts, raised, {1: 1, 2: 2, 3: 1}, 2, 1)[0] == "step"
+
+
+def test_touching_pairs_lists_each_pair_once_with_its_kind():
+    parts = three_bags()
+    pairs = seams.touching_pairs(parts, np.zeros(parts.shape), {1: 1, 2: 2, 3: 3})
+    assert pairs == [(1, 2, "flush_end"), (1, 3, "flush_side")]
+
+
+def test_a_mask_merges_two_regions_only_when_it_covers_enough_of_each():
+    parts = three_bags()
+    one, other = parts == 1, parts == 2
+    both = (one | other)[None]
+    assert seams.merged_by(both, one, other)
+    sliver = one[None] | (other & (np.arange(128) < 64))[None]  # 3 of bag 2's 50 columns
+    assert not seams.merged_by(sliver, one, other)
+    assert not seams.merged_by(np.stack([one, other]), one, other)
+    assert not seams.merged_by(np.zeros((0, *parts.shape), bool), one, other)

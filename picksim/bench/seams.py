@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import ndimage
 
+from picksim.bench.diagnosis import MERGE_COVER
 from segmentation.metrics import label_map
 
 FLUSH = 0.010  # metres between two bags' median heights under which their seam is flush
@@ -80,6 +81,19 @@ def seam_pixels(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int]
     return {**places, "interior": interior}
 
 
+def touching_pairs(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int]
+                   ) -> list[tuple[int, int, str]]:
+    """Every pair of compartments (i < j) within SEAM_PX of each other, with their seam's
+    kind."""
+    medians = _medians(parts, height)
+    pairs = []
+    for i in medians:
+        near_i = ndimage.binary_dilation(parts == i, iterations=SEAM_PX)
+        pairs += [(i, j, pair_kind(parts, medians, item_of, i, j)) for j in medians
+                  if j > i and (near_i & (parts == j)).any()]
+    return pairs
+
+
 def seam_between(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int],
                  a: int, b: int) -> tuple[str, np.ndarray]:
     """The kind of the seam between items a and b (values of `item_of`) and its pixels on
@@ -106,3 +120,13 @@ def split_map(masks: np.ndarray, scores: np.ndarray) -> np.ndarray:
     (best-scored first where they overlap), where a seam counts as split."""
     return ndimage.binary_dilation(boundaries(label_map(masks[np.argsort(-scores)])),
                                    iterations=NEAR_PX)
+
+
+def merged_by(masks: np.ndarray, one: np.ndarray, other: np.ndarray) -> bool:
+    """Whether one of `masks` covers MERGE_COVER of each of two regions' pixels: a mask
+    joining two bags (a merge), or both compartments of a pack (the whole item)."""
+    if len(masks) == 0:
+        return False
+    cover_one = (masks & one).sum(axis=(1, 2)) / max(one.sum(), 1)
+    cover_other = (masks & other).sum(axis=(1, 2)) / max(other.sum(), 1)
+    return bool(((cover_one >= MERGE_COVER) & (cover_other >= MERGE_COVER)).any())
