@@ -20,6 +20,12 @@ spread holds detection drop-out as well. The second table counts it per bag (bag
 least 200 visible pixels): the share of samples that find the bag (a mask with IoU >= 0.5),
 for bags with a flush neighbour and the others, and how many bags are found by at least
 90 % of the samples (the ones a 0.9-confidence mask can keep).
+The third table counts whole pairs of touching compartments by the kind of their seam:
+the share of pairs that one mask joins (it covers >= 30 % of each: a merge of two bags, or
+a pack kept whole at a seal) in MaskRCNN's masks, in the latent's 0.9-confidence masks
+(what the robot picks from), and in its samples (mean, and the spread 4 s (1 - s) of
+that share). A confidence mask shrunk away from a seam leaves the seam's pixels in
+background, so the pixel table cannot say what it does there; the pair table can.
 Writes experiments/results/<name>.{json,md}; needs a data set and the shipped weights.
 """
 
@@ -33,15 +39,32 @@ import torch
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.bench.seams import SEAM_KINDS, seam_pixels, split_map
+from picksim.bench.seams import SEAM_KINDS, merged_by, seam_pixels, split_map, touching_pairs
 from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
-from segmentation.inference import detect, draw_samples, prepare, sample_generator
+from segmentation.inference import combine, detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import truths_found
 
 FOUND_SHARE = 0.9  # samples that must find a bag for a 0.9-confidence mask to keep it
+P = 0.9  # the confidence masks' p, as the robot table's latent run
+
+
+def pair_merges(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int],
+                mask_sets: dict[str, np.ndarray], samples: list[np.ndarray]
+                ) -> list[dict[str, object]]:
+    """Per touching pair of compartments with MIN_BAG_PX visible pixels each: its kind,
+    whether each of `mask_sets` joins it, and the share of `samples` (mask arrays) that do."""
+    rows = []
+    for i, j, kind in touching_pairs(parts, height, item_of):
+        one, other = parts == i, parts == j
+        if one.sum() < MIN_BAG_PX or other.sum() < MIN_BAG_PX:
+            continue
+        rows.append({"kind": kind, **{name: merged_by(m, one, other)
+                                      for name, m in mask_sets.items()},
+                     "samples": float(np.mean([merged_by(m, one, other) for m in samples]))})
+    return rows
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -64,6 +87,8 @@ def main() -> None:
             for k in (*SEAM_KINDS, "interior")}
     bags = {k: {"bags": 0, "latent_found": 0.0, "latent_spread": 0.0, "latent_kept": 0,
                 "maskrcnn_found": 0} for k in ("flush_neighbour", "other")}
+    pairs = {k: {"pairs": 0, "maskrcnn": 0, "confidence": 0, "samples": 0.0,
+                 "samples_spread": 0.0} for k in SEAM_KINDS}
     count = min(args.images, len(dataset))
     for index in tqdm(range(count), desc="images", unit="img"):
         color, height = dataset.arrays(index)
@@ -86,6 +111,16 @@ def main() -> None:
             t["latent_spread"] += float(4 * share[b] * (1 - share[b]))
             t["latent_kept"] += int(share[b] >= FOUND_SHARE)
             t["maskrcnn_found"] += int(plain_found[b])
+        merges = pair_merges(parts, height, item_of, {
+            "maskrcnn": found.masks, "confidence": combine(draws, "confidence", P).masks},
+            [d.masks for d in draws])
+        for row in merges:
+            t = pairs[row["kind"]]
+            t["pairs"] += 1
+            t["maskrcnn"] += int(row["maskrcnn"])
+            t["confidence"] += int(row["confidence"])
+            t["samples"] += row["samples"]
+            t["samples_spread"] += 4 * row["samples"] * (1 - row["samples"])
         plain = split_map(found.masks, found.scores)
         for kind, where in places.items():
             s = sums[kind]
@@ -104,7 +139,10 @@ def main() -> None:
               "rows": rows,
               "bags": {kind: {"bags": t["bags"], **{k: t[k] / t["bags"] if t["bags"] else
                                                     float("nan") for k in t if k != "bags"}}
-                       for kind, t in bags.items()}}
+                       for kind, t in bags.items()},
+              "pairs": {kind: {"pairs": t["pairs"], **{k: t[k] / t["pairs"] if t["pairs"] else
+                                                       float("nan") for k in t if k != "pairs"}}
+                        for kind, t in pairs.items()}}
     out = ROOT / "experiments" / "results"
     (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
     md = [f"# Where the latent model's samples disagree ({count} {args.split} images, "
@@ -129,6 +167,14 @@ def main() -> None:
         md.append(f"| {kind.replace('_', ' ')} | {r['bags']} | {r['latent_found']:.3f} | "
                   f"{r['latent_spread']:.3f} | {r['latent_kept']:.3f} | "
                   f"{r['maskrcnn_found']:.3f} |")
+    md += ["", "| touching pairs (>= 200 px each) | count | MaskRCNN: one mask joins them | "
+           f"latent {P:g}-confidence masks join them | latent samples joining them | "
+           "spread 4 s (1 - s) |", "|---|---|---|---|---|---|"]
+    for kind, r in result["pairs"].items():
+        md.append(f"| {names[kind]} | {r['pairs']} | {r['maskrcnn']:.3f} | "
+                  f"{r['confidence']:.3f} | {r['samples']:.3f} | {r['samples_spread']:.3f} |")
+    md += ["", "At a seal, joining is right (the pack kept whole); at every other seam it is "
+           "a merge of two bags, the robot's double pick."]
     (out / f"{args.name}.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
 
