@@ -15,8 +15,9 @@ before the grasp: flush end to end, flush side by side, across a height step, or
 (not touching in view: one lay under the other). Beside each kind: how many grasps were
 planned on a mask merging the two (record `truth`), and for a latent run how many of its
 samples merged them (one mask covering MERGE_COVER of each: 15 or more of 16 is where a
-merge survives the 0.9-confidence masks) and the share splitting the seam (a boundary
-within 1 px). The base rate beside them: the touching pairs of bags of each kind in the
+merge survives the 0.9-confidence masks) and the mean share of the seam's pixels a sample
+splits (puts a boundary within 1 px of: a merged pair's masks may still stop short of part
+of its seam). The base rate beside them: the touching pairs of bags of each kind in the
 runs' starting totes (every episode's first observation).
 Writes experiments/results/<name>.{json,md,png}.
 """
@@ -139,7 +140,7 @@ def markdown(result: dict[str, Any], name: str) -> str:
              f"({result['machine']}).", "",
              "| run | seam between the two lifted bags | double picks | per 1000 attempts | "
              "planned on a mask merging both | cups on both | latent: all samples but at "
-             "most one merging them | latent: samples splitting that seam |",
+             "most one merging them | latent: share of that seam's pixels a sample splits |",
              "|---|---|---|---|---|---|---|---|"]
     for run in result["runs"].values():
         label = run["label"]
