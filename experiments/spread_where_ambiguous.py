@@ -26,14 +26,25 @@ a pack kept whole at a seal) in MaskRCNN's masks, in the latent's 0.9-confidence
 (what the robot picks from), and in its samples (mean, and the spread 4 s (1 - s) of
 that share). A confidence mask shrunk away from a seam leaves the seam's pixels in
 background, so the pixel table cannot say what it does there; the pair table can.
-Writes experiments/results/<name>.{json,md}; needs a data set and the shipped weights.
+The last table (and the picture) is the samples' calibration where it matters: the pairs
+that look like a seal (a pack's seal, or two flush bags end to end), binned by the share
+of samples joining them, against the share of each bin that is a pack. A model whose
+samples know what the image cannot tell joins a pair in s of its samples where a share s
+of such pairs are packs; one that is sure at 15 or 16 of 16 but right half the time is the
+one whose confidence masks double-pick.
+Writes experiments/results/<name>.{json,md,png}; needs a data set and the shipped weights.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
 import numpy as np
 import torch
 from tqdm import tqdm
@@ -49,6 +60,45 @@ from segmentation.metrics import truths_found
 
 FOUND_SHARE = 0.9  # samples that must find a bag for a 0.9-confidence mask to keep it
 P = 0.9  # the confidence masks' p, as the robot table's latent run
+# Bins of the share of samples joining a pair; the last holds 15 and 16 of 16, the joins
+# that survive 0.9-confidence masks.
+JOIN_EDGES = (0.0, 1 / 16, 0.25, 0.5, 0.75, 15 / 16 - 1e-9, 1.0 + 1e-9)
+SEAL_LOOKING = ("seal", "flush_end")
+
+
+def calibration(looks: list[tuple[bool, float]]) -> list[dict[str, float | int | None]]:
+    """Seal-looking pairs (is it a pack's seal, share of samples joining it) binned by that
+    share, with the mean share and the share of packs in each bin."""
+    is_seal = np.array([seal for seal, _ in looks], bool)
+    share = np.array([joined for _, joined in looks], float)
+    rows: list[dict[str, float | int | None]] = []
+    for lo, hi in zip(JOIN_EDGES[:-1], JOIN_EDGES[1:], strict=True):
+        inside = (share >= lo) & (share < hi)
+        rows.append({"from": max(lo, 0.0), "to": min(hi, 1.0), "pairs": int(inside.sum()),
+                     "samples_joining": float(share[inside].mean()) if inside.any() else None,
+                     "seals": float(is_seal[inside].mean()) if inside.any() else None})
+    return rows
+
+
+def calibration_figure(rows: list[dict[str, float | int | None]], base: float, title: str,
+                       path: Path) -> None:
+    """Share of packs against share of samples joining, per bin, beside the diagonal."""
+    fig, ax = plt.subplots(figsize=(4.6, 4.2))
+    ax.plot([0, 1], [0, 1], color="grey", lw=1, label="calibrated")
+    ax.axhline(base, color="grey", ls=":", lw=1, label=f"base rate {base:.2f}")
+    used = [r for r in rows if r["pairs"]]
+    ax.scatter([r["samples_joining"] for r in used], [r["seals"] for r in used],
+               s=[8 + 2 * r["pairs"] for r in used], color="tab:red", zorder=3)
+    for r in used:
+        ax.annotate(str(r["pairs"]), (r["samples_joining"], r["seals"]), fontsize=7,
+                    xytext=(4, -10), textcoords="offset points")
+    ax.set(xlim=(-0.03, 1.03), ylim=(-0.03, 1.03), xlabel="share of samples joining the pair",
+           ylabel="share of those pairs that are one pack", title=title)
+    ax.title.set_fontsize(9)
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def pair_merges(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int],
@@ -89,6 +139,7 @@ def main() -> None:
                 "maskrcnn_found": 0} for k in ("flush_neighbour", "other")}
     pairs = {k: {"pairs": 0, "maskrcnn": 0, "confidence": 0, "samples": 0.0,
                  "samples_spread": 0.0} for k in SEAM_KINDS}
+    looks: list[tuple[bool, float]] = []
     count = min(args.images, len(dataset))
     for index in tqdm(range(count), desc="images", unit="img"):
         color, height = dataset.arrays(index)
@@ -114,6 +165,8 @@ def main() -> None:
         merges = pair_merges(parts, height, item_of, {
             "maskrcnn": found.masks, "confidence": combine(draws, "confidence", P).masks},
             [d.masks for d in draws])
+        looks += [(row["kind"] == "seal", row["samples"]) for row in merges
+                  if row["kind"] in SEAL_LOOKING]
         for row in merges:
             t = pairs[row["kind"]]
             t["pairs"] += 1
@@ -142,7 +195,12 @@ def main() -> None:
                        for kind, t in bags.items()},
               "pairs": {kind: {"pairs": t["pairs"], **{k: t[k] / t["pairs"] if t["pairs"] else
                                                        float("nan") for k in t if k != "pairs"}}
-                        for kind, t in pairs.items()}}
+                        for kind, t in pairs.items()},
+              "calibration": calibration(looks),
+              # of the seal-looking pairs a mask set joins, the share that are packs
+              "joins_that_are_packs": {k: pairs["seal"][k] / max(sum(
+                  pairs[kind][k] for kind in SEAL_LOOKING), 1) for k in ("maskrcnn",
+                                                                       "confidence")}}
     out = ROOT / "experiments" / "results"
     (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
     md = [f"# Where the latent model's samples disagree ({count} {args.split} images, "
@@ -173,8 +231,22 @@ def main() -> None:
     for kind, r in result["pairs"].items():
         md.append(f"| {names[kind]} | {r['pairs']} | {r['maskrcnn']:.3f} | "
                   f"{r['confidence']:.3f} | {r['samples']:.3f} | {r['samples_spread']:.3f} |")
+    base = pairs["seal"]["pairs"] / max(len(looks), 1)
+    packs = result["joins_that_are_packs"]
     md += ["", "At a seal, joining is right (the pack kept whole); at every other seam it is "
-           "a merge of two bags, the robot's double pick."]
+           "a merge of two bags, the robot's double pick. Of the seal-looking pairs "
+           f"({len(looks)}, {base:.0%} of them packs) that a mask set joins, packs are "
+           f"{packs['maskrcnn']:.0%} for MaskRCNN and {packs['confidence']:.0%} for the "
+           "latent's confidence masks.", "",
+           "| seal-looking pairs, by share of samples joining them | pairs | mean share "
+           "joining | share that are one pack |", "|---|---|---|---|"]
+    for r in result["calibration"]:
+        mean = "" if r["samples_joining"] is None else f"{r['samples_joining']:.2f}"
+        seals = "" if r["seals"] is None else f"{r['seals']:.2f}"
+        md.append(f"| {r['from']:.2f} - {r['to']:.2f} | {r['pairs']} | {mean} | {seals} |")
+    md += ["", f"![calibration at seal-looking pairs]({args.name}.png)"]
+    calibration_figure(result["calibration"], base, f"{repository_path(args.latent)}, "
+                       f"{count} {args.split} totes", out / f"{args.name}.png")
     (out / f"{args.name}.md").write_text("\n".join(md) + "\n")
     print("\n".join(md))
 

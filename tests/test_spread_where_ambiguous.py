@@ -27,3 +27,19 @@ def test_each_touching_pair_says_which_mask_sets_join_it_and_how_many_samples_do
     assert [r["kind"] for r in rows] == ["flush_end", "flush_side"]
     assert rows[0]["a"] and not rows[0]["b"] and rows[0]["samples"] == pytest.approx(0.25)
     assert not rows[1]["a"] and not rows[1]["b"] and rows[1]["samples"] == 0.0
+
+
+def test_calibration_bins_pairs_by_samples_joining_and_counts_the_packs_in_each():
+    looks = [(True, 1.0), (False, 1.0), (False, 15 / 16), (True, 0.5), (False, 0.0)]
+    rows = spread.calibration(looks)
+    assert [r["pairs"] for r in rows] == [1, 0, 0, 1, 0, 3]
+    assert rows[-1]["seals"] == pytest.approx(1 / 3)
+    assert rows[-1]["samples_joining"] == pytest.approx((2 + 15 / 16) / 3)
+    assert rows[1]["seals"] is None and rows[0]["seals"] == 0.0
+    assert rows[0]["from"] == 0.0 and rows[-1]["to"] == 1.0
+
+
+def test_the_calibration_picture_is_written(tmp_path):
+    rows = spread.calibration([(True, 1.0), (False, 0.0), (True, 0.5)])
+    spread.calibration_figure(rows, 0.5, "t", tmp_path / "c.png")
+    assert (tmp_path / "c.png").stat().st_size > 1000
