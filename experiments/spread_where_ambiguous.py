@@ -31,13 +31,18 @@ that look like a seal (a pack's seal, or two flush bags end to end), binned by t
 of samples joining them, against the share of each bin that is a pack. A model whose
 samples know what the image cannot tell joins a pair in s of its samples where a share s
 of such pairs are packs; one that is sure at 15 or 16 of 16 but right half the time is the
-one whose confidence masks double-pick.
+one whose confidence masks double-pick. Below it, whether one draw decides a tote's
+seal-looking pairs together: for every two such pairs of a tote on which the samples
+disagree, the correlation (phi) of their joins across the K samples. The packs are drawn
+pair by pair, so a model that knows what the image cannot tell decides each on its own
+(phi near 0); one image-wide z that flips every such seam at once gives phi near 1.
 Writes experiments/results/<name>.{json,md,png}; needs a data set and the shipped weights.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 from pathlib import Path
 
@@ -105,16 +110,25 @@ def pair_merges(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int],
                 mask_sets: dict[str, np.ndarray], samples: list[np.ndarray]
                 ) -> list[dict[str, object]]:
     """Per touching pair of compartments with MIN_BAG_PX visible pixels each: its kind,
-    whether each of `mask_sets` joins it, and the share of `samples` (mask arrays) that do."""
+    whether each of `mask_sets` joins it, which of `samples` (mask arrays) do, and their
+    share."""
     rows = []
     for i, j, kind in touching_pairs(parts, height, item_of):
         one, other = parts == i, parts == j
         if one.sum() < MIN_BAG_PX or other.sum() < MIN_BAG_PX:
             continue
+        joins = [merged_by(m, one, other) for m in samples]
         rows.append({"kind": kind, **{name: merged_by(m, one, other)
                                       for name, m in mask_sets.items()},
-                     "samples": float(np.mean([merged_by(m, one, other) for m in samples]))})
+                     "joins": joins, "samples": float(np.mean(joins))})
     return rows
+
+
+def decided_together(joins: list[list[bool]]) -> list[float]:
+    """The correlation (phi) across samples of the joins of every two pairs of one tote,
+    among the pairs its samples disagree on (a pair all samples agree on has none)."""
+    varying = [np.array(j, float) for j in joins if 0 < np.mean(j) < 1]
+    return [float(np.corrcoef(a, b)[0, 1]) for a, b in itertools.combinations(varying, 2)]
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -140,6 +154,7 @@ def main() -> None:
     pairs = {k: {"pairs": 0, "maskrcnn": 0, "confidence": 0, "samples": 0.0,
                  "samples_spread": 0.0} for k in SEAM_KINDS}
     looks: list[tuple[bool, float]] = []
+    phis: list[float] = []
     count = min(args.images, len(dataset))
     for index in tqdm(range(count), desc="images", unit="img"):
         color, height = dataset.arrays(index)
@@ -167,6 +182,8 @@ def main() -> None:
             [d.masks for d in draws])
         looks += [(row["kind"] == "seal", row["samples"]) for row in merges
                   if row["kind"] in SEAL_LOOKING]
+        phis += decided_together([row["joins"] for row in merges
+                                  if row["kind"] in SEAL_LOOKING])
         for row in merges:
             t = pairs[row["kind"]]
             t["pairs"] += 1
@@ -197,6 +214,10 @@ def main() -> None:
                                                        float("nan") for k in t if k != "pairs"}}
                         for kind, t in pairs.items()},
               "calibration": calibration(looks),
+              "decided_together": {"pairs_of_pairs": len(phis),
+                                   "mean_phi": float(np.mean(phis)) if phis else None,
+                                   "phi_quartiles": np.percentile(phis, [25, 50, 75]).tolist()
+                                   if phis else None},
               # of the seal-looking pairs a mask set joins, the share that are packs
               "joins_that_are_packs": {k: pairs["seal"][k] / max(sum(
                   pairs[kind][k] for kind in SEAL_LOOKING), 1) for k in ("maskrcnn",
@@ -244,6 +265,13 @@ def main() -> None:
         mean = "" if r["samples_joining"] is None else f"{r['samples_joining']:.2f}"
         seals = "" if r["seals"] is None else f"{r['seals']:.2f}"
         md.append(f"| {r['from']:.2f} - {r['to']:.2f} | {r['pairs']} | {mean} | {seals} |")
+    together = result["decided_together"]
+    if phis:
+        md += ["", f"Decided together: {together['pairs_of_pairs']} pairs of seal-looking "
+               "pairs of one tote that the samples disagree on; their joins correlate phi = "
+               f"{together['mean_phi']:.2f} on average (quartiles "
+               + ", ".join(f"{q:.2f}" for q in together["phi_quartiles"]) + "); 0: each "
+               "decided on its own, 1: one draw decides both."]
     md += ["", f"![calibration at seal-looking pairs]({args.name}.png)"]
     calibration_figure(result["calibration"], base, f"{repository_path(args.latent)}, "
                        f"{count} {args.split} totes", out / f"{args.name}.png")

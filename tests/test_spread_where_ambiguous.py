@@ -43,3 +43,12 @@ def test_the_calibration_picture_is_written(tmp_path):
     rows = spread.calibration([(True, 1.0), (False, 0.0), (True, 0.5)])
     spread.calibration_figure(rows, 0.5, "t", tmp_path / "c.png")
     assert (tmp_path / "c.png").stat().st_size > 1000
+
+
+def test_pairs_flipped_by_the_same_draws_are_decided_together_and_agreed_pairs_drop_out():
+    a = [True, True, False, False]
+    phis = spread.decided_together([a, a, [not x for x in a], [True] * 4])
+    assert phis == pytest.approx([1.0, -1.0, -1.0])
+    apart = spread.decided_together([[True, True, False, False], [True, False, True, False]])
+    assert apart == pytest.approx([0.0])
+    assert spread.decided_together([[True] * 4, [False] * 4]) == []
