@@ -61,7 +61,7 @@ def compartments(env: TotePickEnv, observation: Observation
     return parts, {**items, **pack_of}
 
 
-def touching_pairs(env: TotePickEnv, observation: Observation) -> Counter[str]:
+def touching_bag_pairs(env: TotePickEnv, observation: Observation) -> Counter[str]:
     """Pairs of visible bags by the kind of seam between them (pairs apart not counted)."""
     parts, item_of = compartments(env, observation)
     bags = sorted(set(item_of.values()))
@@ -175,7 +175,7 @@ def measure(folders: list[Path]) -> dict[str, Any]:
     base: Counter[str] = Counter()
     for episode in tqdm(episodes, desc="starting totes", unit="tote"):
         env.reset(seed=episode_seed(spec.seed, episode))
-        base += touching_pairs(env, env.observation)
+        base += touching_bag_pairs(env, env.observation)
     result: dict[str, Any] = {"starting_totes": {
         "episodes": len(episodes), "touching_pairs": {k: base[k] for k in KINDS[:-1]}},
         "runs": {}}

@@ -2,7 +2,8 @@
 touching bags, how often its K prior samples split them, and how often MaskRCNN does.
 
     python experiments/spread_where_ambiguous.py [--data data/a23] [--split val]
-        [--images 100] [--samples 16] [--name spread_where_ambiguous]
+        [--images 100] [--samples 16] [--temperature 1] [--latent W] [--maskrcnn W]
+        [--name spread_where_ambiguous]
 
 The seams are those of `picksim.bench.seams`: seals of joined packs (one item: merging is
 right), flush pairs end to end (the look a seal has, so the place a model cannot decide)
@@ -44,7 +45,9 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import sys
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -59,6 +62,7 @@ from picksim.bench.seams import SEAM_KINDS, merged_by, seam_pixels, split_map, t
 from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
+from segmentation.data import ToteDataset
 from segmentation.inference import combine, detect, draw_samples, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import truths_found
@@ -129,24 +133,28 @@ def decided_together(joins: list[list[bool]]) -> list[float]:
     among the pairs its samples disagree on (a pair all samples agree on has none)."""
     varying = [np.array(j, float) for j in joins if 0 < np.mean(j) < 1]
     return [float(np.corrcoef(a, b)[0, 1]) for a, b in itertools.combinations(varying, 2)]
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--data", default=DATA_SET)
-    parser.add_argument("--split", default="val")
-    parser.add_argument("--images", type=int, default=100)
-    parser.add_argument("--samples", type=int, default=16)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--latent", default=str(WEIGHTS_DIR / "latent.pt"))
-    parser.add_argument("--maskrcnn", default=str(WEIGHTS_DIR / "maskrcnn.pt"))
-    parser.add_argument("--threads", type=int, default=torch.get_num_threads())
-    parser.add_argument("--name", default="spread_where_ambiguous")
-    args = parser.parse_args()
-    torch.set_num_threads(args.threads)
-    dataset = open_data_set(args.data, args.split, "spread_where_ambiguous")
+
+
+NAMES = {"seal": "seal of a joined pack (one item: merging is right)",
+         "flush_end": "seam of a flush pair (< 10 mm) end to end (looks like a seal)",
+         "flush_side": "seam of a flush pair side by side",
+         "step": "seam across a height step",
+         "interior": "inside a bag (>= 3 px from a seam)"}
+
+
+def _means(totals: dict[str, dict[str, float]], count: str) -> dict[str, dict[str, float]]:
+    """Each kind's sums divided by its `count` entry (nan where there are none)."""
+    return {kind: {count: t[count], **{k: t[k] / t[count] if t[count] else float("nan")
+                                       for k in t if k != count}}
+            for kind, t in totals.items()}
+
+
+def measure(dataset: ToteDataset, latent: torch.nn.Module, baseline: torch.nn.Module,
+            images: int, samples: int, seed: int, temperature: float = 1.0
+            ) -> dict[str, Any]:
+    """The four tables of the module docstring over the first `images` of `dataset`, the
+    latent's samples drawn with the prior's sigma times `temperature`."""
     compartments = CompartmentTruth(dataset)
-    latent = prepare(open_model(args.latent, "latent", "spread_where_ambiguous"))
-    baseline = prepare(open_model(args.maskrcnn, "maskrcnn", "spread_where_ambiguous"))
     sums = {k: {"pixels": 0, "latent_split": 0.0, "latent_spread": 0.0, "maskrcnn_split": 0}
             for k in (*SEAM_KINDS, "interior")}
     bags = {k: {"bags": 0, "latent_found": 0.0, "latent_spread": 0.0, "latent_kept": 0,
@@ -155,15 +163,15 @@ def main() -> None:
                  "samples_spread": 0.0} for k in SEAM_KINDS}
     looks: list[tuple[bool, float]] = []
     phis: list[float] = []
-    count = min(args.images, len(dataset))
+    count = min(images, len(dataset))
     for index in tqdm(range(count), desc="images", unit="img"):
         color, height = dataset.arrays(index)
         image = image_tensor(color, height)
         truths = dataset.truth_masks(index).astype(bool)
         parts, item_of = compartments.labels(dataset, index, truths)
         places = seam_pixels(parts, height, item_of)
-        draws = draw_samples(latent, image, args.samples,
-                             sample_generator(args.seed, color, height))
+        draws = draw_samples(latent, image, samples, sample_generator(seed, color, height),
+                             temperature)
         split = np.mean([split_map(d.masks, d.scores) for d in draws], axis=0)
         found = detect(baseline, image)
         share = np.mean([truths_found(d.masks, truths) for d in draws], axis=0)
@@ -198,44 +206,31 @@ def main() -> None:
             s["latent_split"] += float(split[where].sum())
             s["latent_spread"] += float((4 * split * (1 - split))[where].sum())
             s["maskrcnn_split"] += int(plain[where].sum())
-    rows = {kind: {"pixels": s["pixels"],
-                   **{k: s[k] / s["pixels"] if s["pixels"] else float("nan")
-                      for k in ("latent_split", "latent_spread", "maskrcnn_split")}}
-            for kind, s in sums.items()}
-    result = {**provenance(), "data": args.data, "split": args.split, "images": count,
-              "K": args.samples, "seed": args.seed,
-              "weights": {"latent": repository_path(args.latent),
-                          "maskrcnn": repository_path(args.maskrcnn)},
-              "rows": rows,
-              "bags": {kind: {"bags": t["bags"], **{k: t[k] / t["bags"] if t["bags"] else
-                                                    float("nan") for k in t if k != "bags"}}
-                       for kind, t in bags.items()},
-              "pairs": {kind: {"pairs": t["pairs"], **{k: t[k] / t["pairs"] if t["pairs"] else
-                                                       float("nan") for k in t if k != "pairs"}}
-                        for kind, t in pairs.items()},
-              "calibration": calibration(looks),
-              "decided_together": {"pairs_of_pairs": len(phis),
-                                   "mean_phi": float(np.mean(phis)) if phis else None,
-                                   "phi_quartiles": np.percentile(phis, [25, 50, 75]).tolist()
-                                   if phis else None},
-              # of the seal-looking pairs a mask set joins, the share that are packs
-              "joins_that_are_packs": {k: pairs["seal"][k] / max(sum(
-                  pairs[kind][k] for kind in SEAL_LOOKING), 1) for k in ("maskrcnn",
-                                                                       "confidence")}}
-    out = ROOT / "experiments" / "results"
-    (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
-    md = [f"# Where the latent model's samples disagree ({count} {args.split} images, "
-          f"K = {args.samples})", "",
+    return {"images": count, "rows": _means(sums, "pixels"), "bags": _means(bags, "bags"),
+            "pairs": _means(pairs, "pairs"), "calibration": calibration(looks),
+            "seal_looking_pairs": len(looks),
+            "seal_looking_packs": pairs["seal"]["pairs"] / max(len(looks), 1),
+            "decided_together": {"pairs_of_pairs": len(phis),
+                                 "mean_phi": float(np.mean(phis)) if phis else None,
+                                 "phi_quartiles": np.percentile(phis, [25, 50, 75]).tolist()
+                                 if phis else None},
+            # of the seal-looking pairs a mask set joins, the share that are packs
+            "joins_that_are_packs": {k: pairs["seal"][k] / max(sum(
+                pairs[kind][k] for kind in SEAL_LOOKING), 1) for k in ("maskrcnn",
+                                                                     "confidence")}}
+
+
+def markdown(result: dict[str, Any], name: str) -> str:
+    """The result's tables, as the .md file beside its JSON."""
+    md = [f"# Where the latent model's samples disagree ({result['images']} "
+          f"{result['split']} images, K = {result['K']}"
+          + (f", prior sigma x {result['temperature']:g}" if result["temperature"] != 1 else "")
+          + ")", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}).", "",
           "| pixels | count | latent: share of samples splitting there | latent spread "
           "4 s (1 - s) | MaskRCNN splits there |", "|---|---|---|---|---|"]
-    names = {"seal": "seal of a joined pack (one item: merging is right)",
-             "flush_end": "seam of a flush pair (< 10 mm) end to end (looks like a seal)",
-             "flush_side": "seam of a flush pair side by side",
-             "step": "seam across a height step",
-             "interior": "inside a bag (>= 3 px from a seam)"}
-    for kind, r in rows.items():
-        md.append(f"| {names[kind]} | {r['pixels']} | {r['latent_split']:.3f} | "
+    for kind, r in result["rows"].items():
+        md.append(f"| {NAMES[kind]} | {r['pixels']} | {r['latent_split']:.3f} | "
                   f"{r['latent_spread']:.3f} | {r['maskrcnn_split']:.3f} |")
     md += ["", "At a seam, splitting is right; at a seal and inside a bag it is a false split. "
            "Spread 1: half the samples split, half merge; 0: all agree.", "",
@@ -250,15 +245,14 @@ def main() -> None:
            f"latent {P:g}-confidence masks join them | latent samples joining them | "
            "spread 4 s (1 - s) |", "|---|---|---|---|---|---|"]
     for kind, r in result["pairs"].items():
-        md.append(f"| {names[kind]} | {r['pairs']} | {r['maskrcnn']:.3f} | "
+        md.append(f"| {NAMES[kind]} | {r['pairs']} | {r['maskrcnn']:.3f} | "
                   f"{r['confidence']:.3f} | {r['samples']:.3f} | {r['samples_spread']:.3f} |")
-    base = pairs["seal"]["pairs"] / max(len(looks), 1)
     packs = result["joins_that_are_packs"]
     md += ["", "At a seal, joining is right (the pack kept whole); at every other seam it is "
            "a merge of two bags, the robot's double pick. Of the seal-looking pairs "
-           f"({len(looks)}, {base:.0%} of them packs) that a mask set joins, packs are "
-           f"{packs['maskrcnn']:.0%} for MaskRCNN and {packs['confidence']:.0%} for the "
-           "latent's confidence masks.", "",
+           f"({result['seal_looking_pairs']}, {result['seal_looking_packs']:.0%} of them "
+           f"packs) that a mask set joins, packs are {packs['maskrcnn']:.0%} for MaskRCNN "
+           f"and {packs['confidence']:.0%} for the latent's confidence masks.", "",
            "| seal-looking pairs, by share of samples joining them | pairs | mean share "
            "joining | share that are one pack |", "|---|---|---|---|"]
     for r in result["calibration"]:
@@ -266,17 +260,53 @@ def main() -> None:
         seals = "" if r["seals"] is None else f"{r['seals']:.2f}"
         md.append(f"| {r['from']:.2f} - {r['to']:.2f} | {r['pairs']} | {mean} | {seals} |")
     together = result["decided_together"]
-    if phis:
+    if together["pairs_of_pairs"]:
         md += ["", f"Decided together: {together['pairs_of_pairs']} pairs of seal-looking "
                "pairs of one tote that the samples disagree on; their joins correlate phi = "
                f"{together['mean_phi']:.2f} on average (quartiles "
                + ", ".join(f"{q:.2f}" for q in together["phi_quartiles"]) + "); 0: each "
                "decided on its own, 1: one draw decides both."]
-    md += ["", f"![calibration at seal-looking pairs]({args.name}.png)"]
-    calibration_figure(result["calibration"], base, f"{repository_path(args.latent)}, "
-                       f"{count} {args.split} totes", out / f"{args.name}.png")
-    (out / f"{args.name}.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    md += ["", f"![calibration at seal-looking pairs]({name}.png)"]
+    return "\n".join(md) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--data", default=DATA_SET)
+    parser.add_argument("--split", default="val")
+    parser.add_argument("--images", type=int, default=100)
+    parser.add_argument("--samples", type=int, default=16)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--temperature", type=float, default=1.0,
+                        help="the prior's sigma times this (1: the model's own prior)")
+    parser.add_argument("--latent", default=str(WEIGHTS_DIR / "latent.pt"))
+    parser.add_argument("--maskrcnn", default=str(WEIGHTS_DIR / "maskrcnn.pt"))
+    parser.add_argument("--threads", type=int, default=torch.get_num_threads())
+    parser.add_argument("--name", default="spread_where_ambiguous")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    dataset = open_data_set(args.data, args.split, "spread_where_ambiguous")
+    latent = prepare(open_model(args.latent, "latent", "spread_where_ambiguous"))
+    baseline = prepare(open_model(args.maskrcnn, "maskrcnn", "spread_where_ambiguous"))
+    if args.temperature <= 0:
+        print("spread_where_ambiguous: --temperature must be positive", file=sys.stderr)
+        sys.exit(2)
+    measured = measure(dataset, latent, baseline, args.images, args.samples, args.seed,
+                       args.temperature)
+    result = {**provenance(), "data": args.data, "split": args.split,
+              "images": measured.pop("images"), "K": args.samples, "seed": args.seed,
+              "temperature": args.temperature,
+              "weights": {"latent": repository_path(args.latent),
+                          "maskrcnn": repository_path(args.maskrcnn)}, **measured}
+    out = ROOT / "experiments" / "results"
+    (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
+    calibration_figure(result["calibration"], result["seal_looking_packs"],
+                       f"{repository_path(args.latent)}, {result['images']} {args.split} totes",
+                       out / f"{args.name}.png")
+    text = markdown(result, args.name)
+    (out / f"{args.name}.md").write_text(text)
+    print(text)
 
 
 if __name__ == "__main__":

@@ -52,3 +52,27 @@ def test_pairs_flipped_by_the_same_draws_are_decided_together_and_agreed_pairs_d
     apart = spread.decided_together([[True, True, False, False], [True, False, True, False]])
     assert apart == pytest.approx([0.0])
     assert spread.decided_together([[True] * 4, [False] * 4]) == []
+
+
+def test_the_tables_name_the_temperature_and_leave_out_an_empty_correlation():
+    kinds = ("seal", "flush_end", "flush_side", "step")
+    nan = float("nan")
+    result = {"images": 2, "split": "val", "K": 16, "temperature": 4.0, "command": "c",
+              "commit": "x", "machine": "m",
+              "rows": {k: {"pixels": 0, "latent_split": nan, "latent_spread": nan,
+                           "maskrcnn_split": nan} for k in (*kinds, "interior")},
+              "bags": {k: {"bags": 0, "latent_found": nan, "latent_spread": nan,
+                           "latent_kept": nan, "maskrcnn_found": nan}
+                       for k in ("flush_neighbour", "other")},
+              "pairs": {k: {"pairs": 0, "maskrcnn": nan, "confidence": nan, "samples": nan,
+                            "samples_spread": nan} for k in kinds},
+              "calibration": spread.calibration([(True, 1.0)]), "seal_looking_pairs": 1,
+              "seal_looking_packs": 1.0, "joins_that_are_packs": {"maskrcnn": 0.0,
+                                                                  "confidence": 1.0},
+              "decided_together": {"pairs_of_pairs": 0, "mean_phi": None,
+                                   "phi_quartiles": None}}
+    text = spread.markdown(result, "n")
+    assert "prior sigma x 4" in text and "Decided together" not in text
+    assert "| 0.94 - 1.00 | 1 | 1.00 | 1.00 |" in text and "(n.png)" in text
+    result["temperature"] = 1.0
+    assert "sigma" not in spread.markdown(result, "n")

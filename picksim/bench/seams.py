@@ -1,5 +1,7 @@
-"""The seams between touching bags of a tote, by kind, and where a set of masks puts its
-boundaries: what the measurements of where a model splits and merges bags count on.
+"""The seams between touching bags of a tote, by kind, where a set of masks puts its
+boundaries, and whether one of its masks joins two bags: what the measurements of where
+a model splits and merges bags count on, pixel by pixel (seam_pixels, split_map) and pair
+by pair (touching_pairs, seam_between, merged_by).
 
 A seam pixel is a pixel of one bag within SEAM_PX of another. A seam is *flush* when the
 two bags' median heights differ by less than FLUSH (the pairs a merged mask turns into
