@@ -24,17 +24,21 @@ for bags with a flush neighbour and the others, and how many bags are found by a
 The third table counts whole pairs of touching compartments by the kind of their seam:
 the share of pairs that one mask joins (it covers >= 30 % of each: a merge of two bags, or
 a pack kept whole at a seal) in MaskRCNN's masks, in the latent's 0.9-confidence masks
-(what the robot picks from), and in its samples (mean, and the spread 4 s (1 - s) of
-that share). A confidence mask shrunk away from a seam leaves the seam's pixels in
-background, so the pixel table cannot say what it does there; the pair table can.
+(what the robot picks from), in its samples (mean, and the spread 4 s (1 - s) of that
+share), and in what its decoder makes of the posterior mean, the code its encoder gives
+seeing the ground truth: whether z could split a seam if a draw carried the answer. A
+confidence mask shrunk away from a seam leaves the seam's pixels in background, so the
+pixel table cannot say what it does there; the pair table can.
 The last table (and the picture) is the samples' calibration where it matters: the pairs
 that look like a seal (a pack's seal, or two flush bags end to end), binned by the share
 of samples joining them, against the share of each bin that is a pack. A model whose
 samples know what the image cannot tell joins a pair in s of its samples where a share s
 of such pairs are packs; one that is sure at 15 or 16 of 16 but right half the time is the
-one whose confidence masks double-pick. Below it, whether one draw decides a tote's
-seal-looking pairs together: for every two such pairs of a tote on which the samples
-disagree, the correlation (phi) of their joins across the K samples. The packs are drawn
+one whose confidence masks double-pick. Beside it, at the pairs 15 or 16 samples join, how
+often the posterior mean's decode joins the packs and the gaps among them. Below it,
+whether one draw decides a tote's seal-looking pairs together: for every two such pairs
+of a tote on which the samples disagree, the correlation (phi) of their joins across the
+K samples. The packs are drawn
 pair by pair, so a model that knows what the image cannot tell decides each on its own
 (phi near 0); one image-wide z that flips every such seam at once gives phi near 1.
 Writes experiments/results/<name>.{json,md,png}; needs a data set and the shipped weights.
@@ -63,9 +67,17 @@ from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
 from segmentation.data import ToteDataset
-from segmentation.inference import combine, detect, draw_samples, prepare, sample_generator
+from segmentation.inference import (
+    combine,
+    detect,
+    detection_set,
+    draw_samples,
+    prepare,
+    sample_generator,
+)
 from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import truths_found
+from segmentation.usage import encode
 
 FOUND_SHARE = 0.9  # samples that must find a bag for a 0.9-confidence mask to keep it
 P = 0.9  # the confidence masks' p, as the robot table's latent run
@@ -128,6 +140,20 @@ def pair_merges(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int],
     return rows
 
 
+@torch.no_grad()
+def posterior_masks(model: torch.nn.Module, dataset: ToteDataset, index: int,
+                    image: torch.Tensor) -> np.ndarray:
+    """The masks a latent model decodes from its posterior mean for image `index`: the code
+    its encoder gives seeing the ground truth, the answer a draw would have to carry."""
+    model.train()  # the encoder reads the targets through the training transform
+    mu_q = encode(model, dataset, index).mu_q[:1]
+    model.eval()
+    batch, _ = model.transform([image])
+    features = model.backbone(batch.tensors)
+    decoded = model.decode_codes(batch, features, 0, mu_q, tuple(image.shape[-2:]))
+    return detection_set(decoded[0]).masks
+
+
 def decided_together(joins: list[list[bool]]) -> list[float]:
     """The correlation (phi) across samples of the joins of every two pairs of one tote,
     among the pairs its samples disagree on (a pair all samples agree on has none)."""
@@ -159,9 +185,10 @@ def measure(dataset: ToteDataset, latent: torch.nn.Module, baseline: torch.nn.Mo
             for k in (*SEAM_KINDS, "interior")}
     bags = {k: {"bags": 0, "latent_found": 0.0, "latent_spread": 0.0, "latent_kept": 0,
                 "maskrcnn_found": 0} for k in ("flush_neighbour", "other")}
-    pairs = {k: {"pairs": 0, "maskrcnn": 0, "confidence": 0, "samples": 0.0,
+    pairs = {k: {"pairs": 0, "maskrcnn": 0, "confidence": 0, "posterior": 0, "samples": 0.0,
                  "samples_spread": 0.0} for k in SEAM_KINDS}
     looks: list[tuple[bool, float]] = []
+    sure: list[tuple[bool, bool]] = []  # (a pack?, posterior joins it) where 15-16 join
     phis: list[float] = []
     count = min(images, len(dataset))
     for index in tqdm(range(count), desc="images", unit="img"):
@@ -186,10 +213,13 @@ def measure(dataset: ToteDataset, latent: torch.nn.Module, baseline: torch.nn.Mo
             t["latent_kept"] += int(share[b] >= FOUND_SHARE)
             t["maskrcnn_found"] += int(plain_found[b])
         merges = pair_merges(parts, height, item_of, {
-            "maskrcnn": found.masks, "confidence": combine(draws, "confidence", P).masks},
+            "maskrcnn": found.masks, "confidence": combine(draws, "confidence", P).masks,
+            "posterior": posterior_masks(latent, dataset, index, image)},
             [d.masks for d in draws])
         looks += [(row["kind"] == "seal", row["samples"]) for row in merges
                   if row["kind"] in SEAL_LOOKING]
+        sure += [(row["kind"] == "seal", row["posterior"]) for row in merges
+                 if row["kind"] in SEAL_LOOKING and row["samples"] >= JOIN_EDGES[-2]]
         phis += decided_together([row["joins"] for row in merges
                                   if row["kind"] in SEAL_LOOKING])
         for row in merges:
@@ -197,6 +227,7 @@ def measure(dataset: ToteDataset, latent: torch.nn.Module, baseline: torch.nn.Mo
             t["pairs"] += 1
             t["maskrcnn"] += int(row["maskrcnn"])
             t["confidence"] += int(row["confidence"])
+            t["posterior"] += int(row["posterior"])
             t["samples"] += row["samples"]
             t["samples_spread"] += 4 * row["samples"] * (1 - row["samples"])
         plain = split_map(found.masks, found.scores)
@@ -217,7 +248,13 @@ def measure(dataset: ToteDataset, latent: torch.nn.Module, baseline: torch.nn.Mo
             # of the seal-looking pairs a mask set joins, the share that are packs
             "joins_that_are_packs": {k: pairs["seal"][k] / max(sum(
                 pairs[kind][k] for kind in SEAL_LOOKING), 1) for k in ("maskrcnn",
-                                                                     "confidence")}}
+                                                                     "confidence",
+                                                                     "posterior")},
+            "sure_pairs": {
+                "packs": sum(seal for seal, _ in sure),
+                "packs_posterior_joins": sum(seal and j for seal, j in sure),
+                "gaps": sum(not seal for seal, _ in sure),
+                "gaps_posterior_joins": sum(not seal and j for seal, j in sure)}}
 
 
 def markdown(result: dict[str, Any], name: str) -> str:
@@ -243,10 +280,12 @@ def markdown(result: dict[str, Any], name: str) -> str:
                   f"{r['maskrcnn_found']:.3f} |")
     md += ["", "| touching pairs (>= 200 px each) | count | MaskRCNN: one mask joins them | "
            f"latent {P:g}-confidence masks join them | latent samples joining them | "
-           "spread 4 s (1 - s) |", "|---|---|---|---|---|---|"]
+           "spread 4 s (1 - s) | latent's posterior mean (the truth's code) joins them |",
+           "|---|---|---|---|---|---|---|"]
     for kind, r in result["pairs"].items():
         md.append(f"| {NAMES[kind]} | {r['pairs']} | {r['maskrcnn']:.3f} | "
-                  f"{r['confidence']:.3f} | {r['samples']:.3f} | {r['samples_spread']:.3f} |")
+                  f"{r['confidence']:.3f} | {r['samples']:.3f} | {r['samples_spread']:.3f} | "
+                  f"{r['posterior']:.3f} |")
     packs = result["joins_that_are_packs"]
     md += ["", "At a seal, joining is right (the pack kept whole); at every other seam it is "
            "a merge of two bags, the robot's double pick. Of the seal-looking pairs "
@@ -259,6 +298,10 @@ def markdown(result: dict[str, Any], name: str) -> str:
         mean = "" if r["samples_joining"] is None else f"{r['samples_joining']:.2f}"
         seals = "" if r["seals"] is None else f"{r['seals']:.2f}"
         md.append(f"| {r['from']:.2f} - {r['to']:.2f} | {r['pairs']} | {mean} | {seals} |")
+    sure = result["sure_pairs"]
+    md += ["", f"Where 15 or 16 samples join ({sure['packs']} packs, {sure['gaps']} gaps), "
+           f"the posterior mean's decode joins {sure['packs_posterior_joins']} of the packs "
+           f"and {sure['gaps_posterior_joins']} of the gaps."]
     together = result["decided_together"]
     if together["pairs_of_pairs"]:
         md += ["", f"Decided together: {together['pairs_of_pairs']} pairs of seal-looking "

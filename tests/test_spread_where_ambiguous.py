@@ -64,15 +64,18 @@ def test_the_tables_name_the_temperature_and_leave_out_an_empty_correlation():
               "bags": {k: {"bags": 0, "latent_found": nan, "latent_spread": nan,
                            "latent_kept": nan, "maskrcnn_found": nan}
                        for k in ("flush_neighbour", "other")},
-              "pairs": {k: {"pairs": 0, "maskrcnn": nan, "confidence": nan, "samples": nan,
-                            "samples_spread": nan} for k in kinds},
+              "pairs": {k: {"pairs": 0, "maskrcnn": nan, "confidence": nan, "posterior": nan,
+                            "samples": nan, "samples_spread": nan} for k in kinds},
+              "sure_pairs": {"packs": 1, "packs_posterior_joins": 1, "gaps": 0,
+                             "gaps_posterior_joins": 0},
               "calibration": spread.calibration([(True, 1.0)]), "seal_looking_pairs": 1,
-              "seal_looking_packs": 1.0, "joins_that_are_packs": {"maskrcnn": 0.0,
-                                                                  "confidence": 1.0},
+              "seal_looking_packs": 1.0,
+              "joins_that_are_packs": {"maskrcnn": 0.0, "confidence": 1.0, "posterior": 1.0},
               "decided_together": {"pairs_of_pairs": 0, "mean_phi": None,
                                    "phi_quartiles": None}}
     text = spread.markdown(result, "n")
     assert "prior sigma x 4" in text and "Decided together" not in text
     assert "| 0.94 - 1.00 | 1 | 1.00 | 1.00 |" in text and "(n.png)" in text
+    assert "decode joins 1 of the packs and 0 of the gaps" in text
     result["temperature"] = 1.0
     assert "sigma" not in spread.markdown(result, "n")
