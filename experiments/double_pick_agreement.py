@@ -42,7 +42,7 @@ from tqdm import tqdm
 from picksim.bench.env import TotePickEnv
 from picksim.bench.harness import episode_seed
 from picksim.bench.replay import load_run_settings, replay
-from picksim.bench.seams import SEAM_KINDS, merged_by, seam_between, split_map
+from picksim.bench.seams import SEAM_KINDS, merged_by, seam_between, split_map, touching_pairs
 from picksim.errors import UsageError
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.compartments import compartment_labels
@@ -62,16 +62,14 @@ def compartments(env: TotePickEnv, observation: Observation
 
 
 def touching_bag_pairs(env: TotePickEnv, observation: Observation) -> Counter[str]:
-    """Pairs of visible bags by the kind of seam between them (pairs apart not counted)."""
+    """Pairs of visible bags by the kind of seam between them (pairs apart not counted):
+    `seam_between` for each pair of bags that some two of their compartments touch."""
     parts, item_of = compartments(env, observation)
-    bags = sorted(set(item_of.values()))
-    kinds: Counter[str] = Counter()
-    for k, a in enumerate(bags):
-        for b in bags[k + 1:]:
-            kind = seam_between(parts, observation.height, item_of, a, b)[0]
-            if kind != "apart":
-                kinds[kind] += 1
-    return kinds
+    touching = {tuple(sorted((item_of[i], item_of[j])))
+                for i, j, _ in touching_pairs(parts, observation.height, item_of)
+                if item_of[i] != item_of[j]}
+    return Counter(seam_between(parts, observation.height, item_of, a, b)[0]
+                   for a, b in sorted(touching))
 
 
 def double_pick(folder: Path, index: int, env: TotePickEnv) -> dict[str, Any]:
