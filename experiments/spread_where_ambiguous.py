@@ -62,7 +62,7 @@ import torch
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.bench.seams import SEAM_KINDS, merged_by, seam_pixels, split_map, touching_pairs
+from picksim.bench.seams import SEAM_KINDS, pair_merges, seam_pixels, split_map
 from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
@@ -120,24 +120,6 @@ def calibration_figure(rows: list[dict[str, float | int | None]], base: float, t
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
-
-
-def pair_merges(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int],
-                mask_sets: dict[str, np.ndarray], samples: list[np.ndarray]
-                ) -> list[dict[str, object]]:
-    """Per touching pair of compartments with MIN_BAG_PX visible pixels each: its kind,
-    whether each of `mask_sets` joins it, which of `samples` (mask arrays) do, and their
-    share."""
-    rows = []
-    for i, j, kind in touching_pairs(parts, height, item_of):
-        one, other = parts == i, parts == j
-        if one.sum() < MIN_BAG_PX or other.sum() < MIN_BAG_PX:
-            continue
-        joins = [merged_by(m, one, other) for m in samples]
-        rows.append({"kind": kind, **{name: merged_by(m, one, other)
-                                      for name, m in mask_sets.items()},
-                     "joins": joins, "samples": float(np.mean(joins))})
-    return rows
 
 
 @torch.no_grad()
@@ -212,7 +194,7 @@ def measure(dataset: ToteDataset, latent: torch.nn.Module, baseline: torch.nn.Mo
             t["latent_spread"] += float(4 * share[b] * (1 - share[b]))
             t["latent_kept"] += int(share[b] >= FOUND_SHARE)
             t["maskrcnn_found"] += int(plain_found[b])
-        merges = pair_merges(parts, height, item_of, {
+        merges = pair_merges(parts, height, item_of, MIN_BAG_PX, {
             "maskrcnn": found.masks, "confidence": combine(draws, "confidence", P).masks,
             "posterior": posterior_masks(latent, dataset, index, image)},
             [d.masks for d in draws])

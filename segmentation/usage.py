@@ -154,3 +154,42 @@ def prior_fit(model: LatentMaskRCNN, dataset: LabelledImages, images: int) -> di
                      "error_elsewhere": mean(error[d], ~seam)})
     return {"images": len(cells["seam"]), "cells": int(seam.numel()),
             "seam_cells": int(seam.sum()), "dims": dims}
+
+
+
+def code_loss(model: LatentMaskRCNN, scene: Encoded, z: Tensor, proposals: Tensor, seed: int
+              ) -> Tensor:
+    """The MaskRCNN loss of `scene` decoded from `z`, its RoI heads scored on `proposals`
+    ((M, 4) boxes in the transformed image, beside the ground truth's own) instead of the
+    RPN's: with the RPN's anchors sampled from torch's seed `seed`, a smooth function of z.
+    (With the RPN's proposals the RoIs sampled change with z, and the loss jumps by more
+    than a code changes it.) The model must be in training mode."""
+    torch.manual_seed(seed)
+    features = model.injection(scene.features, z)
+    _, rpn_losses = model.rpn(scene.batch, features, scene.targets)
+    _, head_losses = model.roi_heads(features, [proposals], scene.batch.image_sizes,
+                                     scene.targets)
+    return sum({**rpn_losses, **head_losses}.values())
+
+
+def best_code(model: LatentMaskRCNN, scene: Encoded, start: Tensor, proposals: Tensor,
+              steps: int, lr: float, seed: int) -> tuple[Tensor, list[float]]:
+    """The code, found by gradient descent (Adam) from `start`, that gives the
+    decoder its lowest `code_loss` on `scene`: what the decoder can do with a code chosen
+    seeing the ground truth, whatever the encoder gives. If even this code leaves two bags
+    merged, no encoder can split them through this decoder. `proposals` should hold the
+    boxes whose scores decide merging and splitting (two touching bags' union, each part
+    of a pack). Returns the code and the loss before every step and after the last; the
+    decoder's weights do not change."""
+    z = start.detach().clone().requires_grad_(True)
+    optimiser = torch.optim.Adam([z], lr=lr)
+    curve = []
+    for step in range(steps + 1):
+        loss = code_loss(model, scene, z, proposals, seed)
+        curve.append(float(loss.detach()))
+        if step == steps:
+            break
+        optimiser.zero_grad()
+        (z.grad,) = torch.autograd.grad(loss, [z])
+        optimiser.step()
+    return z.detach(), curve

@@ -1,6 +1,7 @@
 """The seam kinds of picksim.bench.seams, on hand-made label maps."""
 
 import numpy as np
+import pytest
 
 from picksim.bench import seams
 
@@ -81,3 +82,30 @@ def test_a_mask_merges_two_regions_only_when_it_covers_enough_of_each():
     assert not seams.merged_by(sliver, one, other)
     assert not seams.merged_by(np.stack([one, other]), one, other)
     assert not seams.merged_by(np.zeros((0, *parts.shape), bool), one, other)
+
+
+def test_each_touching_pair_says_which_mask_sets_join_it_and_how_many_samples_do():
+    parts = np.zeros((64, 128), int)
+    parts[10:30, 10:60] = 1
+    parts[10:30, 61:111] = 2  # end to end with 1
+    parts[31:51, 10:60] = 3  # beside 1
+    parts[52:55, 10:20] = 4  # beside 3, but too small to count
+    one_per_bag = np.stack([parts == i for i in (1, 2, 3)])
+    merged = np.stack([(parts == 1) | (parts == 2), parts == 3])
+    rows = seams.pair_merges(parts, np.zeros(parts.shape), {i: i for i in range(1, 5)},
+                             200, {"a": merged, "b": one_per_bag},
+                             [merged, one_per_bag, one_per_bag, one_per_bag])
+    assert [r["kind"] for r in rows] == ["flush_end", "flush_side"]
+    assert rows[0]["a"] and not rows[0]["b"] and rows[0]["samples"] == pytest.approx(0.25)
+    assert not rows[1]["a"] and not rows[1]["b"] and rows[1]["samples"] == 0.0
+
+
+def test_pairs_without_samples_name_only_the_mask_sets():
+    parts = np.zeros((40, 128), int)
+    parts[10:30, 10:60] = 1
+    parts[10:30, 61:111] = 2
+    merged = np.stack([parts > 0])
+    rows = seams.pair_merges(parts, np.zeros(parts.shape), {1: 1, 2: 2}, 200, {"m": merged})
+    assert rows == [{"kind": "flush_end", "m": True}]
+
+

@@ -2,7 +2,6 @@
 
 import importlib.util
 
-import numpy as np
 import pytest
 
 from picksim.provenance import ROOT
@@ -11,22 +10,6 @@ spec = importlib.util.spec_from_file_location(
     "spread_where_ambiguous", ROOT / "experiments" / "spread_where_ambiguous.py")
 spread = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(spread)
-
-
-def test_each_touching_pair_says_which_mask_sets_join_it_and_how_many_samples_do():
-    parts = np.zeros((64, 128), int)
-    parts[10:30, 10:60] = 1
-    parts[10:30, 61:111] = 2  # end to end with 1
-    parts[31:51, 10:60] = 3  # beside 1
-    parts[52:55, 10:20] = 4  # beside 3, but too small to count
-    one_per_bag = np.stack([parts == i for i in (1, 2, 3)])
-    merged = np.stack([(parts == 1) | (parts == 2), parts == 3])
-    rows = spread.pair_merges(parts, np.zeros(parts.shape), {i: i for i in range(1, 5)},
-                              {"a": merged, "b": one_per_bag},
-                              [merged, one_per_bag, one_per_bag, one_per_bag])
-    assert [r["kind"] for r in rows] == ["flush_end", "flush_side"]
-    assert rows[0]["a"] and not rows[0]["b"] and rows[0]["samples"] == pytest.approx(0.25)
-    assert not rows[1]["a"] and not rows[1]["b"] and rows[1]["samples"] == 0.0
 
 
 def test_calibration_bins_pairs_by_samples_joining_and_counts_the_packs_in_each():

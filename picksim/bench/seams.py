@@ -1,7 +1,7 @@
 """The seams between touching bags of a tote, by kind, where a set of masks puts its
 boundaries, and whether one of its masks joins two bags: what the measurements of where
 a model splits and merges bags count on, pixel by pixel (seam_pixels, split_map) and pair
-by pair (touching_pairs, seam_between, merged_by).
+by pair (touching_pairs, seam_between, merged_by, pair_merges).
 
 A seam pixel is a pixel of one bag within SEAM_PX of another. A seam is *flush* when the
 two bags' median heights differ by less than FLUSH (the pairs a merged mask turns into
@@ -115,6 +115,26 @@ def seam_between(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int],
                 kinds[kind] = kinds.get(kind, 0) + int(pair.sum())
                 seam |= pair
     return (max(kinds, key=kinds.__getitem__) if kinds else "apart"), seam
+
+
+def pair_merges(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int], min_px: int,
+                mask_sets: dict[str, np.ndarray], samples: list[np.ndarray] | None = None
+                ) -> list[dict[str, object]]:
+    """Per touching pair of compartments with `min_px` visible pixels each: its kind,
+    whether each of `mask_sets` joins it, and, given `samples` (mask arrays), which of them
+    do ("joins") and their share ("samples")."""
+    rows: list[dict[str, object]] = []
+    for i, j, kind in touching_pairs(parts, height, item_of):
+        one, other = parts == i, parts == j
+        if one.sum() < min_px or other.sum() < min_px:
+            continue
+        row: dict[str, object] = {"kind": kind, **{name: merged_by(m, one, other)
+                                                   for name, m in mask_sets.items()}}
+        if samples:
+            joins = [merged_by(m, one, other) for m in samples]
+            row.update(joins=joins, samples=float(np.mean(joins)))
+        rows.append(row)
+    return rows
 
 
 def split_map(masks: np.ndarray, scores: np.ndarray) -> np.ndarray:
