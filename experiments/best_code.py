@@ -17,7 +17,9 @@ look alike. If the best code splits the gaps and keeps the seals, the decoder ca
 and the encoder is what fails; if it cannot do better at the gaps without splitting the
 seals, the path from z to the masks is what fails, and no encoder or prior can mend it.
 Beside it, the ceiling of a code that could only merge or split all of a tote's
-seal-looking seams at once: the share right if each tote took the side its majority is.
+seal-looking seams at once: the share right if each tote took the side its majority is;
+and the same shares by how many seal-looking pairs a tote holds (one code for a whole
+tote can be right at a tote's one such pair, and tends to the ceiling as it holds more).
 Writes experiments/results/<name>.{json,md}; needs a data set and a latent checkpoint.
 """
 
@@ -104,7 +106,7 @@ def measure(model: LatentMaskRCNN, dataset: ToteDataset, images: int, steps: int
     compartments = CompartmentTruth(dataset)
     pairs = {k: {"pairs": 0, **{c: 0 for c in CODES}} for k in SEAM_KINDS}
     search: dict[str, list[float]] = {}
-    looking = right_at_once = 0
+    totes = []
     count = min(images, len(dataset))
     for index in tqdm(range(count), desc="totes", unit="tote"):
         _, height = dataset.arrays(index)
@@ -115,9 +117,11 @@ def measure(model: LatentMaskRCNN, dataset: ToteDataset, images: int, steps: int
         for key, value in found.items():
             search.setdefault(key, []).append(value)
         rows = pair_merges(parts, height, item_of, MIN_BAG_PX, masks)
-        kinds = [row["kind"] for row in rows if row["kind"] in SEAL_LOOKING]
-        looking += len(kinds)
-        right_at_once += one_choice_right(kinds)
+        looking = [row for row in rows if row["kind"] in SEAL_LOOKING]
+        totes.append({"seal_looking": len(looking),
+                      "one_choice": one_choice_right([row["kind"] for row in looking]),
+                      **{c: sum(row[c] == (row["kind"] == "seal") for row in looking)
+                         for c in CODES}})
         for row in rows:
             t = pairs[row["kind"]]
             t["pairs"] += 1
@@ -128,8 +132,28 @@ def measure(model: LatentMaskRCNN, dataset: ToteDataset, images: int, steps: int
                                                    else None for c in CODES}}
                       for k, t in pairs.items()},
             "search": {k: float(np.mean(v)) for k, v in search.items()},
-            "seal_looking_pairs": looking,
-            "one_choice_ceiling": right_at_once / max(looking, 1)}
+            "seal_looking_pairs": sum(t["seal_looking"] for t in totes),
+            "one_choice_ceiling": sum(t["one_choice"] for t in totes) / max(
+                sum(t["seal_looking"] for t in totes), 1),
+            "by_seal_looking_pairs": by_seal_looking(totes), "totes": totes}
+
+
+TOTE_BINS = ((1, 2), (3, 4), (5, 6), (7, 99))  # seal-looking pairs in a tote
+
+
+def by_seal_looking(totes: list[dict[str, int]]) -> list[dict[str, Any]]:
+    """Per bin of TOTE_BINS (totes by their count of seal-looking pairs): totes, pairs, the
+    share of those pairs each code gets right and the one-choice ceiling. One code for a
+    whole tote should do well where it has one such pair and fall toward the ceiling as
+    it has more."""
+    rows = []
+    for lo, hi in TOTE_BINS:
+        inside = [t for t in totes if lo <= t["seal_looking"] <= hi]
+        n = sum(t["seal_looking"] for t in inside)
+        rows.append({"from": lo, "to": hi, "totes": len(inside), "pairs": n,
+                     **{k: sum(t[k] for t in inside) / n if n else None
+                        for k in (*CODES, "one_choice")}})
+    return rows
 
 
 def seal_looking_right(pairs: dict[str, dict[str, Any]], code: str) -> float:
@@ -159,8 +183,17 @@ def markdown(result: dict[str, Any]) -> str:
            f"{result['one_choice_ceiling']:.0%}.", "",
            "Loss (`segmentation.usage.code_loss`, on the deciding boxes) at the prior mean "
            f"{s['loss_prior_mean']:.3f}, at the best code {s['loss_best_code']:.3f}; the "
-           f"best code lies {s['moved_prior_sigmas']:.1f} prior sigmas from the prior mean."]
-    return "\n".join(md) + "\n"
+           f"best code lies {s['moved_prior_sigmas']:.1f} prior sigmas from the prior mean.",
+           "", "| totes by their seal-looking pairs | totes | pairs | right: prior mean | "
+           "posterior mean | best code | one choice per tote, at most |",
+           "|---|---|---|---|---|---|---|"]
+    for r in result["by_seal_looking_pairs"]:
+        span = f"{r['from']}+" if r["to"] >= TOTE_BINS[-1][1] else f"{r['from']}-{r['to']}"
+        cells = " | ".join("" if r[k] is None else f"{r[k]:.2f}"
+                           for k in (*CODES, "one_choice"))
+        md.append(f"| {span} | {r['totes']} | {r['pairs']} | {cells} |")
+    md += [""]
+    return "\n".join(md)
 
 
 def main() -> None:

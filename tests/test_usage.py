@@ -8,7 +8,14 @@ import torch
 from tiny import TINY_LATENT, tiny_batch
 
 from segmentation.latent import build_latent
-from segmentation.usage import encode, kind_code_response, posterior_usage, prior_fit
+from segmentation.usage import (
+    best_code,
+    code_loss,
+    encode,
+    kind_code_response,
+    posterior_usage,
+    prior_fit,
+)
 
 
 class Scenes:
@@ -135,3 +142,34 @@ def test_a_decoder_that_reads_z_answers_two_codes_differently():
     codes = {False: torch.full((TINY_LATENT.latent_dim,), -3.0),
              True: torch.full((TINY_LATENT.latent_dim,), 3.0)}
     assert kind_code_response(model, scene, codes, True, seed=0)[0] != 0
+
+
+def test_the_best_code_lowers_the_loss_on_the_deciding_boxes_and_leaves_the_decoder_alone():
+    model = model_for("global")
+    with torch.no_grad():
+        model.injection.first.weight[:, -model.latent_dim:] *= 20  # z moves the maps
+    model.train()
+    with torch.no_grad():
+        scene = encode(model, Scenes(1), 0)
+    before = {k: v.clone() for k, v in model.state_dict().items()}
+    boxes = scene.targets[0]["boxes"] + torch.tensor([2.0, -2.0, 4.0, 1.0])
+    found, curve = best_code(model, scene, scene.mu_p, boxes, steps=8, lr=0.1, seed=0)
+    assert len(curve) == 9 and found.shape == scene.mu_p.shape
+    assert curve[-1] < curve[0]
+    assert not torch.equal(found, scene.mu_p)
+    assert all(torch.equal(before[k], v) for k, v in model.state_dict().items())
+    with torch.no_grad():
+        again = float(code_loss(model, scene, found, boxes, seed=0))
+    assert again == pytest.approx(curve[-1])  # the same RoIs every time: a function of z
+
+
+def test_a_decoder_blind_to_z_gives_every_code_the_same_loss():
+    model = model_for("spatial")
+    model.injection.zero_z()
+    model.train()
+    with torch.no_grad():
+        scene = encode(model, Scenes(1), 0)
+        boxes = scene.targets[0]["boxes"]
+        losses = [float(code_loss(model, scene, z, boxes, seed=4))
+                  for z in (scene.mu_p, scene.mu_q, 3 * torch.randn_like(scene.mu_p))]
+    assert losses[0] == losses[1] == losses[2]
