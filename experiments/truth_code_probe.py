@@ -3,8 +3,7 @@ posterior replaced by the ground truth itself, then the own-vs-other posterior l
 
     python experiments/truth_code_probe.py [--data data/a23] [--init assets/weights/maskrcnn.pt]
         [--iters 400] [--threads 2] [--out runs/truth-code-probe]
-        [--json experiments/results/truth_code_probe.json]
-        [--code both|meeting|tote-area|grid]
+        [--json experiments/results/truth_code_probe.json] [--code both|meeting|tote-area]
 
 Each cell's code is the bag cover and the meeting map of `meeting_map` (where two different
 ground-truth instances lie within 3 px, which the seal inside a pack is not), pooled to
@@ -25,16 +24,6 @@ this tells a two-pack tote from a tote of singles with ROC AUC 0.92, `tote_bit.j
 After training, each of 100 val totes is decoded with the two kinds' mean codes
 (`segmentation.usage.kind_code_response`): does the decoder's loss answer the code, and
 does it make fewer detections where the code says two-packs?
-
-`--code grid` asks whether the paper's global z could carry every seam's truth if an
-encoder put it there: one code per image (64 dimensions), its first ones the meeting map
-pooled to cells of GRID_STRIDE px (5 x 8 on the padded 160 x 256 canvas), the rest 0
-(`grid_code`), decoded through the paper's injection, which tiles z over every pixel: a
-pixel is told every cell's answer and nothing says which cell it lies in. A clear
-own-minus-other gap says the decoder finds its place anyway (from what the image shows
-there) and one global code is not what limits the paper's model at seams; a gap near 0,
-where `--code meeting` (the same truth, cell by cell, read where it lies) gave -0.99
-after 200 steps, says a global code cannot name the seam it means.
 """
 
 from __future__ import annotations
@@ -66,9 +55,6 @@ SCALE = 3.0  # a cell fully on a meeting line gets a code of 3, the span of a un
 
 CODES = {"both": slice(0, 2), "meeting": slice(1, 2)}  # channels of meeting_map's output
 TOTE_CODE = "tote-area"
-GRID_CODE = "grid"
-GRID_STRIDE = 32  # px of a grid code's cell: bags are 50-80 px long, so a cell holds a seam
-FPN_FIRST_STRIDE = 4  # FPN level "0"; its size times this is the padded canvas
 RESPONSE_TOTES = 100
 
 
@@ -96,29 +82,6 @@ def tote_code_forward(self: latent.LatentEncoder, features, targets: list[dict[s
                       image_sizes) -> tuple[Tensor, Tensor]:
     """A LatentEncoder.forward that returns `tote_area_code` in place of q."""
     mu = tote_area_code(targets, self.head.out_features // 2).to(features["0"].device)
-    return mu, torch.full_like(mu, latent.LOGVAR_RANGE[0])
-
-
-def grid_code(features: dict[str, Tensor], targets: list[dict[str, Tensor]], dim: int
-              ) -> Tensor:
-    """(B, dim): each image's meeting map (`latent.meeting_map`) pooled to GRID_STRIDE px
-    cells of the padded canvas, row by row, times SCALE x GRID_STRIDE / SPATIAL_STRIDE (a
-    line of one width covers a share of a cell inverse to its side: so a cell gets the code
-    `--code meeting` gives a stride-16 cell on the same line); the rest 0."""
-    level = features["0"]
-    padded = (level.shape[-2] * FPN_FIRST_STRIDE, level.shape[-1] * FPN_FIRST_STRIDE)
-    meeting = torch.stack([latent.meeting_map(t["masks"], padded)[1:] for t in targets])
-    cells = F.avg_pool2d(meeting, GRID_STRIDE).flatten(1).to(level.device)
-    if cells.shape[1] > dim:
-        raise ValueError(f"{cells.shape[1]} grid cells do not fit a code of {dim}")
-    scale = SCALE * GRID_STRIDE / latent.SPATIAL_STRIDE
-    return F.pad(cells * scale, (0, dim - cells.shape[1]))
-
-
-def grid_code_forward(self: latent.LatentEncoder, features, targets: list[dict[str, Tensor]],
-                      image_sizes) -> tuple[Tensor, Tensor]:
-    """A LatentEncoder.forward that returns `grid_code` in place of q."""
-    mu = grid_code(features, targets, self.head.out_features // 2)
     return mu, torch.full_like(mu, latent.LOGVAR_RANGE[0])
 
 
@@ -158,17 +121,15 @@ def main() -> int:
     parser.add_argument("--threads", type=int)
     parser.add_argument("--out", default="runs/truth-code-probe")
     parser.add_argument("--json", default="experiments/results/truth_code_probe.json")
-    parser.add_argument("--code", choices=[*CODES, TOTE_CODE, GRID_CODE], default="both")
+    parser.add_argument("--code", choices=[*CODES, TOTE_CODE], default="both")
     args = parser.parse_args()
     if not (Path(args.data) / "generate.json").exists():
         print(f"truth_code_probe: no data set at {args.data}; make it first with picksim "
               "generate (README, 'How the shipped weights were made')")
         return 2
-    tote, grid = args.code == TOTE_CODE, args.code == GRID_CODE
+    tote = args.code == TOTE_CODE
     if tote:
         latent.LatentEncoder.forward = tote_code_forward
-    elif grid:
-        latent.LatentEncoder.forward = grid_code_forward
     else:
         latent.SpatialEncoder.forward = truth_code(CODES[args.code])
     config = TrainConfig(iters=args.iters, batch=4, threads=args.threads, kl_weight=0.0,
@@ -176,8 +137,7 @@ def main() -> int:
     begin = time.monotonic()
     weights = train("latent", Path(args.data), Path(args.out), config, init=Path(args.init),
                     resume=True, model_config=latent.LatentConfig(
-                        layout="global" if tote or grid else "spatial",
-                        latent_dim=latent.LatentConfig.latent_dim if grid else 8))
+                        layout="global" if tote else "spatial", latent_dim=8))
     log = [json.loads(line) for line in (Path(args.out) / "train.jsonl").read_text().splitlines()]
     result = {**provenance(), "data": repository_path(args.data),
               "init": repository_path(args.init), "iters": args.iters, "scale": SCALE,

@@ -154,7 +154,7 @@ def _architecture_given(args: argparse.Namespace) -> bool:
 
 def _latent_config(args: argparse.Namespace):
     """The latent model's config from --layout and --latent-dim (None: MaskRCNN's default)."""
-    from segmentation.latent import LatentConfig
+    from segmentation.latent import LatentConfig, grid_cells
 
     if args.model != "latent":
         if _architecture_given(args):
@@ -168,8 +168,12 @@ def _latent_config(args: argparse.Namespace):
     if args.encoder_truth_gain < 0:
         raise UsageError(f"--encoder-truth-gain must be >= 0, got {args.encoder_truth_gain}")
     if args.encoder_truth_statistic != "meeting" and args.layout != "global":
-        raise UsageError("--encoder-truth-statistic area is one per image: it needs the "
-                         "global layout")
+        raise UsageError(f"--encoder-truth-statistic {args.encoder_truth_statistic} is one "
+                         "code per image: it needs the global layout")
+    cells = grid_cells(LatentConfig.image_size)
+    if args.encoder_truth_statistic == "grid" and args.encoder_truth_gain and dim < cells:
+        raise UsageError(f"--encoder-truth-statistic grid puts each of its {cells} cells in a "
+                         f"dimension of its own: it needs --latent-dim >= {cells}, got {dim}")
     return LatentConfig(layout=args.layout, latent_dim=dim,
                         encoder_truth_gain=args.encoder_truth_gain,
                         encoder_truth_statistic=args.encoder_truth_statistic)
@@ -398,10 +402,11 @@ def build_parser() -> argparse.ArgumentParser:
                         help="start the posterior mean's dimension 0 as this times the "
                              "share of where two ground-truth bags meet: of the cell "
                              "(spatial), of the bags' pixels (global); 0: no such path")
-    latent.add_argument("--encoder-truth-statistic", choices=["meeting", "area"],
+    latent.add_argument("--encoder-truth-statistic", choices=["meeting", "area", "grid"],
                         default="meeting",
                         help="global layout: what the truth path starts from, the meeting "
-                             "share or the mean instance area (log scale)")
+                             "share, the mean instance area (log scale) or the meeting map "
+                             "on a grid of 32 px cells, one dimension each")
     tr.set_defaults(func=cmd_train)
 
     ev = sub.add_parser("eval", help="data-set metrics: Tables II and III, double-pick plots")

@@ -78,7 +78,10 @@ class LatentConfig(ModelConfig):
     # instance's share of the image on a log scale. On two-pack totes the area tells a
     # two-pack tote from one of singles far better (ROC AUC 0.92 against 0.76), and at gain
     # 3 it puts the two kinds about 4 apart, the code a decoder acted on within 400 steps
-    # (experiments/results/README.md, "One z per tote").
+    # (experiments/results/README.md, "One z per tote"). "grid": not one statistic but the
+    # meeting map pooled to GRID_STRIDE px cells (`grid_truth`), cell k started into
+    # dimension k: every seam's answer in one global code, as `truth_code_probe.py --code
+    # grid` found the paper's injection can read.
     encoder_truth_statistic: str = "meeting"
 
 
@@ -163,14 +166,23 @@ class LatentEncoder(nn.Module):
         self.graph = nn.ModuleList(GraphLayer(w) for _ in range(config.graph_layers))
         self.head = _gaussian_head(w, config.latent_dim, config.posterior_logvar_init,
                                    spread_means=True)
-        self.truth = _truth_path(nn.Linear(2, config.latent_dim), config.encoder_truth_gain)
         self.truth_statistic = config.encoder_truth_statistic
+        if self.truth_statistic == "grid":
+            cells = grid_cells(config.image_size)
+            if cells > config.latent_dim:
+                raise ValueError(f"a grid truth path needs latent_dim >= {cells} (its cells)")
+            self.truth = _grid_path(cells, config.latent_dim, config.encoder_truth_gain)
+        else:
+            self.truth = _truth_path(nn.Linear(2, config.latent_dim),
+                                     config.encoder_truth_gain)
 
     def forward(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
                 image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
         mu, logvar = self._learned(features, targets, image_sizes)
         if self.truth is not None:
-            mu = mu + self.truth(image_truth(targets, self.truth_statistic))
+            truth = (grid_truth(features, targets) if self.truth_statistic == "grid"
+                     else image_truth(targets, self.truth_statistic))
+            mu = mu + self.truth(truth)
         return mu, logvar
 
     def _learned(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
@@ -214,7 +226,43 @@ def _truth_path(path: nn.Linear | nn.Conv2d, gain: float) -> nn.Linear | nn.Conv
     return path
 
 
-TRUTH_STATISTICS = ("meeting", "area")
+def _grid_path(cells: int, latent_dim: int, gain: float) -> nn.Linear | None:
+    """A linear map from `grid_truth`'s cells to the code, started as gain x cell k in
+    dimension k (the rest 0); None where the gain is 0."""
+    if gain <= 0:
+        return None
+    path = nn.Linear(cells, latent_dim)
+    with torch.no_grad():
+        path.weight.zero_()
+        path.bias.zero_()
+        path.weight[:cells].fill_diagonal_(gain)
+    return path
+
+
+GRID_STRIDE = 32  # px of a grid truth cell: bags are 50-80 px long, so a cell holds a seam
+SIZE_DIVISIBLE = 32  # the transform pads a batch to multiples of this
+FPN_FIRST_STRIDE = 4  # FPN level "0"; its size times this is the padded canvas
+
+
+def grid_cells(image_size: tuple[int, int]) -> int:
+    """How many GRID_STRIDE cells the padded canvas of an image of `image_size` holds."""
+    rows, cols = (-(-n // SIZE_DIVISIBLE) * SIZE_DIVISIBLE // GRID_STRIDE for n in image_size)
+    return rows * cols
+
+
+def grid_truth(features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]]) -> Tensor:
+    """(B, cells): each image's meeting map (`meeting_map`) pooled to GRID_STRIDE px cells
+    of the padded canvas, row by row, times GRID_STRIDE / SPATIAL_STRIDE (a line of one
+    width covers a share of a cell inverse to its side: so a cell on a meeting line gets
+    what a stride-16 cell of `cell_truth` on the same line gets)."""
+    level = features["0"]
+    padded = (level.shape[-2] * FPN_FIRST_STRIDE, level.shape[-1] * FPN_FIRST_STRIDE)
+    meeting = torch.stack([meeting_map(t["masks"], padded)[1:] for t in targets])
+    cells = F.avg_pool2d(meeting, GRID_STRIDE).flatten(1).to(level.device)
+    return cells * (GRID_STRIDE / SPATIAL_STRIDE)
+
+
+TRUTH_STATISTICS = ("meeting", "area", "grid")
 # The geometric mean of the two kinds' mean instance shares of the image on data/a23t's val
 # totes (0.0704 for singles, 0.1262 for two-packs: 2705 and 4845 of 240 x 160 px): the
 # area statistic's zero.
@@ -427,7 +475,7 @@ class LatentMaskRCNN(MaskRCNN):
                              f"{config.encoder_truth_statistic!r}")
         if config.layout == "spatial" and config.encoder_truth_statistic != "meeting":
             raise ValueError("a spatial truth path reads each cell's meeting map; the area "
-                             "statistic is one per image (global layout)")
+                             "and grid statistics are one code per image (global layout)")
         if config.layout == "spatial":
             self.prior, self.encoder = SpatialPrior(c, config), SpatialEncoder(c, config)
         else:

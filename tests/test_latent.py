@@ -327,3 +327,35 @@ def test_the_area_statistic_is_refused_for_a_spatial_z_or_a_bad_name():
         with pytest.raises(ValueError, match="statistic"):
             build_latent(dataclasses.replace(TINY_LATENT, layout=layout,
                                              encoder_truth_statistic=statistic))
+
+
+def test_the_grid_truth_marks_the_cell_where_two_bags_meet():
+    from segmentation.latent import GRID_STRIDE, SPATIAL_STRIDE, grid_cells, grid_truth
+
+    masks = torch.zeros(2, 64, 96, dtype=torch.uint8)
+    masks[0, 0:20, 0:40] = 1
+    masks[1, 0:20, 41:80] = 1  # they meet on columns 38-42, rows 0-22: cell (0, 1)
+    cells = grid_truth({"0": torch.zeros(1, 8, 16, 24)}, [{"masks": masks}])
+    assert cells.shape == (1, 6) == (1, grid_cells((64, 96)))
+    assert cells[0, 1] == pytest.approx(GRID_STRIDE / SPATIAL_STRIDE * 5 * 23 / 32 ** 2)
+    assert cells[0, [0, 2, 3, 4, 5]].abs().max() == 0
+    assert grid_cells((160, 240)) == 5 * 8  # the protocol's canvas is padded to 160 x 256
+
+
+def test_a_grid_truth_path_starts_each_cell_in_its_own_dimension():
+    from segmentation.latent import grid_truth
+
+    config = dataclasses.replace(TINY_LATENT, encoder_truth_statistic="grid")
+    _, _, targets, features, (mu_plain, _), (mu, _) = posteriors_with_a_truth_path(config, 3.0,
+                                                                                   n=2)
+    cells = grid_truth(features, targets)
+    assert cells.shape[1] == 6 and cells.abs().sum() > 0  # tiny totes: 64 x 96, 2 x 3 cells
+    assert torch.allclose(mu[:, :6], mu_plain[:, :6] + 3.0 * cells, atol=1e-5)
+    assert torch.allclose(mu[:, 6:], mu_plain[:, 6:])
+
+
+def test_a_grid_with_more_cells_than_the_code_has_dimensions_is_refused():
+    config = dataclasses.replace(TINY_LATENT, encoder_truth_statistic="grid", latent_dim=4,
+                                 encoder_truth_gain=1.0)
+    with pytest.raises(ValueError, match="latent_dim >= 6"):
+        build_latent(config)

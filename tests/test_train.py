@@ -109,6 +109,9 @@ def test_train_command_errors(tmp_path, data):
     area = run("--model", "latent", "--data", str(data), "--layout", "spatial",
                "--encoder-truth-gain", "3", "--encoder-truth-statistic", "area")
     assert area.returncode == 2 and "needs the global layout" in area.stderr
+    grid = run("--model", "latent", "--data", str(data), "--latent-dim", "16",
+               "--encoder-truth-gain", "3", "--encoder-truth-statistic", "grid")
+    assert grid.returncode == 2 and "needs --latent-dim >= 40, got 16" in grid.stderr
 
 
 @pytest.mark.slow

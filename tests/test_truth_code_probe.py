@@ -36,21 +36,3 @@ def test_the_tote_code_is_zero_at_the_midpoint_and_signed_by_size():
 def test_an_empty_tote_gets_the_midpoint_code():
     empty = {"masks": torch.zeros(0, 50, 50, dtype=torch.uint8)}
     assert probe.tote_area_code([empty], dim=2).abs().max() == 0
-
-
-def test_the_grid_code_marks_the_cell_where_two_bags_meet_and_only_it():
-    masks = torch.zeros(2, 64, 96, dtype=torch.uint8)
-    masks[0, 0:20, 0:40] = 1
-    masks[1, 0:20, 41:80] = 1  # they meet on columns 38-42, rows 0-22: cell (0, 1)
-    features = {"0": torch.zeros(1, 8, 16, 24)}  # stride 4: a 64 x 96 canvas, 2 x 3 cells
-    code = probe.grid_code(features, [{"masks": masks}], dim=8)
-    assert code.shape == (1, 8)
-    expected = probe.SCALE * probe.GRID_STRIDE / latent.SPATIAL_STRIDE * 5 * 23 / 32 ** 2
-    assert code[0, 1] == pytest.approx(expected)
-    assert code[0, [0, 2, 3, 4, 5, 6, 7]].abs().max() == 0
-
-
-def test_a_grid_larger_than_the_code_is_refused():
-    features = {"0": torch.zeros(1, 8, 16, 24)}
-    with pytest.raises(ValueError, match="6 grid cells"):
-        probe.grid_code(features, [{"masks": torch.zeros(1, 64, 96, dtype=torch.uint8)}], 4)
