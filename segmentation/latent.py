@@ -80,8 +80,9 @@ class LatentConfig(ModelConfig):
     # 3 it puts the two kinds about 4 apart, the code a decoder acted on within 400 steps
     # (experiments/results/README.md, "One z per tote"). "grid": not one statistic but the
     # meeting map pooled to GRID_STRIDE px cells (`grid_truth`), cell k started into
-    # dimension k: every seam's answer in one global code, as `truth_code_probe.py --code
-    # grid` found the paper's injection can read.
+    # dimension k: every seam's answer in one global code, for the paper's injection to
+    # read if it can (no code searched for its decoder splits the gaps,
+    # experiments/results/README.md, "Could any code split the gaps?").
     encoder_truth_statistic: str = "meeting"
 
 
