@@ -109,9 +109,6 @@ def test_train_command_errors(tmp_path, data):
     area = run("--model", "latent", "--data", str(data), "--layout", "spatial",
                "--encoder-truth-gain", "3", "--encoder-truth-statistic", "area")
     assert area.returncode == 2 and "needs the global layout" in area.stderr
-    grid = run("--model", "latent", "--data", str(data), "--latent-dim", "16",
-               "--encoder-truth-gain", "3", "--encoder-truth-statistic", "grid")
-    assert grid.returncode == 2 and "needs --latent-dim >= 40, got 16" in grid.stderr
 
 
 @pytest.mark.slow
@@ -154,3 +151,14 @@ def test_the_prior_stage_changes_the_prior_and_nothing_else(data, tmp_path):
     assert changed and all(name.startswith("prior.") for name in changed)
     log = [json.loads(line) for line in (tmp_path / "p" / "train.jsonl").read_text().splitlines()]
     assert [r["step"] for r in log] == [1, 2, 3] and all(r["loss"] == r["kl"] for r in log)
+
+
+def test_a_grid_truth_path_needs_a_dimension_per_cell(tmp_path, capsys):
+    from picksim.cli import main
+
+    args = ["train", "--model", "latent", "--data", str(tmp_path), "--encoder-truth-gain", "3",
+            "--encoder-truth-statistic", "grid"]
+    assert main([*args, "--latent-dim", "16"]) == 2
+    assert "needs --latent-dim >= 40, got 16" in capsys.readouterr().err
+    assert main([*args, "--layout", "spatial"]) == 2
+    assert "grid is one code per image: it needs the global layout" in capsys.readouterr().err
