@@ -169,10 +169,8 @@ class LatentEncoder(nn.Module):
                                    spread_means=True)
         self.truth_statistic = config.encoder_truth_statistic
         if self.truth_statistic == "grid":
-            cells = grid_cells(config.image_size)
-            if cells > config.latent_dim:
-                raise ValueError(f"a grid truth path needs latent_dim >= {cells} (its cells)")
-            self.truth = _grid_path(cells, config.latent_dim, config.encoder_truth_gain)
+            self.truth = _grid_path(grid_cells(config.image_size), config.latent_dim,
+                                    config.encoder_truth_gain)
         else:
             self.truth = _truth_path(nn.Linear(2, config.latent_dim),
                                      config.encoder_truth_gain)
@@ -232,6 +230,8 @@ def _grid_path(cells: int, latent_dim: int, gain: float) -> nn.Linear | None:
     dimension k (the rest 0); None where the gain is 0."""
     if gain <= 0:
         return None
+    if cells > latent_dim:
+        raise ValueError(f"a grid truth path needs latent_dim >= {cells} (its cells)")
     path = nn.Linear(cells, latent_dim)
     with torch.no_grad():
         path.weight.zero_()

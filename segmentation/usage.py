@@ -156,7 +156,6 @@ def prior_fit(model: LatentMaskRCNN, dataset: LabelledImages, images: int) -> di
             "seam_cells": int(seam.sum()), "dims": dims}
 
 
-
 def code_loss(model: LatentMaskRCNN, scene: Encoded, z: Tensor, proposals: Tensor, seed: int
               ) -> Tensor:
     """The MaskRCNN loss of `scene` decoded from `z`, its RoI heads scored on `proposals`

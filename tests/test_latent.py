@@ -359,3 +359,5 @@ def test_a_grid_with_more_cells_than_the_code_has_dimensions_is_refused():
                                  encoder_truth_gain=1.0)
     with pytest.raises(ValueError, match="latent_dim >= 6"):
         build_latent(config)
+    plain = build_latent(dataclasses.replace(config, encoder_truth_gain=0.0))
+    assert plain.encoder.truth is None  # no path, no cells to fit
