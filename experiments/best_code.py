@@ -42,7 +42,6 @@ from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
 from segmentation.data import ToteDataset
 from segmentation.inference import detection_set, prepare
 from segmentation.latent import LatentMaskRCNN
-from segmentation.maskrcnn import image_tensor
 from segmentation.usage import best_code, encode
 
 CODES = ("prior_mean", "posterior_mean", "best_code")
@@ -65,28 +64,22 @@ def deciding_boxes(parts: np.ndarray, pairs: list[tuple[int, int, str]]) -> np.n
     return np.array(own + unions, np.float32).reshape(-1, 4)
 
 
-def tote_codes(model: LatentMaskRCNN, dataset: ToteDataset, index: int, boxes: np.ndarray,
-               steps: int, lr: float) -> tuple[dict[str, np.ndarray], dict[str, float]]:
-    """Image `index`'s masks decoded from each of CODES (the best code searched on `boxes`,
-    `deciding_boxes`, from the prior mean: where inference starts), and the search: the
-    loss at the prior mean and at the best code, and how far the code moved (in the
-    prior's sigmas)."""
+def tote_codes(model: LatentMaskRCNN, dataset: ToteDataset, index: int, size: tuple[int, int],
+               boxes: np.ndarray, steps: int, lr: float
+               ) -> tuple[dict[str, np.ndarray], dict[str, float]]:
+    """Image `index`'s masks (in its `size`) decoded from each of CODES (the best code
+    searched on `boxes`, `deciding_boxes`, from the prior mean: where inference starts),
+    and the search: the loss at the prior mean and at the best code, and how far the code
+    moved (in the prior's sigmas)."""
     model.train()  # the encoder and the losses read the targets through the training transform
     with torch.no_grad():
         scene = encode(model, dataset, index)
-    scale = scene.batch.image_sizes[0][0] / dataset.arrays(index)[1].shape[0]
-    proposals = torch.from_numpy(boxes) * scale
+    proposals = torch.from_numpy(boxes) * (scene.batch.image_sizes[0][0] / size[0])
     found, curve = best_code(model, scene, scene.mu_p, proposals, steps, lr, seed=index)
-    model.eval()
-    color, height = dataset.arrays(index)
-    image = image_tensor(color, height)
-    with torch.no_grad():
-        batch, _ = model.transform([image])
-        features = model.backbone(batch.tensors)
-        mu_p, logvar_p = model.prior(features)
-        codes = torch.cat([mu_p, scene.mu_q, found])
-        decoded = model.decode_codes(batch, features, 0, codes, tuple(image.shape[-2:]))
-    moved = float(((found - mu_p) / (0.5 * logvar_p).exp()).norm())
+    model.eval()  # the backbone and prior have no mode-dependent layers: the scene's maps serve
+    codes = torch.cat([scene.mu_p, scene.mu_q, found])
+    decoded = model.decode_codes(scene.batch, scene.features, 0, codes, size)
+    moved = float(((found - scene.mu_p) / (0.5 * scene.logvar_p).exp()).norm())
     return ({name: detection_set(d).masks for name, d in zip(CODES, decoded, strict=True)},
             {"loss_prior_mean": curve[0], "loss_best_code": curve[-1],
              "moved_prior_sigmas": moved})
@@ -113,7 +106,7 @@ def measure(model: LatentMaskRCNN, dataset: ToteDataset, images: int, steps: int
         truths = dataset.truth_masks(index).astype(bool)
         parts, item_of = compartments.labels(dataset, index, truths)
         boxes = deciding_boxes(parts, touching_pairs(parts, height, item_of))
-        masks, found = tote_codes(model, dataset, index, boxes, steps, lr)
+        masks, found = tote_codes(model, dataset, index, height.shape, boxes, steps, lr)
         for key, value in found.items():
             search.setdefault(key, []).append(value)
         rows = pair_merges(parts, height, item_of, MIN_BAG_PX, masks)

@@ -128,11 +128,10 @@ def posterior_masks(model: torch.nn.Module, dataset: ToteDataset, index: int,
     """The masks a latent model decodes from its posterior mean for image `index`: the code
     its encoder gives seeing the ground truth, the answer a draw would have to carry."""
     model.train()  # the encoder reads the targets through the training transform
-    mu_q = encode(model, dataset, index).mu_q[:1]
-    model.eval()
-    batch, _ = model.transform([image])
-    features = model.backbone(batch.tensors)
-    decoded = model.decode_codes(batch, features, 0, mu_q, tuple(image.shape[-2:]))
+    scene = encode(model, dataset, index)
+    model.eval()  # the backbone has no mode-dependent layers: the scene's maps serve
+    decoded = model.decode_codes(scene.batch, scene.features, 0, scene.mu_q,
+                                 tuple(image.shape[-2:]))
     return detection_set(decoded[0]).masks
 
 

@@ -242,7 +242,6 @@ def _grid_path(cells: int, latent_dim: int, gain: float) -> nn.Linear | None:
 
 GRID_STRIDE = 32  # px of a grid truth cell: bags are 50-80 px long, so a cell holds a seam
 SIZE_DIVISIBLE = 32  # the transform pads a batch to multiples of this
-FPN_FIRST_STRIDE = 4  # FPN level "0"; its size times this is the padded canvas
 
 
 def grid_cells(image_size: tuple[int, int]) -> int:
@@ -252,14 +251,12 @@ def grid_cells(image_size: tuple[int, int]) -> int:
 
 
 def grid_truth(features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]]) -> Tensor:
-    """(B, cells): each image's meeting map (`meeting_map`) pooled to GRID_STRIDE px cells
-    of the padded canvas, row by row, times GRID_STRIDE / SPATIAL_STRIDE (a line of one
-    width covers a share of a cell inverse to its side: so a cell on a meeting line gets
-    what a stride-16 cell of `cell_truth` on the same line gets)."""
-    level = features["0"]
-    padded = (level.shape[-2] * FPN_FIRST_STRIDE, level.shape[-1] * FPN_FIRST_STRIDE)
-    meeting = torch.stack([meeting_map(t["masks"], padded)[1:] for t in targets])
-    cells = F.avg_pool2d(meeting, GRID_STRIDE).flatten(1).to(level.device)
+    """(B, cells): each image's meeting share (`cell_truth`) pooled further to GRID_STRIDE
+    px cells of the padded canvas, row by row, times GRID_STRIDE / SPATIAL_STRIDE (a line
+    of one width covers a share of a cell inverse to its side: so a cell on a meeting line
+    gets what a stride-16 cell of `cell_truth` on the same line gets)."""
+    meeting = cell_truth(features[SPATIAL_LEVEL], targets)[:, 1:]
+    cells = F.avg_pool2d(meeting, GRID_STRIDE // SPATIAL_STRIDE).flatten(1)
     return cells * (GRID_STRIDE / SPATIAL_STRIDE)
 
 

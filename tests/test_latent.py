@@ -335,7 +335,7 @@ def test_the_grid_truth_marks_the_cell_where_two_bags_meet():
     masks = torch.zeros(2, 64, 96, dtype=torch.uint8)
     masks[0, 0:20, 0:40] = 1
     masks[1, 0:20, 41:80] = 1  # they meet on columns 38-42, rows 0-22: cell (0, 1)
-    cells = grid_truth({"0": torch.zeros(1, 8, 16, 24)}, [{"masks": masks}])
+    cells = grid_truth({"2": torch.zeros(1, 8, 4, 6)}, [{"masks": masks}])  # stride 16
     assert cells.shape == (1, 6) == (1, grid_cells((64, 96)))
     assert cells[0, 1] == pytest.approx(GRID_STRIDE / SPATIAL_STRIDE * 5 * 23 / 32 ** 2)
     assert cells[0, [0, 2, 3, 4, 5]].abs().max() == 0
