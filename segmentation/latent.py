@@ -9,7 +9,9 @@
   interacts with the image features and can act differently at every pixel.
   `BiasInjection`, an ablation (`injection="bias"`, and what checkpoints made before the
   field existed hold): one 1 x 1 conv over [features, tiled z], whose z part is exactly a
-  per-channel shift, equal at every pixel and on every level.
+  per-channel shift, equal at every pixel and on every level. `PlacedInjection`, an
+  ablation (`injection="placed"`): the paper's, plus a learned linear map spreading the
+  global z over a coarse grid of cells, so a pixel can read its own part of the code.
 
 A named ablation (`layout="spatial"`), not the paper's model: z is a map, one code of
 `latent_dim` per cell of the stride-16 FPN level (`SpatialPrior`, `SpatialEncoder`), which
@@ -26,6 +28,7 @@ prior samples as one batch; eval-mode `forward` decodes the prior mean (section 
 
 from __future__ import annotations
 
+import math
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -48,7 +51,8 @@ class LatentConfig(ModelConfig):
     encoder_width: int = 64
     graph_layers: int = 2
     prior_width: int = 128
-    injection: str = "convs"  # "convs": the paper's few 3 x 3 convs; "bias": the ablation
+    # "convs": the paper's few 3 x 3 convs; "bias" and "placed": ablations
+    injection: str = "convs"
     injection_width: int = 64  # channels between the two 3 x 3 convs
     # The residual branch starts small: the last conv's weights are torch's default times
     # this gain, so a checkpoint's decoder starts with its maps moved by ~5 % of their
@@ -60,6 +64,9 @@ class LatentConfig(ModelConfig):
     # for the decoder to notice z before it learns to do without it.
     injection_z_std: float = 1.0
     injection_init_std: float = 0.01  # "bias" only: of the z part of its 1 x 1 conv
+    # "placed" only: maps the global z is spread into, one value per GRID_STRIDE cell each
+    # (`PlacedInjection`).
+    place_channels: int = 8
     posterior_logvar_init: float = -4.0  # started at 0, the posterior collapsed in the first probe
     layout: str = "global"  # "global": the paper's one z per image; "spatial": the ablation
     # > 0 adds a path from the ground truth's meeting map (`meeting_map`) to the posterior
@@ -244,9 +251,15 @@ GRID_STRIDE = 32  # px of a grid truth cell: bags are 50-80 px long, so a cell h
 SIZE_DIVISIBLE = 32  # the transform pads a batch to multiples of this
 
 
+def grid_shape(image_size: tuple[int, int]) -> tuple[int, int]:
+    """Rows and columns of GRID_STRIDE cells on the padded canvas of an image of `image_size`."""
+    rows, cols = (-(-n // SIZE_DIVISIBLE) * SIZE_DIVISIBLE // GRID_STRIDE for n in image_size)
+    return rows, cols
+
+
 def grid_cells(image_size: tuple[int, int]) -> int:
     """How many GRID_STRIDE cells the padded canvas of an image of `image_size` holds."""
-    rows, cols = (-(-n // SIZE_DIVISIBLE) * SIZE_DIVISIBLE // GRID_STRIDE for n in image_size)
+    rows, cols = grid_shape(image_size)
     return rows * cols
 
 
@@ -357,10 +370,12 @@ class SpatialEncoder(nn.Module):
 class ConvInjection(nn.Module):
     """[f, tiled z] -> two 3 x 3 convs with a ReLU between -> added to f, on every level."""
 
-    def __init__(self, channels: int, config: LatentConfig) -> None:
+    def __init__(self, channels: int, config: LatentConfig, placed: int = 0) -> None:
+        """`placed`: input maps of a subclass's, between f and z in the first conv."""
         super().__init__()
         width = config.injection_width
-        self.first = nn.Conv2d(channels + config.latent_dim, width, 3, padding=1)
+        self.channels, self.z_dim = channels, config.latent_dim
+        self.first = nn.Conv2d(channels + placed + config.latent_dim, width, 3, padding=1)
         self.last = nn.Conv2d(width, channels, 3, padding=1)
         with torch.no_grad():
             nn.init.normal_(self.first.weight[:, channels:], std=config.injection_z_std)
@@ -370,11 +385,7 @@ class ConvInjection(nn.Module):
     def zero_z(self) -> None:
         """Make the maps independent of z (tests start from a model that ignores it)."""
         with torch.no_grad():
-            self.first.weight[:, -self.z_dim:] = 0
-
-    @property
-    def z_dim(self) -> int:
-        return self.first.in_channels - self.last.out_channels
+            self.first.weight[:, self.channels:] = 0
 
     def _z_part(self, z: Tensor, shape: tuple[int, int]) -> Tensor:
         """The first conv's z part, (k, width, h, w). A spatial z (k, d, rows, cols) is
@@ -383,8 +394,7 @@ class ConvInjection(nn.Module):
         h, w = shape
         weight = self.first.weight[:, -self.z_dim:]  # (width, d, 3, 3)
         if z.dim() == 4:
-            resized = F.interpolate(z, size=shape, mode="bilinear", align_corners=False)
-            return F.conv2d(resized, weight, padding=1)
+            return _resized_conv(z, weight, shape)
         taps = torch.einsum("kd,odt->kto", z, weight.flatten(2))  # (k, 9, width)
         inside = F.pad(z.new_ones(1, 1, h, w), (1, 1, 1, 1))
         reach = torch.stack([inside[0, 0, dy:dy + h, dx:dx + w] for dy in range(3)
@@ -394,13 +404,44 @@ class ConvInjection(nn.Module):
     def forward(self, features: OrderedDict[str, Tensor], z: Tensor) -> OrderedDict[str, Tensor]:
         """(B, d) or (B, d, rows, cols) latents on (B or 1, C, h, w) maps; one image's maps
         are convolved once for all of its k samples (`sample`)."""
-        c = self.last.out_channels
         out = OrderedDict()
         for name, f in features.items():
-            image_part = F.conv2d(f, self.first.weight[:, :c], self.first.bias, padding=1)
+            image_part = F.conv2d(f, self.first.weight[:, :self.channels], self.first.bias,
+                                  padding=1)
             hidden = F.relu(image_part + self._z_part(z, f.shape[-2:]))
             out[name] = f + self.last(hidden)
         return out
+
+
+def _resized_conv(maps: Tensor, weight: Tensor, shape: tuple[int, int]) -> Tensor:
+    """(k, m, rows, cols) maps resized bilinearly to `shape`, then a 3 x 3 conv by `weight`."""
+    resized = F.interpolate(maps, size=shape, mode="bilinear", align_corners=False)
+    return F.conv2d(resized, weight, padding=1)
+
+
+class PlacedInjection(ConvInjection):
+    """An ablation: the paper's injection, plus a place for its global z. A tiled z tells
+    every pixel the same code and nothing tells a pixel which part of the code is about it;
+    the grid truth path's code, one dimension per 32 px cell, went unread through it
+    (experiments/results/README.md, "Every seam's answer in one global code"). Here a
+    learned linear map also spreads z over `place_channels` maps of GRID_STRIDE cells,
+    resized to each level and read by the first conv beside the tiled z: z stays one
+    global code, and a cell can take its own share of it."""
+
+    def __init__(self, channels: int, config: LatentConfig) -> None:
+        super().__init__(channels, config, placed=config.place_channels)
+        self.grid = grid_shape(config.image_size)
+        self.place = nn.Linear(config.latent_dim, config.place_channels * math.prod(self.grid))
+        with torch.no_grad():  # a placed value as large as a z dimension under N(0, I)
+            nn.init.normal_(self.place.weight, std=config.latent_dim ** -0.5)
+            self.place.bias.zero_()
+
+    def _z_part(self, z: Tensor, shape: tuple[int, int]) -> Tensor:
+        if z.dim() != 2:
+            raise ValueError("the placed injection spreads a global z (k, d); got a map")
+        placed = self.place(z).view(len(z), -1, *self.grid)
+        weight = self.first.weight[:, self.channels:self.channels + placed.shape[1]]
+        return super()._z_part(z, shape) + _resized_conv(placed, weight, shape)
 
 
 class BiasInjection(nn.Module):
@@ -444,7 +485,7 @@ def kl_terms(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor
             "kl_per_dim": per_dim.mean(dim=0)}
 
 
-INJECTIONS = {"convs": ConvInjection, "bias": BiasInjection}
+INJECTIONS = {"convs": ConvInjection, "bias": BiasInjection, "placed": PlacedInjection}
 LAYOUTS = ("global", "spatial")
 
 
@@ -464,7 +505,9 @@ class LatentMaskRCNN(MaskRCNN):
             raise ValueError(f"layout must be one of {', '.join(LAYOUTS)}, got {config.layout!r}")
         if config.layout == "spatial" and config.injection != "convs":
             raise ValueError("a spatial z needs the convs injection (a bias is one shift "
-                             "everywhere)")
+                             "everywhere; placing is for a global z)")
+        if config.place_channels < 1:
+            raise ValueError(f"place_channels must be at least 1, got {config.place_channels}")
         if config.encoder_truth_gain < 0:
             raise ValueError(f"encoder_truth_gain must be >= 0, got {config.encoder_truth_gain}")
         if config.encoder_truth_statistic not in TRUTH_STATISTICS:

@@ -361,3 +361,43 @@ def test_a_grid_with_more_cells_than_the_code_has_dimensions_is_refused():
         build_latent(config)
     plain = build_latent(dataclasses.replace(config, encoder_truth_gain=0.0))
     assert plain.encoder.truth is None  # no path, no cells to fit
+
+
+def placed_model():
+    torch.manual_seed(0)
+    return build_latent(dataclasses.replace(TINY_LATENT, injection="placed", place_channels=2))
+
+
+def test_a_placed_code_moves_only_its_own_cells_maps():
+    model = placed_model()  # tiny canvas 64 x 96: 2 x 3 cells of 32 px
+    injection = model.injection
+    with torch.no_grad():
+        injection.zero_z()  # neither the tiled z nor the placed maps move anything ...
+        injection.first.weight[:, injection.channels] = 1.0  # ... but placed map 0
+        injection.place.weight.zero_()
+        injection.place.weight[0, 3] = 1.0  # map 0, cell (0, 0) <- dimension 3
+    features = {"0": torch.randn(1, TINY_LATENT.fpn_channels, 16, 24)}  # stride 4
+    z = torch.zeros(2, TINY_LATENT.latent_dim)
+    z[1, 3] = 5.0
+    a, b = (injection(features, z[i:i + 1])["0"] for i in range(2))
+    moved = (a - b).abs().amax(dim=1)[0]  # (16, 24)
+    assert moved[:8, :8].min() > 0  # cell (0, 0): rows and columns 0-7 at stride 4
+    # Resized bilinearly, a cell reaches half a cell (4 px) into its neighbours, and the two
+    # 3 x 3 convs 2 px further: nothing beyond moves.
+    assert moved[14:, :].max() == 0 and moved[:, 14:].max() == 0
+
+
+def test_a_placed_injection_trains_its_place_and_samples():
+    model = placed_model()
+    images, targets = tiny_batch(2)
+    out = model(images, targets)
+    sum(v for k, v in out.items() if k.startswith("loss")).backward()
+    assert model.injection.place.weight.grad.abs().sum() > 0
+    model.eval()
+    samples = model.sample(images, 2, torch.Generator().manual_seed(0))
+    assert len(samples) == 2 and all(len(s) == 2 for s in samples)
+
+
+def test_a_placed_injection_is_refused_for_a_spatial_z():
+    with pytest.raises(ValueError, match="spatial z needs the convs injection"):
+        build_latent(dataclasses.replace(TINY_LATENT, injection="placed", layout="spatial"))

@@ -162,3 +162,14 @@ def test_a_grid_truth_path_needs_a_dimension_per_cell(tmp_path, capsys):
     assert "needs --latent-dim >= 40, got 16" in capsys.readouterr().err
     assert main([*args, "--layout", "spatial"]) == 2
     assert "grid is one code per image: it needs the global layout" in capsys.readouterr().err
+
+
+def test_a_placed_injection_needs_a_global_code(tmp_path, capsys):
+    from picksim.cli import main
+
+    args = ["train", "--model", "latent", "--data", str(tmp_path), "--injection", "placed"]
+    assert main([*args, "--layout", "spatial"]) == 2
+    assert "placed acts on one code per image" in capsys.readouterr().err
+    assert main(["train", "--model", "maskrcnn", "--data", str(tmp_path), "--injection",
+                 "placed"]) == 2
+    assert "apply to --model latent only" in capsys.readouterr().err
