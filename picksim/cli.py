@@ -150,7 +150,7 @@ def _architecture_given(args: argparse.Namespace) -> bool:
     """Whether any of the latent architecture's flags differs from its default."""
     return (args.layout != "global" or args.latent_dim is not None
             or bool(args.encoder_truth_gain) or args.encoder_truth_statistic != "meeting"
-            or args.injection != "convs")
+            or args.injection != "convs" or args.place_start != "random")
 
 
 def _latent_config(args: argparse.Namespace):
@@ -159,8 +159,8 @@ def _latent_config(args: argparse.Namespace):
 
     if args.model != "latent":
         if _architecture_given(args):
-            raise UsageError("--layout, --latent-dim, --injection and --encoder-truth-* "
-                             "apply to --model latent only")
+            raise UsageError("--layout, --latent-dim, --injection, --place-start and "
+                             "--encoder-truth-* apply to --model latent only")
         return None
     dim = args.latent_dim or (SPATIAL_LATENT_DIM if args.layout == "spatial"
                               else LatentConfig.latent_dim)
@@ -171,6 +171,9 @@ def _latent_config(args: argparse.Namespace):
     if args.encoder_truth_statistic != "meeting" and args.layout != "global":
         raise UsageError(f"--encoder-truth-statistic {args.encoder_truth_statistic} is one "
                          "code per image: it needs the global layout")
+    if args.place_start != "random" and args.injection != "placed":
+        raise UsageError("--place-start is where the placed injection's map starts: it "
+                         "needs --injection placed")
     if args.injection != "convs" and args.layout != "global":
         raise UsageError(f"--injection {args.injection} acts on one code per image: it needs "
                          "the global layout")
@@ -178,7 +181,11 @@ def _latent_config(args: argparse.Namespace):
     if args.encoder_truth_statistic == "grid" and args.encoder_truth_gain and dim < cells:
         raise UsageError(f"--encoder-truth-statistic grid puts each of its {cells} cells in a "
                          f"dimension of its own: it needs --latent-dim >= {cells}, got {dim}")
+    if args.place_start == "grid" and dim < cells:
+        raise UsageError(f"--place-start grid reads each of its {cells} cells from a dimension "
+                         f"of its own: it needs --latent-dim >= {cells}, got {dim}")
     return LatentConfig(layout=args.layout, latent_dim=dim, injection=args.injection,
+                        place_start=args.place_start,
                         encoder_truth_gain=args.encoder_truth_gain,
                         encoder_truth_statistic=args.encoder_truth_statistic)
 
@@ -204,7 +211,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                          "--model latent and --init")
     if args.prior_only and _architecture_given(args):
         raise UsageError("--prior-only keeps the --init model as it is; drop --layout, "
-                         "--latent-dim, --injection and --encoder-truth-*")
+                         "--latent-dim, --injection, --place-start and --encoder-truth-*")
     config = TrainConfig(iters=args.iters, batch=args.batch, threads=args.threads, lr=args.lr,
                          seed=args.seed, kl_weight=args.kl_weight, kl_start=args.kl_start,
                          kl_ramp=args.kl_ramp, posterior_share=args.posterior_share,
@@ -407,6 +414,9 @@ def build_parser() -> argparse.ArgumentParser:
                              "over [maps, tiled z]; ablations: one per-channel shift (bias), "
                              "the paper's plus z spread over a grid of 32 px cells by a "
                              "learned linear map (placed)")
+    latent.add_argument("--place-start", choices=["random", "grid"], default="random",
+                        help="--injection placed: each cell of its map a random mix of z, or "
+                             "cell k read from dimension k (the grid truth path's layout)")
     latent.add_argument("--encoder-truth-gain", type=float, default=0.0,
                         help="start the posterior mean's dimension 0 as this times the "
                              "share of where two ground-truth bags meet: of the cell "

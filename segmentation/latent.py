@@ -65,8 +65,11 @@ class LatentConfig(ModelConfig):
     injection_z_std: float = 1.0
     injection_init_std: float = 0.01  # "bias" only: of the z part of its 1 x 1 conv
     # "placed" only: maps the global z is spread into, one value per GRID_STRIDE cell each
-    # (`PlacedInjection`).
+    # (`PlacedInjection`), and how that map starts: "random", every cell a random mix of z
+    # (a placed value as large as one z dimension); "grid", map 0's cell k is z's
+    # dimension k and the other maps 0, the layout the grid truth path writes in.
     place_channels: int = 8
+    place_start: str = "random"
     posterior_logvar_init: float = -4.0  # started at 0, the posterior collapsed in the first probe
     layout: str = "global"  # "global": the paper's one z per image; "spatial": the ablation
     # > 0 adds a path from the ground truth's meeting map (`meeting_map`) to the posterior
@@ -431,10 +434,21 @@ class PlacedInjection(ConvInjection):
     def __init__(self, channels: int, config: LatentConfig) -> None:
         super().__init__(channels, config, placed=config.place_channels)
         self.grid = grid_shape(config.image_size)
-        self.place = nn.Linear(config.latent_dim, config.place_channels * math.prod(self.grid))
-        with torch.no_grad():  # a placed value as large as a z dimension under N(0, I)
-            nn.init.normal_(self.place.weight, std=config.latent_dim ** -0.5)
+        cells = math.prod(self.grid)
+        self.place = nn.Linear(config.latent_dim, config.place_channels * cells)
+        with torch.no_grad():
             self.place.bias.zero_()
+            if config.place_start == "random":
+                nn.init.normal_(self.place.weight, std=config.latent_dim ** -0.5)
+            elif config.place_start == "grid":
+                if cells > config.latent_dim:
+                    raise ValueError(f"a grid place start needs latent_dim >= {cells} "
+                                     "(its cells)")
+                self.place.weight.zero_()
+                self.place.weight[:cells].fill_diagonal_(1.0)
+            else:
+                raise ValueError(f"place_start must be random or grid, got "
+                                 f"{config.place_start!r}")
 
     def _z_part(self, z: Tensor, shape: tuple[int, int]) -> Tensor:
         if z.dim() != 2:

@@ -401,3 +401,16 @@ def test_a_placed_injection_trains_its_place_and_samples():
 def test_a_placed_injection_is_refused_for_a_spatial_z():
     with pytest.raises(ValueError, match="spatial z needs the convs injection"):
         build_latent(dataclasses.replace(TINY_LATENT, injection="placed", layout="spatial"))
+
+
+def test_a_grid_place_start_reads_cell_k_from_dimension_k():
+    config = dataclasses.replace(TINY_LATENT, injection="placed", place_channels=2,
+                                 place_start="grid")
+    place = build_latent(config).injection.place  # tiny canvas: 6 cells, 8 dimensions
+    z = torch.arange(1.0, 9.0)[None]
+    maps = place(z).view(2, 6)
+    assert torch.equal(maps[0], z[0, :6]) and maps[1].abs().max() == 0
+    with pytest.raises(ValueError, match="latent_dim >= 6"):
+        build_latent(dataclasses.replace(config, latent_dim=4))
+    with pytest.raises(ValueError, match="place_start must be random or grid"):
+        build_latent(dataclasses.replace(config, place_start="corner"))

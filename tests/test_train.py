@@ -173,3 +173,7 @@ def test_a_placed_injection_needs_a_global_code(tmp_path, capsys):
     assert main(["train", "--model", "maskrcnn", "--data", str(tmp_path), "--injection",
                  "placed"]) == 2
     assert "apply to --model latent only" in capsys.readouterr().err
+    assert main([*args[:-2], "--place-start", "grid"]) == 2
+    assert "needs --injection placed" in capsys.readouterr().err
+    assert main([*args, "--place-start", "grid", "--latent-dim", "16"]) == 2
+    assert "needs --latent-dim >= 40, got 16" in capsys.readouterr().err
