@@ -150,7 +150,8 @@ def _architecture_given(args: argparse.Namespace) -> bool:
     """Whether any of the latent architecture's flags differs from its default."""
     return (args.layout != "global" or args.latent_dim is not None
             or bool(args.encoder_truth_gain) or args.encoder_truth_statistic != "meeting"
-            or args.injection != "convs" or args.place_start != "random")
+            or args.injection != "convs" or args.place_start != "random"
+            or args.tiled_z_std is not None)
 
 
 def _latent_config(args: argparse.Namespace):
@@ -159,8 +160,9 @@ def _latent_config(args: argparse.Namespace):
 
     if args.model != "latent":
         if _architecture_given(args):
-            raise UsageError("--layout, --latent-dim, --injection, --place-start and "
-                             "--encoder-truth-* apply to --model latent only")
+            raise UsageError("--layout, --latent-dim, --injection, --place-start, "
+                             "--tiled-z-std and --encoder-truth-* apply to --model "
+                             "latent only")
         return None
     dim = args.latent_dim or (SPATIAL_LATENT_DIM if args.layout == "spatial"
                               else LatentConfig.latent_dim)
@@ -174,6 +176,10 @@ def _latent_config(args: argparse.Namespace):
     if args.place_start != "random" and args.injection != "placed":
         raise UsageError("--place-start is where the placed injection's map starts: it "
                          "needs --injection placed")
+    if args.tiled_z_std is not None and (args.tiled_z_std < 0 or args.layout != "global"
+                                         or args.injection == "bias"):
+        raise UsageError(f"--tiled-z-std (got {args.tiled_z_std}) is the std, >= 0, of the "
+                         "convs or placed injection's weights on a global z")
     if args.injection != "convs" and args.layout != "global":
         raise UsageError(f"--injection {args.injection} acts on one code per image: it needs "
                          "the global layout")
@@ -185,7 +191,7 @@ def _latent_config(args: argparse.Namespace):
         raise UsageError(f"--place-start grid reads each of its {cells} cells from a dimension "
                          f"of its own: it needs --latent-dim >= {cells}, got {dim}")
     return LatentConfig(layout=args.layout, latent_dim=dim, injection=args.injection,
-                        place_start=args.place_start,
+                        place_start=args.place_start, injection_tiled_z_std=args.tiled_z_std,
                         encoder_truth_gain=args.encoder_truth_gain,
                         encoder_truth_statistic=args.encoder_truth_statistic)
 
@@ -211,7 +217,8 @@ def cmd_train(args: argparse.Namespace) -> int:
                          "--model latent and --init")
     if args.prior_only and _architecture_given(args):
         raise UsageError("--prior-only keeps the --init model as it is; drop --layout, "
-                         "--latent-dim, --injection, --place-start and --encoder-truth-*")
+                         "--latent-dim, --injection, --place-start, --tiled-z-std and "
+                         "--encoder-truth-*")
     config = TrainConfig(iters=args.iters, batch=args.batch, threads=args.threads, lr=args.lr,
                          seed=args.seed, kl_weight=args.kl_weight, kl_start=args.kl_start,
                          kl_ramp=args.kl_ramp, posterior_share=args.posterior_share,
@@ -417,6 +424,9 @@ def build_parser() -> argparse.ArgumentParser:
     latent.add_argument("--place-start", choices=["random", "grid"], default="random",
                         help="--injection placed: each cell of its map a random mix of z, or "
                              "cell k read from dimension k (the grid truth path's layout)")
+    latent.add_argument("--tiled-z-std", type=float, default=None,
+                        help="std the injection's first-conv weights on the tiled global z "
+                             "start at (default 1.0, as on a placed map)")
     latent.add_argument("--encoder-truth-gain", type=float, default=0.0,
                         help="start the posterior mean's dimension 0 as this times the "
                              "share of where two ground-truth bags meet: of the cell "

@@ -63,6 +63,12 @@ class LatentConfig(ModelConfig):
     # torch's default (fan-in 128 x 9) gave 0.7 % and the bias injection 1 %, too little
     # for the decoder to notice z before it learns to do without it.
     injection_z_std: float = 1.0
+    # Of the tiled z's weights alone, where it differs (None: injection_z_std). A whole code
+    # adds up: under N(0, I) the 64 dimensions' 9 taps give each hidden unit of the first
+    # conv a shift of std ~3 |z| ~ 24 at std 1.0, against ~1 from the image at the start,
+    # and a placed injection's cells (~2.5) drown in it (measured on a grid truth code,
+    # experiments/results/README.md, "A place for the global code").
+    injection_tiled_z_std: float | None = None
     injection_init_std: float = 0.01  # "bias" only: of the z part of its 1 x 1 conv
     # "placed" only: maps the global z is spread into, one value per GRID_STRIDE cell each
     # (`PlacedInjection`), and how that map starts: "random", every cell a random mix of z
@@ -382,6 +388,9 @@ class ConvInjection(nn.Module):
         self.last = nn.Conv2d(width, channels, 3, padding=1)
         with torch.no_grad():
             nn.init.normal_(self.first.weight[:, channels:], std=config.injection_z_std)
+            if config.injection_tiled_z_std is not None:
+                nn.init.normal_(self.first.weight[:, -config.latent_dim:],
+                                std=config.injection_tiled_z_std)
             self.last.weight.mul_(config.injection_gain)
             self.last.bias.zero_()
 
@@ -520,6 +529,9 @@ class LatentMaskRCNN(MaskRCNN):
         if config.layout == "spatial" and config.injection != "convs":
             raise ValueError("a spatial z needs the convs injection (a bias is one shift "
                              "everywhere; placing is for a global z)")
+        if config.injection_tiled_z_std is not None and config.injection_tiled_z_std < 0:
+            raise ValueError(f"injection_tiled_z_std must be >= 0, got "
+                             f"{config.injection_tiled_z_std}")
         if config.place_channels < 1:
             raise ValueError(f"place_channels must be at least 1, got {config.place_channels}")
         if config.encoder_truth_gain < 0:

@@ -414,3 +414,14 @@ def test_a_grid_place_start_reads_cell_k_from_dimension_k():
         build_latent(dataclasses.replace(config, latent_dim=4))
     with pytest.raises(ValueError, match="place_start must be random or grid"):
         build_latent(dataclasses.replace(config, place_start="corner"))
+
+
+def test_the_tiled_z_weights_can_start_apart_from_the_placed_ones():
+    config = dataclasses.replace(TINY_LATENT, injection="placed", place_channels=2,
+                                 injection_tiled_z_std=0.0)
+    injection = build_latent(config).injection
+    weight = injection.first.weight
+    assert weight[:, -config.latent_dim:].abs().max() == 0  # the tiled z: nothing at first
+    assert weight[:, injection.channels:-config.latent_dim].std() > 0.5  # the placed maps
+    with pytest.raises(ValueError, match="injection_tiled_z_std must be >= 0"):
+        build_latent(dataclasses.replace(config, injection_tiled_z_std=-1.0))

@@ -177,3 +177,5 @@ def test_a_placed_injection_needs_a_global_code(tmp_path, capsys):
     assert "needs --injection placed" in capsys.readouterr().err
     assert main([*args, "--place-start", "grid", "--latent-dim", "16"]) == 2
     assert "needs --latent-dim >= 40, got 16" in capsys.readouterr().err
+    assert main([*args, "--tiled-z-std", "-1"]) == 2
+    assert "--tiled-z-std (got -1.0) is the std, >= 0" in capsys.readouterr().err
