@@ -399,7 +399,15 @@ class ConvInjection(nn.Module):
         with torch.no_grad():
             self.first.weight[:, self.channels:] = 0
 
-    def _z_part(self, z: Tensor, shape: tuple[int, int]) -> Tensor:
+    def image_part(self, f: Tensor) -> Tensor:
+        """The first conv's part from the level's maps (and its bias), (B, width, h, w)."""
+        return F.conv2d(f, self.first.weight[:, :self.channels], self.first.bias, padding=1)
+
+    def code_part(self, z: Tensor, shape: tuple[int, int]) -> Tensor:
+        """The first conv's part from the code, (k, width, h, w): here the tiled z's."""
+        return self.tiled_part(z, shape)
+
+    def tiled_part(self, z: Tensor, shape: tuple[int, int]) -> Tensor:
         """The first conv's z part, (k, width, h, w). A spatial z (k, d, rows, cols) is
         resized to the level bilinearly; a global one (k, d) is z everywhere, done without
         tiling: each of the 9 taps adds W_tap z where the tap falls inside the map."""
@@ -418,9 +426,7 @@ class ConvInjection(nn.Module):
         are convolved once for all of its k samples (`sample`)."""
         out = OrderedDict()
         for name, f in features.items():
-            image_part = F.conv2d(f, self.first.weight[:, :self.channels], self.first.bias,
-                                  padding=1)
-            hidden = F.relu(image_part + self._z_part(z, f.shape[-2:]))
+            hidden = F.relu(self.image_part(f) + self.code_part(z, f.shape[-2:]))
             out[name] = f + self.last(hidden)
         return out
 
@@ -459,12 +465,16 @@ class PlacedInjection(ConvInjection):
                 raise ValueError(f"place_start must be random or grid, got "
                                  f"{config.place_start!r}")
 
-    def _z_part(self, z: Tensor, shape: tuple[int, int]) -> Tensor:
+    def code_part(self, z: Tensor, shape: tuple[int, int]) -> Tensor:
+        return self.tiled_part(z, shape) + self.placed_part(z, shape)
+
+    def placed_part(self, z: Tensor, shape: tuple[int, int]) -> Tensor:
+        """The first conv's part from the placed maps, (k, width, h, w)."""
         if z.dim() != 2:
             raise ValueError("the placed injection spreads a global z (k, d); got a map")
         placed = self.place(z).view(len(z), -1, *self.grid)
         weight = self.first.weight[:, self.channels:self.channels + placed.shape[1]]
-        return super()._z_part(z, shape) + _resized_conv(placed, weight, shape)
+        return _resized_conv(placed, weight, shape)
 
 
 class BiasInjection(nn.Module):

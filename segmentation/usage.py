@@ -20,7 +20,9 @@ from torch import Tensor
 
 from segmentation.latent import (
     SPATIAL_LEVEL,
+    ConvInjection,
     LatentMaskRCNN,
+    PlacedInjection,
     SpatialEncoder,
     cell_truth,
     gaussian_kl,
@@ -192,3 +194,26 @@ def best_code(model: LatentMaskRCNN, scene: Encoded, start: Tensor, proposals: T
         (z.grad,) = torch.autograd.grad(loss, [z])
         optimiser.step()
     return z.detach(), curve
+
+
+@torch.no_grad()
+def injection_balance(injection: ConvInjection, features: dict[str, Tensor], z: Tensor
+                      ) -> dict[str, dict[str, float]]:
+    """Per FPN level, what sets the hidden units of the injection's first conv for one
+    image's `features` and one code `z` (1, ...): the spread (std over units and pixels)
+    of the image's part of their pre-activation and of the code's parts (tiled; placed
+    where the injection has it), the share of units on, and the share the code switches
+    (on with it and off without, or the reverse). A code part far above the image's sets
+    the units whatever the image shows there; one far below barely moves them."""
+    out = {}
+    for name, f in features.items():
+        image = injection.image_part(f)
+        parts = {"tiled": injection.tiled_part(z, f.shape[-2:])}
+        if isinstance(injection, PlacedInjection):
+            parts["placed"] = injection.placed_part(z, f.shape[-2:])
+        on = image + sum(parts.values()) > 0
+        out[name] = {"image_std": float(image.std()),
+                     **{f"{k}_std": float(v.std()) for k, v in parts.items()},
+                     "units_on": float(on.float().mean()),
+                     "code_switches": float((on != (image > 0)).float().mean())}
+    return out

@@ -12,6 +12,7 @@ from segmentation.usage import (
     best_code,
     code_loss,
     encode,
+    injection_balance,
     kind_code_response,
     posterior_usage,
     prior_fit,
@@ -173,3 +174,22 @@ def test_a_decoder_blind_to_z_gives_every_code_the_same_loss():
         losses = [float(code_loss(model, scene, z, boxes, seed=4))
                   for z in (scene.mu_p, scene.mu_q, 3 * torch.randn_like(scene.mu_p))]
     assert losses[0] == losses[1] == losses[2]
+
+
+def test_injection_balance_sees_a_code_that_sets_the_units_or_none():
+    torch.manual_seed(0)
+    model = build_latent(dataclasses.replace(TINY_LATENT, injection="placed", place_channels=2))
+    features = {"0": torch.randn(1, TINY_LATENT.fpn_channels, 16, 24)}
+    z = torch.randn(1, TINY_LATENT.latent_dim)
+    injection = model.injection
+    injection.zero_z()
+    blind = injection_balance(injection, features, z)["0"]
+    assert blind["tiled_std"] == blind["placed_std"] == blind["code_switches"] == 0
+    assert blind["image_std"] > 0 and 0 < blind["units_on"] < 1
+    with torch.no_grad():
+        injection.first.weight[:, -TINY_LATENT.latent_dim:] = 100.0  # the tiled z drowns all
+    loud = injection_balance(injection, features, z)["0"]
+    assert loud["tiled_std"] > 10 * loud["image_std"] and loud["code_switches"] > 0.2
+    plain = build_latent(TINY_LATENT).injection  # the paper's: no placed part
+    assert set(injection_balance(plain, features, z)["0"]) == {
+        "image_std", "tiled_std", "units_on", "code_switches"}
