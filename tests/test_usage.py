@@ -5,7 +5,7 @@ import math
 
 import pytest
 import torch
-from tiny import TINY_LATENT, tiny_batch
+from tiny import TINY_LATENT, TinyScenes
 
 from segmentation.latent import build_latent
 from segmentation.usage import (
@@ -19,19 +19,6 @@ from segmentation.usage import (
 )
 
 
-class Scenes:
-    """A few tiny labelled scenes, as ToteDataset.load returns them."""
-
-    def __init__(self, n):
-        self.images, self.targets = tiny_batch(n, seed=3)
-
-    def __len__(self):
-        return len(self.images)
-
-    def load(self, index):
-        return self.images[index], self.targets[index]
-
-
 def model_for(layout):
     torch.manual_seed(0)
     return build_latent(dataclasses.replace(TINY_LATENT, layout=layout))
@@ -41,7 +28,7 @@ def model_for(layout):
 def test_a_decoder_blind_to_z_shows_no_gap(layout):
     model = model_for(layout)
     model.injection.zero_z()
-    usage = posterior_usage(model, Scenes(3), images=3)
+    usage = posterior_usage(model, TinyScenes(3), images=3)
     assert usage["images"] == 3
     assert usage["loss_own_posterior"] == usage["loss_other_posterior"] == usage["loss_prior_mean"]
     assert usage["own_minus_other"] == 0 and usage["own_better_share"] == 0
@@ -52,14 +39,14 @@ def test_a_decoder_that_reads_z_moves_its_losses_and_the_mode_is_kept():
     with torch.no_grad():
         model.injection.first.weight[:, -model.latent_dim:] *= 50  # z dominates the maps
     model.eval()
-    usage = posterior_usage(model, Scenes(3), images=3)
+    usage = posterior_usage(model, TinyScenes(3), images=3)
     assert not model.training
     assert usage["loss_own_posterior"] != usage["loss_other_posterior"]
     assert usage["posterior_mean_distance_in_prior_sigmas"] > 0
 
 
 def test_one_image_is_its_own_other():
-    usage = posterior_usage(model_for("global"), Scenes(1), images=5)
+    usage = posterior_usage(model_for("global"), TinyScenes(1), images=5)
     assert usage["images"] == 1 and usage["own_minus_other"] == 0
 
 
@@ -128,7 +115,7 @@ def test_a_decoder_blind_to_z_answers_both_kinds_codes_alike():
     model = model_for("global")
     model.injection.zero_z()
     model.train()
-    scene = encode(model, Scenes(1), 0)
+    scene = encode(model, TinyScenes(1), 0)
     codes = {False: torch.zeros(TINY_LATENT.latent_dim), True: torch.full(
         (TINY_LATENT.latent_dim,), 3.0)}
     gap, singles, packs = kind_code_response(model, scene, codes, True, seed=0)
@@ -139,7 +126,7 @@ def test_a_decoder_blind_to_z_answers_both_kinds_codes_alike():
 def test_a_decoder_that_reads_z_answers_two_codes_differently():
     model = model_for("global")
     model.train()
-    scene = encode(model, Scenes(1), 0)
+    scene = encode(model, TinyScenes(1), 0)
     codes = {False: torch.full((TINY_LATENT.latent_dim,), -3.0),
              True: torch.full((TINY_LATENT.latent_dim,), 3.0)}
     assert kind_code_response(model, scene, codes, True, seed=0)[0] != 0
@@ -151,7 +138,7 @@ def test_the_best_code_lowers_the_loss_on_the_deciding_boxes_and_leaves_the_deco
         model.injection.first.weight[:, -model.latent_dim:] *= 20  # z moves the maps
     model.train()
     with torch.no_grad():
-        scene = encode(model, Scenes(1), 0)
+        scene = encode(model, TinyScenes(1), 0)
     before = {k: v.clone() for k, v in model.state_dict().items()}
     boxes = scene.targets[0]["boxes"] + torch.tensor([2.0, -2.0, 4.0, 1.0])
     found, curve = best_code(model, scene, scene.mu_p, boxes, steps=8, lr=0.1, seed=0)
@@ -169,7 +156,7 @@ def test_a_decoder_blind_to_z_gives_every_code_the_same_loss():
     model.injection.zero_z()
     model.train()
     with torch.no_grad():
-        scene = encode(model, Scenes(1), 0)
+        scene = encode(model, TinyScenes(1), 0)
         boxes = scene.targets[0]["boxes"]
         losses = [float(code_loss(model, scene, z, boxes, seed=4))
                   for z in (scene.mu_p, scene.mu_q, 3 * torch.randn_like(scene.mu_p))]

@@ -33,6 +33,19 @@ def tiny_batch(n=4, seed=0):
     return images, targets
 
 
+class TinyScenes:
+    """A few tiny labelled scenes, as ToteDataset.load returns them."""
+
+    def __init__(self, n, seed=3):
+        self.images, self.targets = tiny_batch(n, seed=seed)
+
+    def __len__(self):
+        return len(self.images)
+
+    def load(self, index):
+        return self.images[index], self.targets[index]
+
+
 def posteriors_with_a_truth_path(config, gain, n=1):
     """The posterior of `n` tiny scenes from one learned encoder, without and with a truth
     path of `gain`: (model with the path, images, targets as transformed, FPN features,
