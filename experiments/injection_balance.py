@@ -38,7 +38,7 @@ def measure(model: LatentMaskRCNN, dataset, images: int, seed: int) -> dict[str,
     """Per code of CODES and FPN level, each `injection_balance` figure averaged over the
     first `images` of `dataset` (the prior draws seeded by `seed`)."""
     generator = torch.Generator().manual_seed(seed)
-    sums: dict[str, dict[str, dict[str, list[float]]]] = {c: {} for c in CODES}
+    values: dict[str, dict[str, dict[str, list[float]]]] = {c: {} for c in CODES}
     count = min(images, len(dataset))
     model.train()  # the encoder reads the targets through the training transform
     with torch.no_grad():
@@ -49,11 +49,11 @@ def measure(model: LatentMaskRCNN, dataset, images: int, seed: int) -> dict[str,
             for code, z in codes.items():
                 for level, figures in injection_balance(model.injection, scene.features,
                                                         z).items():
-                    row = sums[code].setdefault(level, {})
+                    row = values[code].setdefault(level, {})
                     for key, value in figures.items():
                         row.setdefault(key, []).append(value)
     return {code: {level: {k: round(float(np.mean(v)), 4) for k, v in row.items()}
-                   for level, row in levels.items()} for code, levels in sums.items()}
+                   for level, row in levels.items()} for code, levels in values.items()}
 
 
 def markdown(result: dict[str, Any]) -> str:
