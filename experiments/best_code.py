@@ -35,7 +35,7 @@ import torch
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.bench.seams import SEAM_KINDS, pair_merges, touching_pairs
+from picksim.bench.seams import SEAL_LOOKING, SEAM_KINDS, pair_merges, touching_pairs
 from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
@@ -45,7 +45,6 @@ from segmentation.latent import LatentMaskRCNN
 from segmentation.usage import best_code, encode
 
 CODES = ("prior_mean", "posterior_mean", "best_code")
-SEAL_LOOKING = ("seal", "flush_end")
 NAMES = {"seal": "seal of a joined pack (joining is right)",
          "flush_end": "flush pair end to end (looks like a seal)",
          "flush_side": "flush pair side by side", "step": "across a height step"}

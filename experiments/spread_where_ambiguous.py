@@ -62,7 +62,7 @@ import torch
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.bench.seams import SEAM_KINDS, pair_merges, seam_pixels, split_map
+from picksim.bench.seams import SEAL_LOOKING, SEAM_KINDS, pair_merges, seam_pixels, split_map
 from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import ROOT, provenance, repository_path
 from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
@@ -84,7 +84,6 @@ P = 0.9  # the confidence masks' p, as the robot table's latent run
 # Bins of the share of samples joining a pair; the last holds 15 and 16 of 16, the joins
 # that survive 0.9-confidence masks.
 JOIN_EDGES = (0.0, 1 / 16, 0.25, 0.5, 0.75, 15 / 16 - 1e-9, 1.0 + 1e-9)
-SEAL_LOOKING = ("seal", "flush_end")
 
 
 def calibration(looks: list[tuple[bool, float]]) -> list[dict[str, float | int | None]]:

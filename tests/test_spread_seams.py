@@ -109,3 +109,13 @@ def test_pairs_without_samples_name_only_the_mask_sets():
     assert rows == [{"kind": "flush_end", "m": True}]
 
 
+
+
+def test_seam_cells_name_the_cells_of_a_grid_each_seam_falls_in():
+    parts = three_bags()  # the end-to-end seam at columns 58-62, rows 10-29
+    rows = seams.seam_cells(parts, np.zeros(parts.shape), {1: 1, 2: 2, 3: 3}, 32)
+    assert [kind for kind, _ in rows] == ["flush_end", "flush_side"]
+    assert rows[0][1] == {(0, 1)}  # columns 58-62 all in cell column 1 (32-63)
+    assert rows[1][1] == {(0, 0), (0, 1)}  # rows 29 and 31, columns 10-59
+    fine = seams.seam_cells(parts, np.zeros(parts.shape), {1: 1, 2: 2, 3: 3}, 16)
+    assert fine[0][1] == {(0, 3), (1, 3)}  # rows 10-29 cross the row boundary at 16

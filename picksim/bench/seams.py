@@ -1,7 +1,8 @@
 """The seams between touching bags of a tote, by kind, where a set of masks puts its
 boundaries, and whether one of its masks joins two bags: what the measurements of where
 a model splits and merges bags count on, pixel by pixel (seam_pixels, split_map) and pair
-by pair (touching_pairs, seam_between, merged_by, pair_merges).
+by pair (touching_pairs, seam_between, merged_by, pair_merges), and which cells of a
+coarse grid a seam falls in (seam_cells).
 
 A seam pixel is a pixel of one bag within SEAM_PX of another. A seam is *flush* when the
 two bags' median heights differ by less than FLUSH (the pairs a merged mask turns into
@@ -25,6 +26,7 @@ SEAM_PX = 2  # a bag's pixels this close to another's are its seam: the film gap
 # through between flush bags in 1-2 px lines, and between a pack's compartments as well
 INTERIOR_PX = 3  # pixels this far from every ground-truth boundary are interior
 SEAM_KINDS = ("seal", "flush_end", "flush_side", "step")
+SEAL_LOOKING = ("seal", "flush_end")  # the seams that look alike: a pack's seal, a gap end to end
 END_TO_END_COS = np.cos(np.radians(30))  # the other bag within 30 deg of the long axis
 
 
@@ -96,6 +98,25 @@ def touching_pairs(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int
     return pairs
 
 
+def pair_seam(parts: np.ndarray, i: int, j: int) -> np.ndarray:
+    """(H, W) bool: the seam between compartments i and j, the pixels of each within SEAM_PX
+    of the other."""
+    return (((parts == j) & ndimage.binary_dilation(parts == i, iterations=SEAM_PX))
+            | ((parts == i) & ndimage.binary_dilation(parts == j, iterations=SEAM_PX)))
+
+
+def seam_cells(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int], stride: int
+               ) -> list[tuple[str, set[tuple[int, int]]]]:
+    """Per touching pair of compartments, its seam's kind and the stride x stride cells
+    (row, column, from the image's top left) its pixels fall in: what a code of one value
+    per cell can tell apart."""
+    rows = []
+    for i, j, kind in touching_pairs(parts, height, item_of):
+        r, c = np.nonzero(pair_seam(parts, i, j))
+        rows.append((kind, set(zip((r // stride).tolist(), (c // stride).tolist(), strict=True))))
+    return rows
+
+
 def seam_between(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int],
                  a: int, b: int) -> tuple[str, np.ndarray]:
     """The kind of the seam between items a and b (values of `item_of`) and its pixels on
@@ -106,10 +127,8 @@ def seam_between(parts: np.ndarray, height: np.ndarray, item_of: dict[int, int],
     seam = np.zeros(parts.shape, bool)
     kinds: dict[str, int] = {}
     for i in (c for c in medians if item_of[c] == a):
-        near_i = ndimage.binary_dilation(parts == i, iterations=SEAM_PX)
         for j in (c for c in medians if item_of[c] == b):
-            pair = ((parts == j) & near_i) | (
-                (parts == i) & ndimage.binary_dilation(parts == j, iterations=SEAM_PX))
+            pair = pair_seam(parts, i, j)
             if pair.any():
                 kind = pair_kind(parts, medians, item_of, i, j)
                 kinds[kind] = kinds.get(kind, 0) + int(pair.sum())
