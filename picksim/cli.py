@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import sys
 from collections.abc import Sequence
@@ -15,6 +16,7 @@ from picksim.errors import UsageError
 
 if TYPE_CHECKING:
     from picksim.workers import Backend
+    from segmentation.latent import LatentConfig
 
 
 class _Parser(argparse.ArgumentParser):
@@ -173,6 +175,9 @@ def _latent_config(args: argparse.Namespace):
     if args.encoder_truth_statistic != "meeting" and args.layout != "global":
         raise UsageError(f"--encoder-truth-statistic {args.encoder_truth_statistic} is one "
                          "code per image: it needs the global layout")
+    if args.prior == "placed" and args.layout != "global":
+        raise UsageError("--prior placed keeps the maps cell by cell for one code per image: "
+                         "it needs the global layout")
     if args.place_start != "random" and args.injection != "placed":
         raise UsageError("--place-start is where the placed injection's map starts: it "
                          "needs --injection placed")
@@ -191,9 +196,20 @@ def _latent_config(args: argparse.Namespace):
         raise UsageError(f"--place-start grid reads each of its {cells} cells from a dimension "
                          f"of its own: it needs --latent-dim >= {cells}, got {dim}")
     return LatentConfig(layout=args.layout, latent_dim=dim, injection=args.injection,
+                        prior=args.prior or LatentConfig.prior,
                         place_start=args.place_start, injection_tiled_z_std=args.tiled_z_std,
                         encoder_truth_gain=args.encoder_truth_gain,
                         encoder_truth_statistic=args.encoder_truth_statistic)
+
+
+def _fitted_config(config: LatentConfig, prior: str | None) -> LatentConfig:
+    """The config of a checkpoint the prior stage fits, with `prior` swapped in if given."""
+    if prior is None:
+        return config
+    if config.layout != "global":
+        raise UsageError(f"--prior {prior} replaces a global code's prior; the --init model "
+                         f"is {config.layout}")
+    return dataclasses.replace(config, prior=prior)
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -219,6 +235,8 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise UsageError("--prior-only keeps the --init model as it is; drop --layout, "
                          "--latent-dim, --injection, --place-start, --tiled-z-std and "
                          "--encoder-truth-*")
+    if args.prior is not None and args.model != "latent":
+        raise UsageError("--prior applies to --model latent only")
     config = TrainConfig(iters=args.iters, batch=args.batch, threads=args.threads, lr=args.lr,
                          seed=args.seed, kl_weight=args.kl_weight, kl_start=args.kl_start,
                          kl_ramp=args.kl_ramp, posterior_share=args.posterior_share,
@@ -226,9 +244,10 @@ def cmd_train(args: argparse.Namespace) -> int:
                          val_every=args.val_every)
     out = Path(args.out or f"runs/train-{args.model}")
     try:
-        # The prior stage keeps the model it fits, truth path and all.
-        model_config = (load(args.init, "latent")[1] if args.prior_only
-                        else _latent_config(args))
+        # The prior stage keeps the model it fits, truth path and all, but for a prior
+        # --prior swaps in.
+        model_config = (_fitted_config(load(args.init, "latent")[1], args.prior)
+                        if args.prior_only else _latent_config(args))
         path = train(args.model, Path(args.data), out, config,
                      init=Path(args.init) if args.init else None, resume=args.resume,
                      model_config=model_config)
@@ -424,6 +443,11 @@ def build_parser() -> argparse.ArgumentParser:
     latent.add_argument("--place-start", choices=["random", "grid"], default="random",
                         help="--injection placed: each cell of its map a random mix of z, or "
                              "cell k read from dimension k (the grid truth path's layout)")
+    latent.add_argument("--prior", choices=["pooled", "placed"], default=None,
+                        help="global layout: the paper's prior over the image's averaged maps "
+                             "(pooled, the default), or the ablation keeping one value per "
+                             "32 px cell (placed); with --prior-only, swaps it into the "
+                             "--init model")
     latent.add_argument("--tiled-z-std", type=float, default=None,
                         help="std the injection's first-conv weights on the tiled global z "
                              "start at (default 1.0, as on a placed map)")

@@ -76,6 +76,10 @@ class LatentConfig(ModelConfig):
     # dimension k and the other maps 0, the layout the grid truth path writes in.
     place_channels: int = 8
     place_start: str = "random"
+    # "pooled": the paper's prior, the maps averaged over the image; "placed" (an ablation,
+    # global layout): one value per GRID_STRIDE cell kept for its MLP (`PlacedPrior`), so a
+    # draw can say where, as a placed injection or grid truth path reads the code.
+    prior: str = "pooled"
     posterior_logvar_init: float = -4.0  # started at 0, the posterior collapsed in the first probe
     layout: str = "global"  # "global": the paper's one z per image; "spatial": the ablation
     # > 0 adds a path from the ground truth's meeting map (`meeting_map`) to the posterior
@@ -148,6 +152,34 @@ class LatentPrior(nn.Module):
     def forward(self, features: OrderedDict[str, Tensor]) -> tuple[Tensor, Tensor]:
         pooled = [self.conv(f).mean(dim=(2, 3)) for f in features.values()]
         return _split(self.mlp(torch.cat(pooled, dim=1)))
+
+
+class PlacedPrior(nn.Module):
+    """An ablation: p(z|x) from the maps kept cell by cell. The paper's prior averages its
+    maps over the image, so it can tell how much of a tote is in doubt but not where; where
+    the decoder reads z by place (the placed injection's cells), a draw from it marks its
+    seams in cells picked without looking. Here the stride-16 level's conv features are
+    squeezed to `place_channels` per pixel, pooled to GRID_STRIDE cells and the MLP reads
+    every cell's own values, numbered row by row on the batch's canvas as `grid_truth`
+    numbers them."""
+
+    def __init__(self, channels: int, config: LatentConfig) -> None:
+        super().__init__()
+        self.grid = grid_shape(config.image_size)
+        self.conv = nn.Sequential(
+            nn.Conv2d(channels, channels, 3, padding=1), nn.GroupNorm(config.groups, channels),
+            nn.ReLU(), nn.Conv2d(channels, config.place_channels, 1), nn.ReLU())
+        self.mlp = nn.Sequential(
+            nn.Linear(config.place_channels * math.prod(self.grid), config.prior_width),
+            nn.ReLU(), _gaussian_head(config.prior_width, config.latent_dim, 0.0,
+                                      spread_means=False))
+
+    def forward(self, features: OrderedDict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        cells = F.avg_pool2d(self.conv(features[SPATIAL_LEVEL]), GRID_STRIDE // SPATIAL_STRIDE)
+        if tuple(cells.shape[-2:]) not in (self.grid, self.grid[::-1]):
+            raise ValueError(f"a placed prior reads a grid of {self.grid} cells; this batch's "
+                             f"canvas gives {tuple(cells.shape[-2:])}")
+        return _split(self.mlp(cells.flatten(1)))
 
 
 class GraphLayer(nn.Module):
@@ -264,6 +296,18 @@ def grid_shape(image_size: tuple[int, int]) -> tuple[int, int]:
     """Rows and columns of GRID_STRIDE cells on the padded canvas of an image of `image_size`."""
     rows, cols = (-(-n // SIZE_DIVISIBLE) * SIZE_DIVISIBLE // GRID_STRIDE for n in image_size)
     return rows, cols
+
+
+def oriented(grid: tuple[int, int], shape: tuple[int, int]) -> tuple[int, int]:
+    """`grid` or its transpose, whichever lies as maps of `shape` do. Training transposes
+    half its batches (segmentation.train.batch_plan), and `grid_truth` numbers the cells
+    row by row on the batch's own canvas: a code read on the untransposed grid there puts
+    each cell's value in another cell (the placed runs before this was mended read their
+    code so in half their batches)."""
+    rows, cols = grid
+    lies = math.log(shape[0] / shape[1])
+    return grid if abs(lies - math.log(rows / cols)) <= abs(lies - math.log(cols / rows)) \
+        else (cols, rows)
 
 
 def grid_cells(image_size: tuple[int, int]) -> int:
@@ -472,7 +516,7 @@ class PlacedInjection(ConvInjection):
         """The first conv's part from the placed maps, (k, width, h, w)."""
         if z.dim() != 2:
             raise ValueError("the placed injection spreads a global z (k, d); got a map")
-        placed = self.place(z).view(len(z), -1, *self.grid)
+        placed = self.place(z).view(len(z), -1, *oriented(self.grid, shape))
         weight = self.first.weight[:, self.channels:self.channels + placed.shape[1]]
         return _resized_conv(placed, weight, shape)
 
@@ -520,6 +564,7 @@ def kl_terms(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor
 
 INJECTIONS = {"convs": ConvInjection, "bias": BiasInjection, "placed": PlacedInjection}
 LAYOUTS = ("global", "spatial")
+PRIORS = ("pooled", "placed")
 
 
 class LatentMaskRCNN(MaskRCNN):
@@ -553,10 +598,17 @@ class LatentMaskRCNN(MaskRCNN):
         if config.layout == "spatial" and config.encoder_truth_statistic != "meeting":
             raise ValueError("a spatial truth path reads each cell's meeting map; the area "
                              "and grid statistics are one code per image (global layout)")
+        if config.prior not in PRIORS:
+            raise ValueError(f"prior must be one of {', '.join(PRIORS)}, got {config.prior!r}")
+        if config.layout == "spatial" and config.prior != "pooled":
+            raise ValueError("a spatial z has a prior per cell already; a placed prior is for "
+                             "a global z")
         if config.layout == "spatial":
             self.prior, self.encoder = SpatialPrior(c, config), SpatialEncoder(c, config)
         else:
-            self.prior, self.encoder = LatentPrior(c, levels, config), LatentEncoder(c, config)
+            self.prior = (PlacedPrior(c, config) if config.prior == "placed"
+                          else LatentPrior(c, levels, config))
+            self.encoder = LatentEncoder(c, config)
         self.injection = INJECTIONS[config.injection](c, config)
 
     def _decode(self, images: ImageList, features: OrderedDict[str, Tensor], z: Tensor,

@@ -12,7 +12,8 @@ stage, a small constant switched on at once). Because the first probe saw the la
 collapse, every `val_every` steps the trainer draws samples on validation scenes and logs
 how much they differ.
 
-`prior_only` is a stage after those: every weight but the prior's frozen, the loss
+`prior_only` is a stage after those: every weight but the prior's frozen (the prior
+may start new, as when a placed prior replaces the pooled one), the loss
 KL(sg(q) || p) alone, with no decoding. For scenes whose image cannot tell their
 posteriors apart its optimum is the moment match, the mean of their posterior means and a
 spread that covers them: what lets samples disagree where the image cannot decide. After
@@ -118,6 +119,7 @@ def initialise(model: torch.nn.Module, path: Path) -> dict[str, int]:
         raise CheckpointError(f"{path} shares no weights with this model")
     model.load_state_dict(fitting, strict=False)
     return {"initialised": len(fitting), "left_new": len(own) - len(fitting),
+            "left_new_in_prior": sum(n.startswith("prior.") and n not in fitting for n in own),
             "ignored": len(source) - len(fitting)}
 
 
@@ -171,8 +173,9 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
     started_from = initialise(model, init) if init is not None else None
     if config.prior_only and not latent:
         raise ValueError("prior_only trains a latent model's prior; MaskRCNN has none")
-    if config.prior_only and (started_from is None or started_from["left_new"]):
-        raise CheckpointError(f"the prior stage fits the prior of a whole trained model; "
+    if config.prior_only and (started_from is None or started_from["left_new"]
+                              > started_from["left_new_in_prior"]):
+        raise CheckpointError(f"the prior stage fits a prior to a whole trained model; "
                               f"{init} does not fill this one")
     trained = model.prior if config.prior_only else model
     optimiser = torch.optim.AdamW(trained.parameters(), lr=config.lr,

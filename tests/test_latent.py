@@ -10,7 +10,14 @@ from hypothesis import strategies as st
 from tiny import TINY, TINY_LATENT, posteriors_with_a_truth_path, tiny_batch
 
 from segmentation.checkpoint import CheckpointError, load, save
-from segmentation.latent import BiasInjection, build_latent, gaussian_kl
+from segmentation.latent import (
+    BiasInjection,
+    LatentPrior,
+    PlacedPrior,
+    build_latent,
+    gaussian_kl,
+    grid_truth,
+)
 from segmentation.maskrcnn import build_maskrcnn
 from segmentation.segmenter import LatentSegmenter
 from segmentation.train import initialise
@@ -387,6 +394,31 @@ def test_a_placed_code_moves_only_its_own_cells_maps():
     assert moved[14:, :].max() == 0 and moved[:, 14:].max() == 0
 
 
+@pytest.mark.parametrize("transposed", [False, True])
+def test_the_cell_a_grid_truth_names_is_the_cell_a_placed_code_moves(transposed):
+    """Training transposes half its batches: the truth's cells and the injection's must be
+    the same cells on either canvas."""
+    model = build_latent(dataclasses.replace(TINY_LATENT, injection="placed", place_channels=2,
+                                             place_start="grid"))
+    injection = model.injection
+    with torch.no_grad():
+        injection.zero_z()
+        injection.first.weight[:, injection.channels] = 1.0  # placed map 0 alone moves maps
+    rows, cols = (96, 64) if transposed else (64, 96)  # the canvas: 3 x 2 or 2 x 3 cells
+    masks = torch.zeros(2, rows, cols, dtype=torch.uint8)
+    masks[0, 40:60, 34:44] = 1  # two bags meeting at column 44-45, rows 40-59: cell (1, 1)
+    masks[1, 40:60, 46:56] = 1
+    level = torch.zeros(1, 1, rows // 16, cols // 16)
+    code = grid_truth({"2": level}, [{"masks": masks}])
+    assert code.shape == (1, 6) and code[0].argmax() == (1 * (cols // 32) + 1)
+    code = torch.cat([code, torch.zeros(1, 2)], dim=1)  # cell k in dimension k of 8
+    features = {"0": torch.randn(1, TINY_LATENT.fpn_channels, rows // 4, cols // 4)}
+    moved = (injection(features, code)["0"] - injection(features, 0 * code)["0"]).abs()
+    moved = moved.amax(dim=1)[0]  # (rows / 4, cols / 4): stride 4, a cell 8 across
+    assert moved[8:16, 8:16].min() > 0  # cell (1, 1)
+    assert moved[:2].max() == 0 and moved[:, :2].max() == 0  # far from it: still
+
+
 def test_a_placed_injection_trains_its_place_and_samples():
     model = placed_model()
     images, targets = tiny_batch(2)
@@ -425,3 +457,40 @@ def test_the_tiled_z_weights_can_start_apart_from_the_placed_ones():
     assert weight[:, injection.channels:-config.latent_dim].std() > 0.5  # the placed maps
     with pytest.raises(ValueError, match="injection_tiled_z_std must be >= 0"):
         build_latent(dataclasses.replace(config, injection_tiled_z_std=-1.0))
+
+
+def one_spot(shape, at):
+    """FPN-like maps, zero but for one pixel of every channel at `at` on level "2"."""
+    maps = {name: torch.zeros(1, TINY_LATENT.fpn_channels, *shape) for name in "0123"}
+    maps["2"][0, :, at[0], at[1]] = 1.0
+    return maps
+
+
+def test_the_pooled_prior_cannot_tell_where_a_spot_is_and_the_placed_one_can():
+    torch.manual_seed(0)
+    pooled = LatentPrior(TINY_LATENT.fpn_channels, 4, TINY_LATENT)
+    with torch.no_grad():  # its last layer starts near 0: give it weights that show a change
+        torch.nn.init.normal_(pooled.mlp[-1].weight)
+        a, b = (pooled(one_spot((32, 32), at))[0] for at in ((8, 8), (20, 20)))
+    assert torch.allclose(a, b, atol=1e-5)  # the same spot, far from the border, moved
+    placed = PlacedPrior(TINY_LATENT.fpn_channels, dataclasses.replace(TINY_LATENT,
+                                                                       place_channels=2))
+    with torch.no_grad():
+        torch.nn.init.normal_(placed.mlp[-1].weight)
+        a, b = (placed(one_spot((4, 6), at))[0] for at in ((0, 0), (3, 5)))  # cells (0, 0), (1, 2)
+    assert (a - b).abs().max() > 1e-3
+
+
+def test_a_placed_prior_trains_in_a_model_and_refuses_another_canvas_or_a_spatial_z():
+    torch.manual_seed(0)
+    model = build_latent(dataclasses.replace(TINY_LATENT, prior="placed", place_channels=2))
+    assert isinstance(model.prior, PlacedPrior)
+    images, targets = tiny_batch(2)
+    model(images, targets)["kl"].backward()
+    assert model.prior.mlp[0].weight.grad.abs().sum() > 0
+    with pytest.raises(ValueError, match="reads a grid of \\(2, 3\\) cells"):
+        model.prior(one_spot((8, 6), (0, 0)))
+    with pytest.raises(ValueError, match="placed prior is for a global z"):
+        build_latent(dataclasses.replace(TINY_LATENT, prior="placed", layout="spatial"))
+    with pytest.raises(ValueError, match="prior must be one of pooled, placed"):
+        build_latent(dataclasses.replace(TINY_LATENT, prior="cells"))

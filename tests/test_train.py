@@ -1,3 +1,4 @@
+import dataclasses
 import json
 import subprocess
 import sys
@@ -9,6 +10,7 @@ from picksim.config import SceneConfig
 from picksim.sim.dataset import generate
 from segmentation.checkpoint import CheckpointError, load
 from segmentation.data import DataError, ToteDataset
+from segmentation.latent import PlacedPrior
 from segmentation.train import TrainConfig, batch_plan, kl_beta, train
 
 
@@ -151,6 +153,15 @@ def test_the_prior_stage_changes_the_prior_and_nothing_else(data, tmp_path):
     assert changed and all(name.startswith("prior.") for name in changed)
     log = [json.loads(line) for line in (tmp_path / "p" / "train.jsonl").read_text().splitlines()]
     assert [r["step"] for r in log] == [1, 2, 3] and all(r["loss"] == r["kl"] for r in log)
+    # A placed prior swapped in starts new and is the only part that differs.
+    swapped = dataclasses.replace(load(whole, "latent")[1], prior="placed")
+    placed = train("latent", data, tmp_path / "q", config, init=whole, progress=False,
+                   model_config=swapped)
+    after, _, meta = load(placed, "latent")
+    assert isinstance(after.prior, PlacedPrior) and meta["init"]["left_new_in_prior"] > 0
+    kept = before.state_dict()
+    assert all(torch.equal(kept[n], x) for n, x in after.state_dict().items()
+               if not n.startswith("prior."))
 
 
 def test_a_grid_truth_path_needs_a_dimension_per_cell(tmp_path, capsys):
@@ -179,3 +190,21 @@ def test_a_placed_injection_needs_a_global_code(tmp_path, capsys):
     assert "needs --latent-dim >= 40, got 16" in capsys.readouterr().err
     assert main([*args, "--tiled-z-std", "-1"]) == 2
     assert "--tiled-z-std (got -1.0) is the std, >= 0" in capsys.readouterr().err
+
+
+def test_a_placed_prior_needs_a_global_code(tmp_path, capsys):
+    from picksim.cli import main
+    from segmentation.checkpoint import save
+    from segmentation.latent import LatentConfig, build_latent
+
+    args = ["train", "--model", "latent", "--data", str(tmp_path), "--prior", "placed"]
+    assert main([*args, "--layout", "spatial"]) == 2
+    assert "--prior placed keeps the maps cell by cell" in capsys.readouterr().err
+    assert main(["train", "--model", "maskrcnn", "--data", str(tmp_path), "--prior",
+                 "placed"]) == 2
+    assert "--prior applies to --model latent only" in capsys.readouterr().err
+    spatial = LatentConfig(image_size=(64, 96), anchor_sizes=(8, 16, 32, 64), latent_dim=8,
+                           layout="spatial")
+    save(tmp_path / "s.pt", "latent", spatial, build_latent(spatial))
+    assert main([*args, "--prior-only", "--init", str(tmp_path / "s.pt")]) == 2
+    assert "replaces a global code's prior; the --init model is spatial" in capsys.readouterr().err
