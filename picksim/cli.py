@@ -161,6 +161,8 @@ def _latent_config(args: argparse.Namespace):
     from segmentation.latent import LatentConfig, grid_cells
 
     if args.model != "latent":
+        if args.prior is not None:
+            raise UsageError("--prior applies to --model latent only")
         if _architecture_given(args):
             raise UsageError("--layout, --latent-dim, --injection, --place-start, "
                              "--tiled-z-std and --encoder-truth-* apply to --model "
@@ -235,8 +237,6 @@ def cmd_train(args: argparse.Namespace) -> int:
         raise UsageError("--prior-only keeps the --init model as it is; drop --layout, "
                          "--latent-dim, --injection, --place-start, --tiled-z-std and "
                          "--encoder-truth-*")
-    if args.prior is not None and args.model != "latent":
-        raise UsageError("--prior applies to --model latent only")
     config = TrainConfig(iters=args.iters, batch=args.batch, threads=args.threads, lr=args.lr,
                          seed=args.seed, kl_weight=args.kl_weight, kl_start=args.kl_start,
                          kl_ramp=args.kl_ramp, posterior_share=args.posterior_share,
