@@ -1,5 +1,6 @@
 """Every file in assets/weights loads as the model its card names, within the size limit,
-and the spatial ablation is the model its card describes (a spatial z with the truth path)."""
+and the ablations are the models their cards describe (a spatial z with the truth path; a
+global z read by place with a prior that sees where)."""
 
 import json
 
@@ -13,7 +14,7 @@ SHIPPED = sorted(WEIGHTS_DIR.glob("*.pt"))
 
 
 def test_the_expected_files_are_shipped():
-    assert {p.stem for p in SHIPPED} >= {"maskrcnn", "latent", "latent_spatial"}
+    assert {p.stem for p in SHIPPED} >= {"maskrcnn", "latent", "latent_spatial", "latent_placed"}
 
 
 @pytest.mark.parametrize("weights", SHIPPED, ids=lambda p: p.stem)
@@ -31,3 +32,9 @@ def test_a_shipped_file_loads_as_its_card_says(weights):
 def test_the_spatial_ablation_carries_the_truth_path():
     _, config, _ = load(WEIGHTS_DIR / "latent_spatial.pt", "latent")
     assert config.layout == "spatial" and config.encoder_truth_gain == 3.0
+
+
+def test_the_placed_ablation_reads_one_global_code_by_place():
+    _, config, _ = load(WEIGHTS_DIR / "latent_placed.pt", "latent")
+    assert config.layout == "global" and config.injection == "placed"
+    assert config.prior == "placed" and config.encoder_truth_statistic == "grid"
