@@ -12,14 +12,13 @@ machine. Writes experiments/results/bench_backends.{json,md}.
 from __future__ import annotations
 
 import argparse
-import json
 import tempfile
 import time
 from pathlib import Path
 
 from picksim.bench.harness import RunSpec, run
 from picksim.config import SceneConfig
-from picksim.provenance import ROOT, provenance
+from picksim.provenance import provenance, write_result
 from picksim.sim.dataset import generate
 from picksim.workers import LOCAL, Backend, ordered_map
 
@@ -75,8 +74,6 @@ def main() -> None:
                       "a local Ray instance); empty_task_ms is the time each further task "
                       "that does nothing adds (from maps of N and 5 N tasks), start_s the "
                       "start-up of a map (workers, Ray)"}
-    results = ROOT / "experiments" / "results"
-    (results / "bench_backends.json").write_text(json.dumps(result, indent=2) + "\n")
     md = ["# Worker backends", "", f"`{result['command']}` at `{result['commit']}` "
           f"({result['machine']}); {args.scenes} scenes, an oracle run of {args.grasps}+ "
           f"attempts; empty maps of {args.tasks} and {5 * args.tasks} tasks. Scene and attempt "
@@ -86,8 +83,7 @@ def main() -> None:
     md += [f"| {r['backend']} | {r['workers']} | {r['scenes_per_s']:.2f} | "
            f"{r['attempts_per_s']:.2f} | {r['empty_task_ms']:.2f} | {r['start_s']:.1f} |"
            for r in rows]
-    (results / "bench_backends.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_result("bench_backends", result, "\n".join(md))
 
 
 if __name__ == "__main__":

@@ -26,8 +26,6 @@ Writes experiments/results/<name>.{json,md}; needs a data set and a latent check
 from __future__ import annotations
 
 import argparse
-import json
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -37,7 +35,7 @@ from tqdm import tqdm
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.bench.seams import SEAL_LOOKING, SEAM_KINDS, pair_merges, touching_pairs
 from picksim.protocol import DATA_SET, open_data_set, open_model
-from picksim.provenance import ROOT, provenance, repository_path
+from picksim.provenance import provenance, repository_path, write_result
 from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
 from segmentation.data import ToteDataset
 from segmentation.inference import detection_set, prepare
@@ -208,11 +206,7 @@ def main() -> None:
     measured = measure(model, dataset, args.images, args.steps, args.lr)
     result = {**provenance(), "data": args.data, "split": args.split, "steps": args.steps,
               "lr": args.lr, "weights": repository_path(args.latent), **measured}
-    out = ROOT / "experiments" / "results"
-    Path(out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
-    text = markdown(result)
-    (out / f"{args.name}.md").write_text(text)
-    print(text)
+    write_result(args.name, result, markdown(result))
 
 
 if __name__ == "__main__":

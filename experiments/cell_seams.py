@@ -18,7 +18,6 @@ Writes experiments/results/<name>.{json,md}; needs a data set.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
 
@@ -26,7 +25,7 @@ from tqdm import tqdm
 
 from picksim.bench.seams import seam_cells
 from picksim.protocol import DATA_SET, open_data_set
-from picksim.provenance import ROOT, provenance
+from picksim.provenance import provenance, write_result
 from picksim.sim.data_compartments import CompartmentTruth
 from segmentation.data import ToteDataset
 
@@ -100,11 +99,7 @@ def main() -> None:
     dataset = open_data_set(args.data, args.split, "cell_seams")
     result = {**provenance(), "data": args.data, "split": args.split,
               **measure(dataset, args.images, strides)}
-    out = ROOT / "experiments" / "results"
-    (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
-    text = markdown(result)
-    (out / f"{args.name}.md").write_text(text)
-    print(text)
+    write_result(args.name, result, markdown(result))
 
 
 if __name__ == "__main__":

@@ -18,14 +18,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 from pathlib import Path
 
 from picksim.bench.harness import RunSpec, run
 from picksim.bench.results import cups_text, rate_text
 from picksim.config import SceneConfig
 from picksim.protocol import NAMED_RUNS
-from picksim.provenance import ROOT, provenance
+from picksim.provenance import provenance, write_result
 from picksim.robot.creases import leak_probability
 from picksim.robot.gripper import CUP_RADIUS
 
@@ -55,8 +54,6 @@ def main() -> None:
                              "model", "attempts", "double_picks", "dpr", "dpr_ci95", "misses",
                              "miss_reasons", "mean_sealed_cups", "sealed_cups_ci95")}})
     result = {**provenance(), "seed": args.seed, "cell": CELL, "rows": rows}
-    out = ROOT / "experiments" / "results"
-    (out / "crease_sweep.json").write_text(json.dumps(result, indent=2) + "\n")
     md = ["# Film creases against sealed cups and double picks", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); the "
           f"protocol's tote but for `film_crease_density`, seed {args.seed}, shipped weights. "
@@ -68,8 +65,7 @@ def main() -> None:
         md.append(f"| {r['density']:g} | {100 * r['lip_leak_probability']:.0f} % | {r['model']} "
                   f"| {r['attempts']} | {r['double_picks']} = {rate_text(r)} | {r['misses']} | "
                   f"{cups_text(r)} |")
-    (out / "crease_sweep.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_result("crease_sweep", result, "\n".join(md))
 
 
 if __name__ == "__main__":

@@ -15,12 +15,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 from pathlib import Path
 
 from picksim.bench.harness import RunSpec, run
 from picksim.config import SceneConfig
-from picksim.provenance import ROOT, provenance
+from picksim.provenance import provenance, write_result
 
 # (length range, width range) in metres, largest first: protocol 2.1's bags, 2.1's and
 # 2.2's together, protocol 2.2's, and smaller still (sock and underwear packs).
@@ -49,8 +48,6 @@ def main() -> None:
                                                 "mean_sealed_cups", "sealed_cups_ci95")}})
     result = {**provenance(), "seed": args.seed, "cell_sealed_cups": CELL_SEALED_CUPS,
               "rows": rows}
-    out = ROOT / "experiments" / "results"
-    (out / "cups_by_bag_size.json").write_text(json.dumps(result, indent=2) + "\n")
     md = ["# Sealed cups against bag size (oracle)", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); the "
           f"protocol's tote but for the bag sizes, seed {args.seed}.", "",
@@ -63,8 +60,7 @@ def main() -> None:
                   f"{r['mean_sealed_cups']:.2f} [{lo:.2f}, {hi:.2f}] | {r['double_picks']} | "
                   f"{r['misses']} |")
     md += ["", f"The paper's cell sealed {CELL_SEALED_CUPS} cups per pick (MaskRCNN)."]
-    (out / "cups_by_bag_size.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_result("cups_by_bag_size", result, "\n".join(md))
 
 
 if __name__ == "__main__":

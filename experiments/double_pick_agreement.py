@@ -44,7 +44,7 @@ from picksim.bench.harness import episode_seed
 from picksim.bench.replay import load_run_settings, replay
 from picksim.bench.seams import SEAM_KINDS, merged_by, seam_between, split_map, touching_pairs
 from picksim.errors import UsageError
-from picksim.provenance import ROOT, provenance, repository_path
+from picksim.provenance import RESULTS, provenance, repository_path, write_result
 from picksim.sim.compartments import compartment_labels
 from picksim.sim.observation import Observation
 
@@ -201,12 +201,8 @@ def main() -> None:
         print(f"double_pick_agreement: {exc}; make the runs first, e.g. `python "
               "experiments/robot_table.py --grasps 1000 --out runs/robot`", file=sys.stderr)
         sys.exit(2)
-    out = ROOT / "experiments" / "results"
-    (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
-    figure(result, out / f"{args.name}.png")
-    text = markdown(result, args.name)
-    (out / f"{args.name}.md").write_text(text)
-    print(text)
+    figure(result, RESULTS / f"{args.name}.png")
+    write_result(args.name, result, markdown(result, args.name))
 
 
 if __name__ == "__main__":

@@ -43,7 +43,6 @@ below) and a global latent's weights.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import matplotlib
@@ -56,7 +55,7 @@ from tqdm import tqdm
 
 from picksim.bench.seams import seam_pixels, split_map
 from picksim.protocol import TWO_PACK_DATA_SET, open_global_latent, open_two_pack_data_set
-from picksim.provenance import ROOT, provenance, repository_path
+from picksim.provenance import RESULTS, provenance, repository_path, write_result
 from picksim.sim.data_compartments import CompartmentTruth
 from segmentation.inference import detection_set, sample_generator
 from segmentation.maskrcnn import image_tensor
@@ -184,11 +183,8 @@ def main() -> None:
               **summary(totes),
               "off_step_posterior_means": round(float(off_step(mu_q, singles, two_packs).mean()),
                                                 4)}
-    out = ROOT / "experiments" / "results"
-    (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
-    (out / f"{args.name}.md").write_text(markdown(result, args.name))
-    figure(totes, out / f"{args.name}.png", repository_path(args.weights))
-    print(markdown(result, args.name))
+    figure(totes, RESULTS / f"{args.name}.png", repository_path(args.weights))
+    write_result(args.name, result, markdown(result, args.name))
 
 
 def summary(totes: list[dict]) -> dict:

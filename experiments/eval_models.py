@@ -13,7 +13,6 @@ eval_<split> writes docs/img/eval_*.png).
 from __future__ import annotations
 
 import argparse
-import json
 import shutil
 from pathlib import Path
 
@@ -21,7 +20,7 @@ import torch
 
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.protocol import DATA_SET, open_data_set
-from picksim.provenance import ROOT, provenance
+from picksim.provenance import ROOT, provenance, write_result
 from picksim.robot.gripper import CUP_RADIUS
 from segmentation.eval_figures import write_report
 from segmentation.evaluate import evaluate
@@ -48,19 +47,15 @@ def main() -> None:
                    samples=args.samples, cup_radius_m=CUP_RADIUS)
     text, figures = write_report(doc, out)
     info = provenance()
-    results = ROOT / "experiments" / "results"
     name = args.name or f"eval_{args.split}"
-    (results / f"{name}.json").write_text(
-        json.dumps({**info, "threads": args.threads, **doc}, indent=2) + "\n")
     images = doc["timing"]["oracle"]["images"]
-    (results / f"{name}.md").write_text(
-        f"# Data-set evaluation of the shipped weights ({args.split}, {images} images)\n\n"
-        f"`{info['command']}` at `{info['commit']}` ({info['machine']}, "
-        f"{args.threads} torch threads)\n\n{text}")
+    write_result(name, {**info, "threads": args.threads, **doc},
+                 f"# Data-set evaluation of the shipped weights ({args.split}, {images} images)"
+                 f"\n\n`{info['command']}` at `{info['commit']}` ({info['machine']}, "
+                 f"{args.threads} torch threads)\n\n{text}")
     for figure in figures:
         prefix = "eval" if args.name is None else name
         shutil.copy(figure, ROOT / "docs" / "img" / f"{prefix}_{figure.name}")
-    print(text)
 
 
 if __name__ == "__main__":

@@ -15,7 +15,6 @@ Writes experiments/results/<name>.{json,md}.
 from __future__ import annotations
 
 import argparse
-import json
 
 import numpy as np
 from scipy import ndimage
@@ -23,7 +22,7 @@ from tqdm import tqdm
 
 from picksim.bench.perturb import touching_pairs
 from picksim.config import SceneConfig
-from picksim.provenance import ROOT, provenance
+from picksim.provenance import provenance, write_result
 from picksim.robot.planner import PlannerConfig
 from picksim.sim.bullet import BulletSim
 from picksim.sim.compartments import compartment_labels
@@ -88,8 +87,6 @@ def main() -> None:
               "flush_seam_depth_mm_quartiles": quartiles(depths),
               "seals_near_top": len(seals), "flush_seals": len(seal_depths),
               "seal_depth_mm_quartiles": quartiles(seal_depths)}
-    results = ROOT / "experiments" / "results"
-    (results / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
     md = [f"# Touching pairs near the top of the tote ({args.scenes} scenes)", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}).", "",
           "| touching pairs within 3 cm of the top | flush (step < 10 mm) | height step, "
@@ -102,8 +99,7 @@ def main() -> None:
           f"| {len(seals)} | {len(seal_depths)} | {result['seal_depth_mm_quartiles']} |", "",
           f"Of the flush seams, {len(seal_depths)} of {len(seal_depths) + len(depths)} are "
           "seals of one item."]
-    (results / f"{args.name}.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_result(args.name, result, "\n".join(md))
 
 
 if __name__ == "__main__":

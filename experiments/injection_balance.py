@@ -18,7 +18,6 @@ needs a data set and checkpoints with the convs or placed injection.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
 
@@ -27,7 +26,7 @@ import torch
 from tqdm import tqdm
 
 from picksim.protocol import DATA_SET, open_data_set, open_model
-from picksim.provenance import ROOT, provenance, repository_path
+from picksim.provenance import provenance, repository_path, write_result
 from segmentation.latent import ConvInjection, LatentMaskRCNN
 from segmentation.usage import encode, injection_balance
 
@@ -104,11 +103,7 @@ def main() -> None:
                         "balance": measure(model, dataset, args.images, args.seed)}
     result = {**provenance(), "data": args.data, "split": args.split,
               "images": min(args.images, len(dataset)), "models": models}
-    out = ROOT / "experiments" / "results"
-    (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
-    text = markdown(result)
-    (out / f"{args.name}.md").write_text(text)
-    print(text)
+    write_result(args.name, result, markdown(result))
 
 
 if __name__ == "__main__":

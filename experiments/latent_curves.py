@@ -21,10 +21,8 @@ from typing import Any
 
 import torch
 
-from picksim.provenance import provenance, repository_path
+from picksim.provenance import provenance, repository_path, write_result
 from segmentation.train import TrainConfig, kl_beta
-
-RESULTS = Path(__file__).resolve().parent / "results"
 
 
 def read_run(folder: Path) -> dict[str, Any]:
@@ -81,13 +79,10 @@ def main() -> int:
             return 2
         runs[name] = read_run(path)
     meta = provenance()
-    (RESULTS / f"{args.name}.json").write_text(json.dumps({**meta, "runs": runs}, indent=2) + "\n")
-    (RESULTS / f"{args.name}.md").write_text(
-        f"# Latent checks over training\n\n`{meta['command']}` at `{meta['commit']}` "
-        f"({meta['machine']}); each check on the first `val_images` val scenes of its run "
-        "(8 unless its train_config says otherwise).\n\n"
-        f"{table(runs)}\n")
-    print(table(runs))
+    write_result(args.name, {**meta, "runs": runs},
+                 f"# Latent checks over training\n\n`{meta['command']}` at `{meta['commit']}` "
+                 f"({meta['machine']}); each check on the first `val_images` val scenes of its "
+                 f"run (8 unless its train_config says otherwise).\n\n{table(runs)}")
     return 0
 
 

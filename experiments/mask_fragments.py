@@ -32,7 +32,7 @@ from tqdm import tqdm
 
 from picksim.bench.diagnosis import MERGE_COVER
 from picksim.protocol import DATA_SET, open_data_set
-from picksim.provenance import ROOT, provenance, repository_path
+from picksim.provenance import provenance, repository_path, write_result
 from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
 from segmentation.data import ToteDataset
 
@@ -124,8 +124,6 @@ def main() -> None:
                      "bags": {k: fates[label][k] for k in BAG_FATES}} for label in rows}
     result = {**provenance(), "eval": [repository_path(f) for f in args.eval],
               "images": count, "rows": table}
-    results = ROOT / "experiments" / "results"
-    (results / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
     md = ["# What the masks are, bag by bag", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); the first "
           f"{count} images of {args.data}'s {args.split} split.", "",
@@ -139,8 +137,7 @@ def main() -> None:
             for k in MASK_KINDS) + " | " + " | ".join(
             f"{counts['bags'][k]} ({100 * counts['bags'][k] / n_bags:.0f} %)"
             for k in BAG_FATES) + " |")
-    (results / f"{args.name}.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_result(args.name, result, "\n".join(md))
 
 
 if __name__ == "__main__":

@@ -15,7 +15,6 @@ mask, cups on two bags) beside the circle double-pick rate of the same masks.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -24,7 +23,7 @@ from picksim.bench.results import compare
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.protocol import NAMED_RUNS
-from picksim.provenance import ROOT, provenance
+from picksim.provenance import provenance, write_result
 
 
 def main() -> None:
@@ -56,8 +55,6 @@ def main() -> None:
         rows.append({"run": name, **{k: v for k, v in summary.items() if k != "config"}})
     table = compare(folders)
     result = {**provenance(), "rows": rows, "table": table}
-    results = ROOT / "experiments" / "results"
-    (results / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
     how = ["| run | circle DPR | grasps on a merge | of those, cups on two bags | of those, "
            "double | misses by reason | DPR per grasp that opened a cup |",
            "|---|---|---|---|---|---|---|"]
@@ -74,8 +71,7 @@ def main() -> None:
           f"{'`SceneConfig` with ' + args.config if args.config else 'default `SceneConfig`'}, "
           f"seed {args.seed}; {weights_note}.", "", table, "",
           "How the double picks came about:", "", *how]
-    (results / f"{args.name}.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_result(args.name, result, "\n".join(md))
 
 
 if __name__ == "__main__":

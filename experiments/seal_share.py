@@ -14,12 +14,11 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 
 import numpy as np
 
 from picksim.config import JOINED_PAIR_SCOPES, SceneConfig
-from picksim.provenance import ROOT, provenance
+from picksim.provenance import provenance, write_result
 from picksim.sim.scene import join_pairs, layout_slots, next_along_length, sample_contents
 
 
@@ -53,8 +52,6 @@ def main() -> None:
                      "seal_share": seals / seams if seams else float("nan")})
     result = {**provenance(), "seeds": args.seeds, "joined_pair_scope": args.scope,
               "rows": rows}
-    out = ROOT / "experiments" / "results"
-    (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
     md = ["# End-to-end seams that are a joined pack's seal", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); tote plans "
           f"of seeds 0-{args.seeds - 1}, packs decided per {args.scope}, protocol tote "
@@ -62,8 +59,7 @@ def main() -> None:
           "| joined_pair_share | end-to-end seams | seals | share |", "|---|---|---|---|"]
     md += [f"| {r['joined_pair_share']:g} | {r['end_to_end_seams']} | {r['seals']} | "
            f"{100 * r['seal_share']:.1f} % |" for r in rows]
-    (out / f"{args.name}.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_result(args.name, result, "\n".join(md))
 
 
 if __name__ == "__main__":

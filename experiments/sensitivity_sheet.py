@@ -10,13 +10,12 @@ figure docs/img/sensitivity.png that README and docs/PROTOCOL.md show.
 from __future__ import annotations
 
 import argparse
-import json
 import shutil
 from pathlib import Path
 
 from picksim.bench.results import read_records
 from picksim.bench.sensitivity import format_sheet, sensitivity
-from picksim.provenance import ROOT, provenance
+from picksim.provenance import ROOT, provenance, write_result
 
 
 def main() -> None:
@@ -32,8 +31,6 @@ def main() -> None:
         records, _ = read_records(out / row["run"] / "records.jsonl")
         row["attempt_s"] = round(sum(r["timings"]["attempt"] for r in records), 1)
     result = {**provenance(), **doc}
-    results = ROOT / "experiments" / "results"
-    (results / "sensitivity.json").write_text(json.dumps(result, indent=2) + "\n")
     shutil.copyfile(out / "sensitivity.png", ROOT / "docs" / "img" / "sensitivity.png")
     times = ", ".join(f"{r['run']} {r['attempt_s'] / 60:.1f} min" for r in doc["rows"])
     md = ["# Sensitivity: the robot's response to perturbed oracles", "",
@@ -48,8 +45,7 @@ def main() -> None:
           "Time in attempts, summed over workers (building each episode's tote, about "
           f"0.6 s, comes on top): {times}.", "",
           "![sensitivity](../../docs/img/sensitivity.png)"]
-    (results / "sensitivity.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_result("sensitivity", result, "\n".join(md))
 
 
 if __name__ == "__main__":

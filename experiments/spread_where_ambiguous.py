@@ -48,7 +48,6 @@ from __future__ import annotations
 
 import argparse
 import itertools
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -64,7 +63,7 @@ from tqdm import tqdm
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.bench.seams import SEAL_LOOKING, SEAM_KINDS, pair_merges, seam_pixels, split_map
 from picksim.protocol import DATA_SET, open_data_set, open_model
-from picksim.provenance import ROOT, provenance, repository_path
+from picksim.provenance import RESULTS, provenance, repository_path, write_result
 from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
 from segmentation.data import ToteDataset
 from segmentation.inference import (
@@ -322,14 +321,10 @@ def main() -> None:
               "temperature": args.temperature,
               "weights": {"latent": repository_path(args.latent),
                           "maskrcnn": repository_path(args.maskrcnn)}, **measured}
-    out = ROOT / "experiments" / "results"
-    (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
     calibration_figure(result["calibration"], result["seal_looking_packs"],
                        f"{repository_path(args.latent)}, {result['images']} {args.split} totes",
-                       out / f"{args.name}.png")
-    text = markdown(result, args.name)
-    (out / f"{args.name}.md").write_text(text)
-    print(text)
+                       RESULTS / f"{args.name}.png")
+    write_result(args.name, result, markdown(result, args.name))
 
 
 if __name__ == "__main__":

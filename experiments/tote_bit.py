@@ -38,7 +38,6 @@ a global latent's weights.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 import numpy as np
@@ -52,7 +51,7 @@ from picksim.protocol import (
     open_model,
     open_two_pack_data_set,
 )
-from picksim.provenance import ROOT, provenance, repository_path
+from picksim.provenance import provenance, repository_path, write_result
 from picksim.sim.data_compartments import CompartmentTruth
 from segmentation.latent import image_truth
 from segmentation.metrics import roc_auc
@@ -216,10 +215,7 @@ def main() -> None:
         "truth_instances_per_read_tote": instances(stats[read][:, 2]),
         "truth_compartments_per_read_tote": instances(stats[read][:, 3]),
     }
-    out = ROOT / "experiments" / "results"
-    (out / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
-    (out / f"{args.name}.md").write_text(markdown(result))
-    print(markdown(result))
+    write_result(args.name, result, markdown(result))
 
 
 def markdown(r: dict) -> str:

@@ -16,14 +16,13 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 from pathlib import Path
 
 from matplotlib.figure import Figure
 
 from picksim.bench.harness import RunSpec, run
 from picksim.bench.results import cups_text, rate_text
-from picksim.provenance import ROOT, provenance
+from picksim.provenance import ROOT, provenance, write_result
 
 
 def numbers(text: str, kind: type) -> list:
@@ -83,8 +82,6 @@ def main() -> None:
                                           "dpr_per_open_grasp")}})
     weights = args.latent_weights or "the shipped latent"
     result = {**provenance(), "seed": args.seed, "latent_weights": weights, "rows": rows}
-    results = ROOT / "experiments" / "results"
-    (results / f"{args.name}.json").write_text(json.dumps(result, indent=2) + "\n")
     plot(rows, ROOT / "docs" / "img" / f"{args.name}.png")
     md = ["# Double picks against sealed cups on the robot", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); default "
@@ -95,8 +92,7 @@ def main() -> None:
         md.append(f"| {r['model']} | {r['attempts']} | {r['double_picks']} = {rate_text(r)} | "
                   f"{cups_text(r)} | {r['misses']} | {100 * r['circle_dpr']:.2f} % | "
                   f"{r['double_picks']}/{r['grasps_with_open_cups']} |")
-    (results / f"{args.name}.md").write_text("\n".join(md) + "\n")
-    print("\n".join(md))
+    write_result(args.name, result, "\n".join(md))
 
 
 if __name__ == "__main__":

@@ -4,6 +4,7 @@ experiments' results and `picksim regress`'s baseline)."""
 from __future__ import annotations
 
 import functools
+import json
 import os
 import platform
 import subprocess
@@ -12,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "experiments" / "results"
 
 
 @functools.cache
@@ -56,3 +58,12 @@ def provenance() -> dict[str, Any]:
     """The command (as `python experiments/...`), commit, machine and Python of a result."""
     return {"command": " ".join(["python", *sys.argv]), "commit": commit(),
             "machine": machine(), "python": platform.python_version()}
+
+
+def write_result(name: str, result: dict[str, Any], markdown: str) -> None:
+    """End an experiment: experiments/results/<name>.json (the numbers, with the provenance
+    the result dict carries) and <name>.md (its tables), and the tables on stdout."""
+    text = markdown if markdown.endswith("\n") else markdown + "\n"
+    (RESULTS / f"{name}.json").write_text(json.dumps(result, indent=2) + "\n")
+    (RESULTS / f"{name}.md").write_text(text)
+    print(text, end="")

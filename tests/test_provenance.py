@@ -1,0 +1,21 @@
+"""Result files name where they came from, in paths any checkout can follow."""
+
+import json
+
+from picksim import provenance
+from picksim.provenance import ROOT, repository_path, write_result
+
+
+def test_a_result_is_written_as_json_and_markdown_and_printed(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(provenance, "RESULTS", tmp_path)
+    result = {**provenance.provenance(), "rows": [1, 2]}
+    write_result("probe", result, "# Probe\n\n| a |\n|---|")
+    assert json.loads((tmp_path / "probe.json").read_text()) == result
+    assert (tmp_path / "probe.md").read_text() == "# Probe\n\n| a |\n|---|\n"
+    assert capsys.readouterr().out == "# Probe\n\n| a |\n|---|\n"
+    assert result["command"].startswith("python ") and result["commit"]
+
+
+def test_paths_inside_the_repository_are_written_relative_to_it(tmp_path):
+    assert repository_path(ROOT / "runs" / "robot") == "runs/robot"
+    assert repository_path(tmp_path) == str(tmp_path)
