@@ -137,14 +137,21 @@ def _split(out: Tensor, dim: int = -1) -> tuple[Tensor, Tensor]:
     return mu, logvar.clamp(*LOGVAR_RANGE)
 
 
+def _prior_convs(channels: int, out: int, kernel: int, groups: int) -> nn.Sequential:
+    """The priors' conv stack: a 3 x 3 conv with GroupNorm, then a `kernel` conv to `out`
+    channels, each with a ReLU. Its layer numbers are the checkpoints' parameter names
+    (conv.0, conv.1, conv.3): keep the order."""
+    return nn.Sequential(
+        nn.Conv2d(channels, channels, 3, padding=1), nn.GroupNorm(groups, channels), nn.ReLU(),
+        nn.Conv2d(channels, out, kernel, padding=kernel // 2), nn.ReLU())
+
+
 class LatentPrior(nn.Module):
     """p(z|x) from the FPN maps: a shared conv per level, spatial means concatenated, MLP."""
 
     def __init__(self, channels: int, levels: int, config: LatentConfig) -> None:
         super().__init__()
-        self.conv = nn.Sequential(
-            nn.Conv2d(channels, channels, 3, padding=1), nn.GroupNorm(config.groups, channels),
-            nn.ReLU(), nn.Conv2d(channels, channels, 3, padding=1), nn.ReLU())
+        self.conv = _prior_convs(channels, channels, 3, config.groups)
         self.mlp = nn.Sequential(nn.Linear(channels * levels, config.prior_width), nn.ReLU(),
                                  _gaussian_head(config.prior_width, config.latent_dim, 0.0,
                                                 spread_means=False))
@@ -166,9 +173,7 @@ class PlacedPrior(nn.Module):
     def __init__(self, channels: int, config: LatentConfig) -> None:
         super().__init__()
         self.grid = grid_shape(config.image_size)
-        self.conv = nn.Sequential(
-            nn.Conv2d(channels, channels, 3, padding=1), nn.GroupNorm(config.groups, channels),
-            nn.ReLU(), nn.Conv2d(channels, config.place_channels, 1), nn.ReLU())
+        self.conv = _prior_convs(channels, config.place_channels, 1, config.groups)
         self.mlp = nn.Sequential(
             nn.Linear(config.place_channels * math.prod(self.grid), config.prior_width),
             nn.ReLU(), _gaussian_head(config.prior_width, config.latent_dim, 0.0,
@@ -361,9 +366,7 @@ class SpatialPrior(nn.Module):
 
     def __init__(self, channels: int, config: LatentConfig) -> None:
         super().__init__()
-        self.conv = nn.Sequential(
-            nn.Conv2d(channels, channels, 3, padding=1), nn.GroupNorm(config.groups, channels),
-            nn.ReLU(), nn.Conv2d(channels, channels, 3, padding=1), nn.ReLU())
+        self.conv = _prior_convs(channels, channels, 3, config.groups)
         self.head = _gaussian_head(channels, config.latent_dim, 0.0, spread_means=False,
                                    per_cell=True)
 
