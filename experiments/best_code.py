@@ -34,6 +34,7 @@ from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.bench.seams import SEAL_LOOKING, SEAM_KINDS, pair_merges, touching_pairs
+from picksim.errors import run_script
 from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import provenance, repository_path, write_result
 from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
@@ -210,4 +211,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "best_code")

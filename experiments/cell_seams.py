@@ -24,6 +24,7 @@ from typing import Any
 from tqdm import tqdm
 
 from picksim.bench.seams import seam_cells
+from picksim.errors import run_script
 from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import provenance, write_result
 from picksim.sim.data_compartments import CompartmentTruth
@@ -103,4 +104,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "cell_seams")

@@ -54,6 +54,7 @@ import torch
 from tqdm import tqdm
 
 from picksim.bench.seams import seam_pixels, split_map
+from picksim.errors import run_script
 from picksim.protocol import TWO_PACK_DATA_SET, open_global_latent, open_two_pack_data_set
 from picksim.provenance import RESULTS, provenance, repository_path, write_result
 from picksim.sim.data_compartments import CompartmentTruth
@@ -295,4 +296,4 @@ def figure(totes: list[dict], path, weights: str) -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "draw_response")

@@ -31,6 +31,7 @@ from pycocotools import mask as mask_utils
 from tqdm import tqdm
 
 from picksim.bench.diagnosis import MERGE_COVER
+from picksim.errors import run_script
 from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import provenance, repository_path, write_result
 from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
@@ -141,4 +142,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "mask_fragments")

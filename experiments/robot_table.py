@@ -15,13 +15,12 @@ mask, cups on two bags) beside the circle double-pick rate of the same masks.
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 
 from picksim.bench.harness import RunSpec, run
 from picksim.bench.results import compare
 from picksim.config import SceneConfig
-from picksim.errors import UsageError
+from picksim.errors import run_script
 from picksim.protocol import NAMED_RUNS
 from picksim.provenance import provenance, write_result
 
@@ -75,8 +74,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    try:
-        main()
-    except UsageError as exc:  # a bad --config, or an --out holding other settings' work
-        print(f"robot_table: {exc}", file=sys.stderr)
-        sys.exit(2)
+    run_script(main, "robot_table")

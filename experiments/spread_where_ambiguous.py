@@ -62,6 +62,7 @@ from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.bench.seams import SEAL_LOOKING, SEAM_KINDS, pair_merges, seam_pixels, split_map
+from picksim.errors import run_script
 from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import RESULTS, provenance, repository_path, write_result
 from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
@@ -328,4 +329,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "spread_where_ambiguous")

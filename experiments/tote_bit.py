@@ -45,6 +45,7 @@ import torch
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
+from picksim.errors import run_script
 from picksim.protocol import (
     TWO_PACK_DATA_SET,
     open_global_latent,
@@ -264,4 +265,4 @@ def markdown(r: dict) -> str:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "tote_bit")

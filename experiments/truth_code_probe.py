@@ -30,7 +30,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -44,6 +43,7 @@ from tqdm import tqdm
 
 import segmentation.latent as latent
 from picksim.bench.registry import WEIGHTS_DIR
+from picksim.errors import run_script
 from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import provenance, repository_path
 from picksim.sim.data_compartments import CompartmentTruth
@@ -152,4 +152,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_script(main, "truth_code_probe")

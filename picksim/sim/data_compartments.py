@@ -4,11 +4,10 @@ need the two halves."""
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 
 from picksim.config import SceneConfig
+from picksim.errors import UsageError
 from picksim.sim.bullet import BulletSim
 from picksim.sim.compartments import compartment_labels
 from picksim.sim.observation import Viewer
@@ -32,8 +31,8 @@ class CompartmentTruth:
     def labels(self, dataset: ToteDataset, index: int, truths: np.ndarray
                ) -> tuple[np.ndarray, dict[int, int]]:
         """(compartment label map numbered as `label_map(truths)` for items, packs' second
-        compartments after them; {label: item label}). Exits 2 where the rebuilt tote is
-        not the data set's (made by another version of the scene code)."""
+        compartments after them; {label: item label}). A UsageError where the rebuilt tote
+        is not the data set's (made by another version of the scene code)."""
         items = label_map(truths)
         if self.sim is None:
             return items, {int(i): int(i) for i in np.unique(items) if i > 0}
@@ -42,9 +41,8 @@ class CompartmentTruth:
         ids = [int(i) for i in np.unique(observed) if i > 0]
         if len(ids) != len(truths) or not all(
                 np.array_equal(observed == i, t) for i, t in zip(ids, truths, strict=True)):
-            print(f"picksim: image {index} rebuilt from its seed differs from the data set: "
-                  "made by another version of the scene code?", file=sys.stderr)
-            sys.exit(2)
+            raise UsageError(f"image {index} of {dataset.root} rebuilt from its seed differs "
+                             "from the data set: made by another version of the scene code?")
         labels, pack_of = compartment_labels(scene, observed, self.viewer.grid)
         number = {old: k + 1 for k, old in enumerate(ids)}
         parts = np.zeros_like(items)
