@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from collections import Counter
 from pathlib import Path
 from typing import Any
@@ -43,7 +42,7 @@ from picksim.bench.env import TotePickEnv
 from picksim.bench.harness import episode_seed
 from picksim.bench.replay import load_run_settings, replay
 from picksim.bench.seams import SEAM_KINDS, merged_by, seam_between, split_map, touching_pairs
-from picksim.errors import UsageError
+from picksim.errors import UsageError, run_script
 from picksim.provenance import RESULTS, provenance, repository_path, write_result
 from picksim.sim.compartments import compartment_labels
 from picksim.sim.observation import Observation
@@ -198,12 +197,11 @@ def main() -> None:
     try:
         result = {**provenance(), **measure(args.runs)}
     except UsageError as exc:
-        print(f"double_pick_agreement: {exc}; make the runs first, e.g. `python "
-              "experiments/robot_table.py --grasps 1000 --out runs/robot`", file=sys.stderr)
-        sys.exit(2)
+        raise UsageError(f"{exc}; make the runs first, e.g. `python experiments/robot_table.py "
+                         "--grasps 1000 --out runs/robot`") from None
     figure(result, RESULTS / f"{args.name}.png")
     write_result(args.name, result, markdown(result, args.name))
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "double_pick_agreement")
