@@ -146,6 +146,24 @@ class _RayWorker:
         return work(task)
 
 
+# Ray's own switch for single-machine use: with it off, Ray takes the loopback address as
+# this node's, and the GCS, the raylet and every worker listen on 127.0.0.1 only. Ray has
+# no authentication by default and its docs warn against exposing it to any network, so a
+# head started here for one machine's run must not listen on the host's interfaces.
+RAY_LOOPBACK_SWITCH = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+
+
+def start_local_ray(cpus: int) -> None:
+    """Start a Ray instance for this machine alone, listening on loopback only."""
+    os.environ[RAY_LOOPBACK_SWITCH] = "0"  # inherited by the raylet and its workers
+    import ray
+    from ray._private import ray_constants
+
+    ray_constants.ENABLE_RAY_CLUSTER = False  # read when ray was imported: set it too
+    ray.init(num_cpus=cpus, include_dashboard=False, log_to_driver=False,
+             logging_level="ERROR")
+
+
 def _ray_map(work: Callable[[Any], Any], tasks: Iterable[Any],
              initializer: Callable[..., None], initargs: tuple, workers: int,
              address: str | None) -> Iterator[Any]:
@@ -155,8 +173,11 @@ def _ray_map(work: Callable[[Any], Any], tasks: Iterable[Any],
     started_here = not ray.is_initialized()
     if started_here:
         try:
-            ray.init(address=address, num_cpus=None if address else workers,
-                     include_dashboard=False, log_to_driver=False, logging_level="ERROR")
+            if address is None:
+                start_local_ray(workers)
+            else:
+                ray.init(address=address, include_dashboard=False, log_to_driver=False,
+                         logging_level="ERROR")
         except (ConnectionError, RuntimeError, ValueError) as exc:
             raise UsageError(f"cannot reach Ray at {address}: "
                              f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"

@@ -1,5 +1,8 @@
 """The Ray backend gives the files and records of the local one; its failures are one line."""
 
+import ipaddress
+import os
+from pathlib import Path
 
 import pytest
 from dying_segmenter import check_a_death_is_one_error_and_the_rerun_resumes
@@ -8,7 +11,7 @@ from picksim.bench.harness import RunSpec, run
 from picksim.bench.results import read_records
 from picksim.errors import UsageError
 from picksim.sim.dataset import generate
-from picksim.workers import Backend
+from picksim.workers import Backend, start_local_ray
 
 ray = pytest.importorskip("ray")
 RAY = Backend("ray")
@@ -18,9 +21,71 @@ RAY = Backend("ray")
 def local_ray():
     """One local Ray instance with two CPUs for the module (the backend keeps a running
     instance, as it would a cluster)."""
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="ERROR")
+    start_local_ray(2)
     yield
     ray.shutdown()
+
+
+def listening_addresses(pids):
+    """The local addresses the given processes listen on (TCP), read from /proc."""
+    inodes = set()
+    for pid in pids:
+        fd_dir = Path(f"/proc/{pid}/fd")
+        for fd in fd_dir.iterdir() if fd_dir.is_dir() else ():
+            try:
+                target = os.readlink(fd)
+            except OSError:
+                continue
+            if target.startswith("socket:["):
+                inodes.add(target[8:-1])
+    addresses = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            fields = line.split()
+            if fields[3] == "0A" and fields[9] in inodes:  # 0A: LISTEN
+                addresses.append(fields[1].rsplit(":", 1)[0])
+    return addresses
+
+
+def command_lines():
+    """(pid, command line) of every process still there to be read."""
+    for path in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            yield int(path.parent.name), path.read_bytes()
+        except OSError:  # ended meanwhile
+            continue
+
+
+def is_loopback(hex_address):
+    """/proc/net's address in hex: IPv4 little-endian, IPv6 four little-endian words."""
+    raw = bytes.fromhex(hex_address)
+    if len(raw) == 4:
+        return ipaddress.IPv4Address(raw[::-1]).is_loopback
+    words = b"".join(raw[i:i + 4][::-1] for i in range(0, 16, 4))
+    ip = ipaddress.IPv6Address(words)
+    return ip.is_loopback or (ip.ipv4_mapped is not None and ip.ipv4_mapped.is_loopback)
+
+
+@pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="reads Linux's /proc")
+def test_a_local_ray_listens_on_loopback_only():
+    """The head's GCS, raylet and workers: every listening socket on 127.0.0.1."""
+    @ray.remote
+    def pid():
+        return os.getpid()
+
+    workers = set(ray.get([pid.remote() for _ in range(4)]))
+    servers = [pid for pid, cmdline in command_lines()
+               if any(n in cmdline for n in (b"gcs_server", b"raylet"))]
+    addresses = listening_addresses({os.getpid(), *workers, *servers})
+    assert len(servers) >= 2 and len(addresses) >= 3  # the gcs, the raylet and a worker
+    assert [a for a in addresses if not is_loopback(a)] == []
+
+
+def test_the_loopback_check_tells_addresses_apart():
+    assert is_loopback("0100007F") and not is_loopback("00000000")
+    assert not is_loopback("0202000A")  # 10.0.2.2
+    assert is_loopback("0000000000000000FFFF00000100007F")  # ::ffff:127.0.0.1
+    assert not is_loopback("00000000000000000000000000000000")  # ::
 
 
 def files(folder):
