@@ -6,11 +6,13 @@ import argparse
 import dataclasses
 import os
 import sys
+import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 from picksim.bench.registry import BUILTINS, MODES, builtin_help
+from picksim.bench.runspec import RunSpec as RunSpecDefaults
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 
@@ -19,8 +21,26 @@ if TYPE_CHECKING:
     from segmentation.latent import LatentConfig
 
 
+class _Help(argparse.HelpFormatter):
+    """Every option's default in its help line; options whose default is None say theirs
+    in words."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if ("%(default)" in text or not action.option_strings
+                or action.default is None or action.default is False
+                or action.default == argparse.SUPPRESS):
+            return text
+        return f"{text} (default: %(default)s)"
+
+
 class _Parser(argparse.ArgumentParser):
-    """argparse, but its errors are one line (no usage dump), exit code 2."""
+    """argparse, but its errors are one line (no usage dump), exit code 2, and --help shows
+    the defaults."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        kwargs.setdefault("formatter_class", _Help)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> NoReturn:
         self.exit(2, f"picksim: error: {message}\n")
@@ -38,17 +58,41 @@ def _backend(args: argparse.Namespace) -> Backend:
 
 def _add_backend(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--backend", choices=["local", "ray"], default="local",
-                        help="worker processes here (default) or on Ray (picksim[ray])")
+                        help="worker processes here, or on Ray (picksim[ray])")
     parser.add_argument("--ray-address", help="with --backend ray: a running cluster "
                         "(default: start Ray on this machine)")
 
 
-def _check_writable_file(path: Path) -> None:
-    parent = path.parent if str(path.parent) else Path(".")
+CONFIG_HELP = "JSON file of SceneConfig overrides (default: the protocol's tote)"
+SEED_HELP = "the one seed every random choice follows"
+WORKERS_HELP = "worker processes (the records do not depend on it)"
+
+
+def _add_threads(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--threads", type=int, help="torch threads per worker (default: "
+                        "OMP_NUM_THREADS if set, else 1)")
+
+
+def _output_file(text: str, suffix: str) -> Path:
+    """A command's one output file: a `suffix` file in a folder that exists; a folder, a
+    name without the suffix or an unwritable place is a usage error before any work."""
+    path = Path(text)
+    if text.endswith(("/", os.sep)) or path.is_dir():
+        raise UsageError(f"--out {text} is a folder; this command writes one {suffix} file: "
+                         f"name it (e.g. {Path(text) / ('out' + suffix)})")
+    if path.suffix.lower() != suffix:
+        raise UsageError(f"--out {text}: this command writes a {suffix} file; name it "
+                         f"{path.with_suffix(suffix) if path.suffix else str(path) + suffix}")
+    parent = path.parent
     if not parent.is_dir():
-        raise UsageError(f"output folder {parent} does not exist")
-    if not os.access(parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        raise UsageError(f"cannot write {path}")
+        raise UsageError(f"--out {text}: folder {parent} does not exist")
+    try:  # a real probe: root passes os.access everywhere, /proc included
+        tempfile.TemporaryFile(dir=parent).close()
+    except OSError as exc:
+        raise UsageError(f"--out {text}: cannot write in {parent}: {exc.strerror}") from None
+    if path.exists() and not os.access(path, os.W_OK):
+        raise UsageError(f"--out {text}: the file is not writable")
+    return path
 
 
 def cmd_scene(args: argparse.Namespace) -> int:
@@ -60,8 +104,7 @@ def cmd_scene(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise UsageError(f"--seed must be non-negative, got {args.seed}")
     config = _load_config(args.config)
-    out = Path(args.out)
-    _check_writable_file(out)
+    out = _output_file(args.out, ".png")
     with BulletSim(config.time_step) as sim:
         observation, facts = render_scene(sim, config, args.seed)
     title = (f"scene seed {args.seed}: {facts['bags']} bags, "
@@ -82,16 +125,39 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return 0
 
 
+# `picksim run`'s model options: flag -> RunSpec field. Each is refused where the model
+# (or the latent's mode) does not read it, so that no flag is silently ignored.
+RUN_OPTIONS = {"mode": "mode", "p": "p", "samples": "samples", "merge": "merge",
+               "px": "bleed", "weights": "weights"}
+
+
+def _run_spec(args: argparse.Namespace):
+    """The RunSpec of `picksim run`: the options given, each checked to apply to --model."""
+    from picksim.bench.harness import RunSpec
+    from picksim.bench.registry import MODE_OPTIONS, resolve
+
+    given = {flag: getattr(args, flag) for flag in RUN_OPTIONS if getattr(args, flag) is not None}
+    entry = resolve(args.model)
+    for flag in given:
+        if RUN_OPTIONS[flag] not in entry.options:
+            raise UsageError(f"--{flag} does not apply to --model {args.model}")
+    mode = given.get("mode", RunSpec.mode)
+    if entry.modes:
+        for flag in ("p", "samples"):
+            if flag in given and flag not in MODE_OPTIONS.get(mode, ()):
+                raise UsageError(f"--{flag} does not apply to --mode {mode}")
+    return RunSpec(model=args.model, erode=args.erode, seed=args.seed, grasps=args.grasps,
+                   **{RUN_OPTIONS[flag]: value for flag, value in given.items()})
+
+
 def cmd_run(args: argparse.Namespace) -> int:
-    from picksim.bench.harness import RunSpec, run
+    from picksim.bench.harness import run
     from picksim.bench.results import format_table
 
-    spec = RunSpec(model=args.model, mode=args.mode, p=args.p, samples=args.samples,
-                   erode=args.erode, merge=args.merge, bleed=args.px, weights=args.weights,
-                   seed=args.seed, grasps=args.grasps)
-    out = Path(args.out or f"runs/{args.model}")
+    spec = _run_spec(args)
+    out = Path(args.out)
     summary = run(spec, out, workers=args.workers, scene_config=_load_config(args.config),
-                  backend=_backend(args))
+                  backend=_backend(args), threads=args.threads)
     print(format_table([summary]))
     print(f"records: {out / 'records.jsonl'}  summary: {out / 'summary.json'}")
     return 0
@@ -120,7 +186,7 @@ def cmd_sensitivity(args: argparse.Namespace) -> int:
         raise UsageError(f"--px values must be at least 1, got {args.px}")
     out = Path(args.out)
     doc = sensitivity(out, args.grasps, args.seed, args.workers, _load_config(args.config),
-                      merges, bleeds, backend=_backend(args))
+                      merges, bleeds, backend=_backend(args), threads=args.threads)
     print(format_sheet(doc["rows"]))
     print(f"wrote {out / 'sensitivity.json'}, {out / 'sensitivity.md'}, "
           f"{out / 'sensitivity.png'}")
@@ -133,7 +199,7 @@ def cmd_regress(args: argparse.Namespace) -> int:
     baseline = Path(args.baseline) if args.baseline else DEFAULT_BASELINE
     verdicts, _ = regress(baseline, Path(args.out), _names(args.only), args.update,
                           _names(args.models), args.workers, args.resume,
-                          backend=_backend(args))
+                          backend=_backend(args), threads=args.threads)
     if verdicts:
         print(format_verdicts(verdicts))
     print(f"wrote {Path(args.out) / 'regress.json'}"
@@ -242,7 +308,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                          kl_ramp=args.kl_ramp, posterior_share=args.posterior_share,
                          prior_kl_weight=args.prior_kl_weight, prior_only=args.prior_only,
                          val_every=args.val_every)
-    out = Path(args.out or f"runs/train-{args.model}")
+    out = Path(args.out)
     try:
         # The prior stage keeps the model it fits, truth path and all, but for a prior
         # --prior swaps in.
@@ -310,8 +376,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from picksim.bench.report import build_report
 
-    out = Path(args.out)
-    _check_writable_file(out)
+    out = _output_file(args.out, ".html")
     entries = build_report([Path(d) for d in args.runs], out, sample=args.sample)
     print(f"wrote {out} ({entries} gallery entries)")
     return 0
@@ -320,13 +385,8 @@ def cmd_report(args: argparse.Namespace) -> int:
 def cmd_replay(args: argparse.Namespace) -> int:
     from picksim.bench.replay import attempt_picture, replay, write_png
 
-    out = Path(args.out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise UsageError(f"cannot create output folder {out}: {exc.strerror}") from None
+    path = _output_file(args.out or f"attempt_{args.attempt:05d}.png", ".png")
     replayed = replay(Path(args.run), args.attempt)
-    path = out / f"attempt_{args.attempt:05d}.png"
     write_png(path, attempt_picture(replayed))
     r = replayed.record
     if replayed.matches:
@@ -343,36 +403,45 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     scene = sub.add_parser("scene", help="picture of one tote scene")
-    scene.add_argument("--seed", type=int, default=0)
-    scene.add_argument("--config", help="JSON file of SceneConfig overrides")
-    scene.add_argument("--out", default="scene.png")
+    scene.add_argument("--seed", type=int, default=0, help=SEED_HELP)
+    scene.add_argument("--config", help=CONFIG_HELP)
+    scene.add_argument("--out", default="scene.png", help="the PNG file to write")
     scene.set_defaults(func=cmd_scene)
 
     gen = sub.add_parser("generate", help="COCO-format data set of tote scenes")
-    gen.add_argument("--scenes", type=int, required=True)
-    gen.add_argument("--out", required=True)
+    gen.add_argument("--scenes", type=int, required=True, help="how many tote scenes")
+    gen.add_argument("--out", required=True, help="data set folder, made if missing; a rerun "
+                     "resumes")
     gen.add_argument("--split", help="e.g. train=4198,val=463 (default 90 %% / 10 %%)")
-    gen.add_argument("--seed", type=int, default=0)
-    gen.add_argument("--workers", type=int, default=1)
-    gen.add_argument("--config", help="JSON file of SceneConfig overrides")
+    gen.add_argument("--seed", type=int, default=0, help=SEED_HELP)
+    gen.add_argument("--workers", type=int, default=1, help=WORKERS_HELP)
+    gen.add_argument("--config", help=CONFIG_HELP)
     _add_backend(gen)
     gen.set_defaults(func=cmd_generate)
 
     run = sub.add_parser("run", help="the benchmark: pick with a model, print the robot table")
     run.add_argument("--model", required=True, help=builtin_help())
-    run.add_argument("--mode", choices=list(MODES), default="confidence")
-    run.add_argument("--p", type=float, default=0.9, help="confidence level of the masks")
-    run.add_argument("--samples", type=int, default=16, help="latent samples K")
+    defaults = RunSpecDefaults
+    run.add_argument("--mode", choices=list(MODES),
+                     help=f"latent: how its K samples become masks (default: {defaults.mode})")
+    run.add_argument("--p", type=float, help="latent, --mode confidence: confidence level of "
+                     f"the masks, in (0, 1] (default: {defaults.p})")
+    run.add_argument("--samples", type=int, help="latent, --mode confidence or union: samples "
+                     f"K (default: {defaults.samples})")
     run.add_argument("--erode", type=int, default=0, help="erode every mask by N pixels")
-    run.add_argument("--merge", type=float, default=1.0,
-                     help="oracle-merge: probability Q that a touching pair is merged")
-    run.add_argument("--px", type=int, default=2, help="oracle-bleed: pixels of bleed")
-    run.add_argument("--weights", help="checkpoint (default: the shipped weights)")
+    run.add_argument("--merge", type=float, help="oracle-merge: probability Q that a touching "
+                     f"pair is merged (default: {defaults.merge:g}, every pair)")
+    run.add_argument("--px", type=int, help=f"oracle-bleed: pixels of bleed (default: "
+                     f"{defaults.bleed})")
+    run.add_argument("--weights", help="maskrcnn, latent: checkpoint (default: the shipped "
+                     "weights in assets/weights)")
     run.add_argument("--grasps", type=int, default=200, help="at least this many attempts")
-    run.add_argument("--seed", type=int, default=0)
-    run.add_argument("--workers", type=int, default=2)
-    run.add_argument("--config", help="JSON file of SceneConfig overrides")
-    run.add_argument("--out", help="run folder (default runs/MODEL); a rerun resumes")
+    run.add_argument("--seed", type=int, default=0, help=SEED_HELP)
+    run.add_argument("--workers", type=int, default=2, help=WORKERS_HELP)
+    _add_threads(run)
+    run.add_argument("--config", help=CONFIG_HELP)
+    run.add_argument("--out", help="run folder, made if missing (default: runs/MODEL); a rerun "
+                     "resumes")
     _add_backend(run)
     run.set_defaults(func=cmd_run)
 
@@ -380,9 +449,10 @@ def build_parser() -> argparse.ArgumentParser:
     sen.add_argument("--grasps", type=int, default=500, help="attempts per cell")
     sen.add_argument("--merge", default="0,0.1,0.25,0.5,1", help="merge probabilities Q")
     sen.add_argument("--px", default="1,2,4", help="bleeds in pixels")
-    sen.add_argument("--seed", type=int, default=0)
-    sen.add_argument("--workers", type=int, default=2)
-    sen.add_argument("--config", help="JSON file of SceneConfig overrides")
+    sen.add_argument("--seed", type=int, default=0, help=SEED_HELP)
+    sen.add_argument("--workers", type=int, default=2, help=WORKERS_HELP)
+    _add_threads(sen)
+    sen.add_argument("--config", help=CONFIG_HELP)
     sen.add_argument("--out", default="runs/sensitivity", help="sheet folder; a rerun resumes")
     _add_backend(sen)
     sen.set_defaults(func=cmd_sensitivity)
@@ -396,7 +466,8 @@ def build_parser() -> argparse.ArgumentParser:
     reg.add_argument("--only", help="comma-separated baseline models to check")
     reg.add_argument("--models", help="with --update: the models a new baseline holds, "
                      "e.g. oracle,maskrcnn,latent-p0.9,pkg.module:factory")
-    reg.add_argument("--workers", type=int, default=2)
+    reg.add_argument("--workers", type=int, default=2, help=WORKERS_HELP)
+    _add_threads(reg)
     reg.add_argument("--out", default="runs/regress", help="run folders and regress.json")
     reg.add_argument("--resume", action="store_true",
                      help="go on from the runs in --out (default: start them over)")
@@ -411,7 +482,7 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--batch", type=int, default=4)
     tr.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
     tr.add_argument("--lr", type=float, default=1e-3, help="AdamW's learning rate")
-    tr.add_argument("--seed", type=int, default=0)
+    tr.add_argument("--seed", type=int, default=0, help=SEED_HELP)
     tr.add_argument("--out", help="training folder (default runs/train-MODEL)")
     tr.add_argument("--resume", action="store_true", help="go on from OUT/last.pt")
     latent = tr.add_argument_group("Latent-MaskRCNN")
@@ -472,7 +543,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--p", type=float, default=0.9, help="confidence level of the table's row")
     ev.add_argument("--samples", type=int, default=16, help="latent samples K")
     ev.add_argument("--weights", help="checkpoint (default: the shipped weights)")
-    ev.add_argument("--seed", type=int, default=0)
+    ev.add_argument("--seed", type=int, default=0, help=SEED_HELP)
     ev.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
     ev.add_argument("--out", default="runs/eval", help="evaluation folder, shared by models")
     ev.set_defaults(func=cmd_eval)
@@ -485,23 +556,57 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser("report", help="HTML report: summary and a gallery of failures")
     rep.add_argument("runs", nargs="+", help="run folders")
-    rep.add_argument("--out", default="report.html")
+    rep.add_argument("--out", default="report.html", help="the HTML file to write")
     rep.add_argument("--sample", type=int, default=6, help="misses and singles shown per run")
     rep.set_defaults(func=cmd_report)
 
     rpl = sub.add_parser("replay", help="re-simulate one recorded attempt and draw it")
     rpl.add_argument("run", help="run folder")
     rpl.add_argument("--attempt", type=int, required=True, help="0-based attempt number")
-    rpl.add_argument("--out", default="replay")
+    rpl.add_argument("--out", help="the PNG file to write (default: attempt_NNNNN.png, the "
+                     "attempt's number)")
     rpl.set_defaults(func=cmd_replay)
     return parser
 
 
+# The commands whose --out is a folder of several files (the others write one file).
+FOLDER_OUTPUTS = {"generate": None, "run": "runs/{model}", "sensitivity": None,
+                  "regress": None, "train": "runs/train-{model}", "eval": None}
+
+
+def _first_missing(folder: Path) -> Path | None:
+    """The outermost folder of `folder`'s path that does not exist yet (None: all do)."""
+    missing = None
+    for path in (folder, *folder.parents):
+        if path.exists():
+            break
+        missing = path
+    return missing
+
+
+def _remove_if_empty(top: Path) -> None:
+    """Remove `top` if nothing but empty folders lies under it: a failed command leaves
+    no empty output folder behind, and never touches a file."""
+    if top.is_dir() and not any(p.is_file() or p.is_symlink() for p in top.rglob("*")):
+        for path in sorted(top.rglob("*"), key=lambda p: len(p.parts), reverse=True):
+            path.rmdir()
+        top.rmdir()
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
+    made = None
+    if args.command in FOLDER_OUTPUTS:
+        if args.out is None:
+            args.out = FOLDER_OUTPUTS[args.command].format(model=args.model)
+        made = _first_missing(Path(args.out))
     try:
         return args.func(args)
-    except UsageError as exc:
+    except (UsageError, OSError) as exc:
+        if made is not None:
+            _remove_if_empty(made)
+        if isinstance(exc, OSError):  # a file system's refusal: name the path, one line
+            exc = f"cannot use {exc.filename or 'a file'}: {exc.strerror or exc}"
         print(f"picksim: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

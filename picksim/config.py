@@ -186,6 +186,8 @@ class SceneConfig:
         """Read a JSON file of overrides."""
         try:
             text = Path(path).read_text()
+        except UnicodeDecodeError:
+            raise UsageError(f"scene config {path} is not a text (JSON) file") from None
         except OSError as exc:
             raise UsageError(f"cannot read scene config {path}: {exc.strerror}") from None
         try:
@@ -194,4 +196,7 @@ class SceneConfig:
             raise UsageError(f"scene config {path} is not valid JSON: {exc.msg}") from None
         if not isinstance(data, dict):
             raise UsageError(f"scene config {path} must hold a JSON object")
-        return cls.from_dict(data)
+        try:
+            return cls.from_dict(data)
+        except UsageError as exc:  # name the file the bad key came from
+            raise UsageError(f"{path}: {exc}") from None

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import os
-import pickle
 from pathlib import Path
 from typing import Any
 
@@ -52,7 +51,8 @@ def read(path: str | Path) -> dict[str, Any]:
         raise CheckpointError(f"checkpoint {path} does not exist")
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
-    except (RuntimeError, EOFError, pickle.UnpicklingError, ValueError, OSError) as exc:
+    except Exception as exc:  # noqa: BLE001 - unpickling a stranger's bytes fails every way
+        # (a text file ends in KeyError or IndexError, by its first character): one error
         raise CheckpointError(f"checkpoint {path} is corrupt or not a torch file "
                               f"({type(exc).__name__})") from None
     if (not isinstance(payload, dict) or payload.get("format") != FORMAT

@@ -13,10 +13,8 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
-import os
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -26,8 +24,9 @@ from tqdm import tqdm
 from picksim import __version__
 from picksim.bench.diagnosis import attempt_truth
 from picksim.bench.env import TotePickEnv
-from picksim.bench.registry import MODES, resolve
+from picksim.bench.registry import resolve
 from picksim.bench.results import read_records, summarize
+from picksim.bench.runspec import RunSpec
 from picksim.bench.segmenter import Segmenter
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
@@ -36,57 +35,15 @@ from picksim.robot.gripper import CUPS, Grasp
 from picksim.robot.planner import GraspPlanner, PlannerConfig
 from picksim.seeds import child_seed
 from picksim.sim.observation import Observation
+from picksim.threads import set_torch_threads, torch_threads
 from picksim.workers import LOCAL, Backend, ordered_map
 
 
-@dataclass(frozen=True)
-class RunSpec:
-    """Everything a run follows from; written to run.json and into its summary."""
-
-    model: str = "oracle"
-    mode: str = "confidence"
-    p: float = 0.9
-    samples: int = 16
-    erode: int = 0
-    merge: float = 1.0  # oracle-merge: probability that a touching pair is merged
-    bleed: int = 2  # oracle-bleed: pixels every mask grows over its neighbours
-    weights: str | None = None
-    seed: int = 0
-    grasps: int = 200
-    max_picks: int = 30  # per episode
-    max_misses_in_a_row: int = 3
-
-    def validate(self) -> None:
-        entry = resolve(self.model)  # an unknown name or a broken plug-in is a usage error
-        if self.mode not in MODES:
-            raise UsageError(f"unknown mode {self.mode!r}; choose from {', '.join(MODES)}")
-        if self.mode != MODES[0] and self.mode not in entry.modes:
-            raise UsageError(f"--mode applies to --model latent only, not {self.model}")
-        if not 0.0 < self.p <= 1.0:
-            raise UsageError(f"--p must lie in (0, 1], got {self.p}")
-        if not 0.0 <= self.merge <= 1.0:
-            raise UsageError(f"--merge must lie in [0, 1], got {self.merge}")
-        if self.bleed < 1:
-            raise UsageError(f"--px must be at least 1, got {self.bleed}")
-        for name in ("samples", "grasps", "max_picks", "max_misses_in_a_row"):
-            if getattr(self, name) < 1:
-                raise UsageError(f"--{name} must be at least 1, got {getattr(self, name)}")
-        for name in ("erode", "seed"):
-            if getattr(self, name) < 0:
-                raise UsageError(f"--{name} must be non-negative, got {getattr(self, name)}")
-
-    @property
-    def label(self) -> str:
-        """How the run appears in tables: 'oracle', 'latent confidence p=0.9 K=16', ...; a
-        run on weights other than the shipped ones names their file."""
-        text = resolve(self.model).label(self)
-        text += f" erode={self.erode}px" if self.erode else ""
-        return text + (f" ({Path(self.weights).name})" if self.weights else "")
-
-
-def make_segmenter(spec: RunSpec) -> Segmenter:
-    """The segmenter a run asks for; a missing checkpoint or a broken plug-in is a usage
-    error."""
+def make_segmenter(spec: RunSpec, threads: int | None = None) -> Segmenter:
+    """The segmenter a run asks for, its torch threads in this process set first
+    (`threads`, else OMP_NUM_THREADS, else 1: `picksim.threads`); a missing checkpoint or a
+    broken plug-in is a usage error. Policies in the env build theirs here too."""
+    set_torch_threads(threads)
     return resolve(spec.model).build(spec)
 
 
@@ -158,12 +115,9 @@ _worker: dict[str, Any] = {}
 
 
 def _init_worker(spec: RunSpec, scene_config: SceneConfig, threads: int) -> None:
-    import torch
-
-    torch.set_num_threads(threads)
     _worker["spec"] = spec
     _worker["env"] = TotePickEnv(scene_config)
-    _worker["policy"] = SegmentationPolicy(make_segmenter(spec),
+    _worker["policy"] = SegmentationPolicy(make_segmenter(spec, threads),
                                            GraspPlanner(PlannerConfig(erode_px=spec.erode)))
 
 
@@ -172,9 +126,9 @@ def _run_one(episode: int) -> list[dict[str, Any]]:
 
 
 def _episodes(start: int, spec: RunSpec, scene_config: SceneConfig, workers: int,
-              backend: Backend) -> Iterator[list[dict[str, Any]]]:
-    """Episodes start, start + 1, ... in order, computed by `workers` workers."""
-    threads = max(1, (os.cpu_count() or 1) // workers)
+              threads: int, backend: Backend) -> Iterator[list[dict[str, Any]]]:
+    """Episodes start, start + 1, ... in order, computed by `workers` workers of `threads`
+    torch threads each."""
     return ordered_map(_run_one, itertools.count(start), _init_worker,
                        (spec, scene_config, threads), workers, backend)
 
@@ -207,14 +161,17 @@ def weights_digest(spec: RunSpec) -> str | None:
 
 
 def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | None = None,
-        progress: bool = True, backend: Backend = LOCAL) -> dict[str, Any]:
-    """Run (or finish) a benchmark run in `out`; returns its summary."""
+        progress: bool = True, backend: Backend = LOCAL, threads: int | None = None
+        ) -> dict[str, Any]:
+    """Run (or finish) a benchmark run in `out`; returns its summary. Each worker runs
+    `threads` torch threads (`picksim.threads.torch_threads`: default 1)."""
     spec.validate()
     if workers < 1:
         raise UsageError(f"--workers must be at least 1, got {workers}")
+    threads = torch_threads(threads)
     backend.validate()
     scene_config = scene_config or SceneConfig()
-    make_segmenter(spec)  # fail on bad weights before touching the folder
+    make_segmenter(spec, threads)  # fail on bad weights before touching the folder
     config = {"run": dataclasses.asdict(spec), "scene": scene_config.to_dict(),
               "planner": dataclasses.asdict(PlannerConfig(erode_px=spec.erode)),
               "version": __version__, "weights_digest": weights_digest(spec)}
@@ -230,7 +187,8 @@ def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | 
     if len(records) < spec.grasps:
         with open(log, "a") as handle, tqdm(total=spec.grasps, initial=len(records),
                                             unit="grasp", disable=not progress) as bar:
-            for episode in _episodes(next_episode, spec, scene_config, workers, backend):
+            for episode in _episodes(next_episode, spec, scene_config, workers, threads,
+                                     backend):
                 handle.write("".join(json.dumps(r) + "\n" for r in episode))
                 handle.flush()
                 records.extend(episode)

@@ -37,6 +37,9 @@ if TYPE_CHECKING:
 WEIGHTS_DIR = Path(__file__).resolve().parents[2] / "assets" / "weights"
 PLUGIN_GROUP = "picksim.segmenters"
 MODES = ("confidence", "mean", "union")  # how the latent model turns K samples into masks
+# The run options each latent mode reads: the prior mean draws no samples, Union-NMS has
+# no confidence level.
+MODE_OPTIONS = {"confidence": ("p", "samples"), "mean": (), "union": ("samples",)}
 
 
 @dataclass(frozen=True)
@@ -48,6 +51,9 @@ class ModelEntry:
     build: Callable[[RunSpec], Segmenter]
     label: Callable[[RunSpec], str] = lambda spec: spec.model
     modes: tuple[str, ...] = ()  # the --mode values it takes beyond the default
+    # The run options (RunSpec fields beyond model, erode and seed) it reads; a plug-in's
+    # factory gets the whole RunSpec, so it takes them all.
+    options: tuple[str, ...] = ()
     weights: str | None = None  # file in assets/weights loaded when no --weights is given
     evaluates: bool = False  # `picksim eval` has rows (Tables II and III) for it
 
@@ -106,14 +112,16 @@ BUILTINS: dict[str, ModelEntry] = {e.name: e for e in (
     ModelEntry("oracle", "ground-truth masks of the visible surface (the physics floor)",
                _oracle, evaluates=True),
     ModelEntry("maskrcnn", "MaskRCNN, the deterministic baseline", _maskrcnn,
-               weights="maskrcnn.pt", evaluates=True),
+               weights="maskrcnn.pt", evaluates=True, options=("weights",)),
     ModelEntry("latent", "Latent-MaskRCNN; --mode and --p choose how its K samples become "
                "masks", _latent, _latent_label, modes=MODES, weights="latent.pt",
-               evaluates=True),
+               evaluates=True, options=("mode", "p", "samples", "weights")),
     ModelEntry("oracle-merge", "ground truth with touching pairs merged (probability "
-               "--merge)", _perturbed("merge"), lambda s: f"oracle-merge q={s.merge:g}"),
+               "--merge)", _perturbed("merge"), lambda s: f"oracle-merge q={s.merge:g}",
+               options=("merge",)),
     ModelEntry("oracle-bleed", "ground truth grown --px pixels over its neighbours",
-               _perturbed("bleed"), lambda s: f"oracle-bleed {s.bleed}px"),
+               _perturbed("bleed"), lambda s: f"oracle-bleed {s.bleed}px",
+               options=("bleed",)),
     ModelEntry("oracle-split", "ground truth with every bag cut in two",
                _perturbed("split")),
 )}
@@ -176,7 +184,8 @@ def _plugin(name: str) -> ModelEntry:
         plugins = sorted(p.name for p in importlib.metadata.entry_points(group=PLUGIN_GROUP))
         raise UsageError(f"unknown model {name!r}; choose from {', '.join([*BUILTINS, *plugins])}"
                          " or give pkg.module:factory")
-    return ModelEntry(name, "a user's model", _checked(factory, name))
+    return ModelEntry(name, "a user's model", _checked(factory, name),
+                      options=("p", "samples", "merge", "bleed", "weights"))
 
 
 def builtin_help() -> str:

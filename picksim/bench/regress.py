@@ -159,7 +159,8 @@ def _start_over(out: Path, names: list[str]) -> None:
 def regress(baseline_path: Path, out: Path, only: list[str] | None = None,
             update: bool = False, models: list[str] | None = None, workers: int = 2,
             resume: bool = False, progress: bool = True, new_set: FixedSet = FixedSet(),
-            backend: Backend = LOCAL) -> tuple[list[Verdict], dict[str, Any]]:
+            backend: Backend = LOCAL, threads: int | None = None
+            ) -> tuple[list[Verdict], dict[str, Any]]:
     """Run the fixed set for the baseline's models (or `only` those) and judge each;
     with `update`, write the baseline anew from these runs (a new baseline file uses
     `new_set`). Returns the verdicts (none for models new to the baseline) and the
@@ -201,7 +202,7 @@ def regress(baseline_path: Path, out: Path, only: list[str] | None = None,
         if progress:
             print(f"regress: {name} ({spec.label}), {grasps} attempts, seed {seed}")
         summaries[name] = run(spec, run_folder(out, name), workers=workers, scene_config=scene,
-                              progress=progress, backend=backend)
+                              progress=progress, backend=backend, threads=threads)
     verdicts = [judge(name, old["models"][name], summaries[name]) for name in names
                 if old is not None and name in old["models"]]
     doc = {"baseline": str(baseline_path), "protocol": PROTOCOL_VERSION, "commit": commit(),

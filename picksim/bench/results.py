@@ -56,8 +56,10 @@ def load_run(folder: Path) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """A finished run's summary and records, or a usage error naming what is missing."""
     try:
         summary = json.loads((folder / "summary.json").read_text())
-    except (OSError, json.JSONDecodeError):
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError):
         raise UsageError(f"{folder} has no readable summary.json; is it a picksim run?") from None
+    if not isinstance(summary, dict) or not {"model", "attempts", "double_picks"} <= set(summary):
+        raise UsageError(f"{folder}/summary.json is not a picksim run's summary")
     records, _ = read_records(folder / "records.jsonl")
     return summary, records
 

@@ -69,7 +69,7 @@ def row(cell: Cell, summary: dict[str, Any]) -> dict[str, Any]:
 def sensitivity(out: Path, grasps: int = 500, seed: int = 0, workers: int = 2,
                 scene_config: SceneConfig | None = None, merges: tuple[float, ...] = MERGE_GRID,
                 bleeds: tuple[int, ...] = BLEED_GRID, progress: bool = True,
-                backend: Backend = LOCAL) -> dict[str, Any]:
+                backend: Backend = LOCAL, threads: int | None = None) -> dict[str, Any]:
     """Run (or finish) every cell under `out`, then write the sheet's JSON, table, plot."""
     scene_config = scene_config or SceneConfig()
     rows = []
@@ -77,7 +77,7 @@ def sensitivity(out: Path, grasps: int = 500, seed: int = 0, workers: int = 2,
         if progress:
             print(f"sensitivity: {cell.folder}", flush=True)
         summary = run(cell.spec(grasps, seed), out / cell.folder, workers, scene_config,
-                      progress, backend)
+                      progress, backend, threads)
         rows.append(row(cell, summary))
     doc = {"protocol": PROTOCOL_VERSION, "grasps": grasps, "seed": seed,
            "scene": scene_config.to_dict(), "rows": rows}
