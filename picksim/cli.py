@@ -463,9 +463,11 @@ def build_parser() -> argparse.ArgumentParser:
                      "experiments/baselines/dpr.json)")
     reg.add_argument("--update", action="store_true",
                      help="rewrite the baseline from this run (atomically)")
-    reg.add_argument("--only", help="comma-separated baseline models to check")
+    reg.add_argument("--only", help="comma-separated baseline models to check (default: "
+                     "all of them)")
     reg.add_argument("--models", help="with --update: the models a new baseline holds, "
-                     "e.g. oracle,maskrcnn,latent-p0.9,pkg.module:factory")
+                     "e.g. oracle,maskrcnn,latent-p0.9,pkg.module:factory (default: the old "
+                     "baseline's, or the standard runs)")
     reg.add_argument("--workers", type=int, default=2, help=WORKERS_HELP)
     _add_threads(reg)
     reg.add_argument("--out", default="runs/regress", help="run folders and regress.json")
@@ -477,9 +479,9 @@ def build_parser() -> argparse.ArgumentParser:
     tr = sub.add_parser("train", help="train a segmentation model on a generated data set")
     tr.add_argument("--model", choices=["maskrcnn", "latent"], required=True)
     tr.add_argument("--data", required=True, help="data set folder from picksim generate")
-    tr.add_argument("--init", help="checkpoint to start from")
-    tr.add_argument("--iters", type=int, default=2000)
-    tr.add_argument("--batch", type=int, default=4)
+    tr.add_argument("--init", help="checkpoint to start from (default: new weights)")
+    tr.add_argument("--iters", type=int, default=2000, help="optimiser steps")
+    tr.add_argument("--batch", type=int, default=4, help="images per step")
     tr.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
     tr.add_argument("--lr", type=float, default=1e-3, help="AdamW's learning rate")
     tr.add_argument("--seed", type=int, default=0, help=SEED_HELP)
@@ -535,7 +537,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ev = sub.add_parser("eval", help="data-set metrics: Tables II and III, double-pick plots")
     ev.add_argument("--data", required=True, help="data set folder from picksim generate")
-    ev.add_argument("--split", default="val")
+    ev.add_argument("--split", default="val", help="the data set's split to evaluate")
     ev.add_argument("--model", choices=[e.name for e in BUILTINS.values() if e.evaluates],
                     required=True)
     ev.add_argument("--mode", choices=list(MODES),

@@ -11,7 +11,7 @@ def picksim(*args: str, cwd=None) -> subprocess.CompletedProcess:
 
 @pytest.mark.parametrize("args, words", [
     (["scene", "--seed", "-1"], "--seed must be non-negative"),
-    (["scene", "--out", "/no/such/folder/x.png"], "output folder /no/such/folder does not exist"),
+    (["scene", "--out", "/no/such/folder/x.png"], "folder /no/such/folder does not exist"),
     (["scene", "--config", "/no/such.json"], "cannot read scene config"),
     (["generate", "--scenes", "0", "--out", "OUT"], "--scenes must be positive"),
     (["generate", "--scenes", "4", "--split", "train=1", "--out", "OUT"], "add up to 1"),
@@ -22,7 +22,7 @@ def picksim(*args: str, cwd=None) -> subprocess.CompletedProcess:
     (["run", "--model", "oracle-merge", "--merge", "1.5"], "--merge must lie in [0, 1]"),
     (["run", "--model", "oracle-bleed", "--px", "0"], "--px must be at least 1"),
     (["run", "--model", "mystery"], "unknown model 'mystery'"),
-    (["run", "--model", "oracle", "--mode", "union"], "--mode applies to --model latent only"),
+    (["run", "--model", "oracle", "--mode", "union"], "--mode does not apply to --model oracle"),
     (["sensitivity", "--merge", "0,-0.1"], "--merge values must lie in [0, 1]"),
     (["sensitivity", "--px", "2,0"], "--px values must be at least 1"),
     (["sensitivity", "--px", "two"], "--px needs comma-separated numbers"),

@@ -123,7 +123,7 @@ def picksim(*args):
     (["--model", "latent", "--weights", "/no/such.pt"], "/no/such.pt does not exist"),
     (["--model", "latent", "--weights", "CORRUPT"], "cannot load"),
     (["--model", "oracle", "--grasps", "-3"], "--grasps must be at least 1"),
-    (["--model", "oracle", "--samples", "0"], "--samples must be at least 1"),
+    (["--model", "latent", "--samples", "0"], "--samples must be at least 1"),
     (["--model", "oracle", "--erode", "-1"], "--erode must be non-negative"),
     (["--model", "oracle", "--workers", "0", "--out", "OUT"], "--workers must be at least 1"),
     (["--model", "oracle", "--out", "FILE/run"], "cannot create output folder"),

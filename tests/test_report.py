@@ -67,14 +67,17 @@ def test_report_has_an_entry_per_double_and_images_decode(tmp_path):
 
 def test_replay_command_writes_a_png_and_checks(small_run, tmp_path):
     result = subprocess.run([sys.executable, "-m", "picksim.cli", "replay", str(small_run),
-                             "--attempt", "0", "--out", str(tmp_path)], capture_output=True,
-                            text=True)
+                             "--attempt", "0", "--out", str(tmp_path / "first.png")],
+                            capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert "replay matches the record" in result.stdout
-    assert (tmp_path / "attempt_00000.png").read_bytes()[:4] == b"\x89PNG"
+    assert (tmp_path / "first.png").read_bytes()[:4] == b"\x89PNG"
+    default = subprocess.run([sys.executable, "-m", "picksim.cli", "replay", str(small_run),
+                              "--attempt", "0"], capture_output=True, text=True, cwd=tmp_path)
+    assert default.returncode == 0 and (tmp_path / "attempt_00000.png").is_file()
     bad = subprocess.run([sys.executable, "-m", "picksim.cli", "replay", str(small_run),
-                          "--attempt", "999", "--out", str(tmp_path)], capture_output=True,
-                         text=True)
+                          "--attempt", "999", "--out", str(tmp_path / "x.png")],
+                         capture_output=True, text=True)
     assert bad.returncode == 2 and "--attempt must lie in" in bad.stderr
 
 
@@ -88,7 +91,7 @@ def test_replay_of_a_tampered_record_says_so_and_exits_1(small_run, tmp_path):
     first["sealed_cups"] += 1
     (copy / "records.jsonl").write_text("\n".join([json.dumps(first), *lines[1:]]) + "\n")
     result = subprocess.run([sys.executable, "-m", "picksim.cli", "replay", str(copy),
-                             "--attempt", "0", "--out", str(tmp_path / "png")],
+                             "--attempt", "0", "--out", str(tmp_path / "a.png")],
                             capture_output=True, text=True)
     assert result.returncode == 1 and "DIFFERS" in result.stdout and "sealed_cups" in result.stdout
 

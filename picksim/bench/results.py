@@ -86,6 +86,8 @@ def compare(folders: list[Path], alpha: float = 0.05, allow_protocol_mismatch: b
     table = format_table([s for s, _ in runs], marks)
     if len(versions) > 1:
         notes.append(f"WARNING: protocol versions differ: {', '.join(sorted(versions))}")
+    if len(runs) < 2:  # nothing was compared: no tests, no legend for their marks
+        return "\n".join([table, *(["", *notes] if notes else [])])
     return "\n".join([table, "", *notes, f"* double-pick rate differs from the first run "
                        f"at p < {alpha} (Fisher's exact test)."])
 
