@@ -105,7 +105,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     parser.add_argument("--json", default="experiments/results/double_pick_causes.json")
-    parser.add_argument("--figure", default="docs/img/double_pick_sites.png")
+    parser.add_argument("--figure", default="experiments/results/double_pick_sites.png")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     dataset = open_data_set(args.data, "val", "double_pick_causes")

@@ -6,8 +6,8 @@
 Runs `picksim eval` for the oracle, MaskRCNN and Latent-MaskRCNN (all three modes and the
 p sweep) into one folder (cached model outputs are reused), then writes
 experiments/results/<name>.json (metrics.json with the command, commit and machine) and
-<name>.md (the tables), and copies the plots to docs/img/<name>_*.png (the default name
-eval_<split> writes docs/img/eval_*.png).
+<name>.md (the tables), and copies the plots beside them, experiments/results/<name>_*.png
+(the default name eval_<split> writes eval_<split>_*.png).
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import torch
 
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.protocol import DATA_SET, open_data_set
-from picksim.provenance import ROOT, provenance, write_result
+from picksim.provenance import RESULTS, provenance, write_result
 from picksim.robot.gripper import CUP_RADIUS
 from segmentation.eval_figures import write_report
 from segmentation.evaluate import evaluate
@@ -55,7 +55,7 @@ def main() -> None:
                  f"{args.threads} torch threads)\n\n{text}")
     for figure in figures:
         prefix = "eval" if args.name is None else name
-        shutil.copy(figure, ROOT / "docs" / "img" / f"{prefix}_{figure.name}")
+        shutil.copy(figure, RESULTS / f"{prefix}_{figure.name}")
 
 
 if __name__ == "__main__":

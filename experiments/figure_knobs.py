@@ -1,6 +1,9 @@
 """README picture: the fused view of one seed with each ambiguity knob at low and high.
 
-    python experiments/figure_knobs.py [--seed 2] [--out docs/img/knobs.png]
+    python experiments/figure_knobs.py [--seed 2] [--out runs/knobs.png]
+
+README's docs/img/knobs.png is drawn by `python experiments/figures.py`, stamped with its
+protocol.
 """
 
 from __future__ import annotations
@@ -37,11 +40,8 @@ HARD = dict(same_sku_share=1.0, rim_contrast=0.0, fold_contrast=1.0, fold_crease
             packing_tightness=1.0, whole_layers=1.0, joined_pair_share=1.0)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--seed", type=int, default=2)
-    parser.add_argument("--out", default="docs/img/knobs.png")
-    args = parser.parse_args()
+def knobs_figure(seed: int, out: str | Path) -> None:
+    """The knobs' picture of tote `seed`, written to `out`."""
     # One knob moves at a time from the mixed tote (protocol 1.0's defaults), where each
     # knob's effect is visible on its own.
     base = SceneConfig.load(Path(__file__).resolve().parents[1] / "assets/totes/mixed.json")
@@ -54,8 +54,8 @@ def main() -> None:
                              constrained_layout=True)
     with BulletSim(base.time_step) as sim:
         for ax_row, (lo_label, hi_label, lo, hi) in zip(axes, rows, strict=True):
-            lo_obs, _ = render_scene(sim, dataclasses.replace(base, **lo), args.seed)
-            hi_obs, _ = render_scene(sim, dataclasses.replace(base, **hi), args.seed)
+            lo_obs, _ = render_scene(sim, dataclasses.replace(base, **lo), seed)
+            hi_obs, _ = render_scene(sim, dataclasses.replace(base, **hi), seed)
             panels = [(lo_obs.color, lo_label), (hi_obs.color, hi_label),
                       (overlay_instances(hi_obs.color, hi_obs.instances),
                        f"{hi_label}: ground truth")]
@@ -64,9 +64,19 @@ def main() -> None:
                 ax.set_title(label, fontsize=9)
                 ax.set_xticks([])
                 ax.set_yticks([])
-    fig.suptitle(f"Ambiguity knobs, seed {args.seed} (fused top-down colour); "
+    fig.suptitle(f"Ambiguity knobs, seed {seed} (fused top-down colour); "
                  "left: low, middle: high", fontsize=10)
-    fig.savefig(args.out, dpi=75)
+    fig.savefig(out, dpi=75, format="png")
+    plt.close(fig)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--seed", type=int, default=2)
+    parser.add_argument("--out", default="runs/knobs.png", help="where to draw it (README's "
+                        "copy is made by experiments/figures.py)")
+    args = parser.parse_args()
+    knobs_figure(args.seed, args.out)
     print(f"wrote {args.out}")
 
 

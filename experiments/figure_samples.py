@@ -1,7 +1,7 @@
 """What the latent model's samples look like where MaskRCNN merges bags.
 
     python experiments/figure_samples.py --eval runs/eval --data data/a23 \
-        [--images 3] [--out docs/img/samples.png]
+        [--images 3] [--out runs/samples.png]
 
 Reads the model outputs that `picksim eval` cached (no model runs here), picks the
 validation images where MaskRCNN's masks give the most simulated double picks, and draws
@@ -39,7 +39,7 @@ def main() -> None:
     parser.add_argument("--split", default="val")
     parser.add_argument("--images", type=int, default=3)
     parser.add_argument("--p", type=float, default=0.9)
-    parser.add_argument("--out", default="docs/img/samples.png")
+    parser.add_argument("--out", default="runs/samples.png")
     args = parser.parse_args()
     folder = Path(args.eval)
     models = json.loads((folder / "metrics.json").read_text())["models"]

@@ -4,7 +4,8 @@
 
 Runs (or resumes) the sheet through the same code as `picksim sensitivity`, then writes
 experiments/results/sensitivity.{json,md} (with the command, commit and machine) and the
-figure docs/img/sensitivity.png that README and docs/PROTOCOL.md show.
+figure experiments/results/sensitivity.png (README's and docs/PROTOCOL.md's copy in docs/img
+is drawn from the JSON by `python experiments/figures.py`).
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from picksim.bench.results import read_records
 from picksim.bench.sensitivity import format_sheet, sensitivity
-from picksim.provenance import ROOT, provenance, write_result
+from picksim.provenance import RESULTS, provenance, write_result
 
 
 def main() -> None:
@@ -31,7 +32,7 @@ def main() -> None:
         records, _ = read_records(out / row["run"] / "records.jsonl")
         row["attempt_s"] = round(sum(r["timings"]["attempt"] for r in records), 1)
     result = {**provenance(), **doc}
-    shutil.copyfile(out / "sensitivity.png", ROOT / "docs" / "img" / "sensitivity.png")
+    shutil.copyfile(out / "sensitivity.png", RESULTS / "sensitivity.png")
     times = ", ".join(f"{r['run']} {r['attempt_s'] / 60:.1f} min" for r in doc["rows"])
     md = ["# Sensitivity: the robot's response to perturbed oracles", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); protocol "
@@ -44,7 +45,7 @@ def main() -> None:
           "bags': of those, open cups wholly on two different bags.", "",
           "Time in attempts, summed over workers (building each episode's tote, about "
           f"0.6 s, comes on top): {times}.", "",
-          "![sensitivity](../../docs/img/sensitivity.png)"]
+          "![sensitivity](sensitivity.png)"]
     write_result("sensitivity", result, "\n".join(md))
 
 

@@ -9,7 +9,8 @@ Every point is an ordinary resumable run folder under --out, on the same seed an
 same starting totes; shrinking masks lowers double picks by lowering the holding force on
 every item, confidence masks should do it only where the bags are ambiguous. The latent
 points run on --latent-weights where given (a candidate against the shipped MaskRCNN).
-Writes experiments/results/<name>.{json,md} and docs/img/<name>.png.
+Writes experiments/results/<name>.{json,md,png}; `python experiments/figures.py` draws
+README's copy in docs/img.
 """
 
 from __future__ import annotations
@@ -22,7 +23,8 @@ from matplotlib.figure import Figure
 
 from picksim.bench.harness import RunSpec, run
 from picksim.bench.results import cups_text, rate_text
-from picksim.provenance import ROOT, provenance, write_result
+from picksim.protocol import PROTOCOL_VERSION
+from picksim.provenance import RESULTS, provenance, write_result
 
 
 def numbers(text: str, kind: type) -> list:
@@ -81,8 +83,9 @@ def main() -> None:
                                           "circle_dpr", "grasps_with_open_cups",
                                           "dpr_per_open_grasp")}})
     weights = args.latent_weights or "the shipped latent"
-    result = {**provenance(), "seed": args.seed, "latent_weights": weights, "rows": rows}
-    plot(rows, ROOT / "docs" / "img" / f"{args.name}.png")
+    result = {**provenance(), "protocol": PROTOCOL_VERSION, "seed": args.seed,
+              "latent_weights": weights, "rows": rows}
+    plot(rows, RESULTS / f"{args.name}.png")
     md = ["# Double picks against sealed cups on the robot", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); default "
           f"`SceneConfig`, seed {args.seed}, shipped MaskRCNN, latent points on {weights}.", "",

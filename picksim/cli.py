@@ -96,7 +96,7 @@ def _output_file(text: str, suffix: str) -> Path:
 
 
 def cmd_scene(args: argparse.Namespace) -> int:
-    from picksim.bench.figures import scene_figure
+    from picksim.bench.figures import scene_figure, scene_title
     from picksim.outdir import write_atomic
     from picksim.sim.bullet import BulletSim
     from picksim.sim.dataset import render_scene
@@ -107,10 +107,10 @@ def cmd_scene(args: argparse.Namespace) -> int:
     out = _output_file(args.out, ".png")
     with BulletSim(config.time_step) as sim:
         observation, facts = render_scene(sim, config, args.seed)
-    title = (f"scene seed {args.seed}: {facts['bags']} bags, "
-             f"{sum(facts['resamples'].values())} resampled drops")
+    title = f"{scene_title(args.seed, facts)}, {sum(facts['resamples'].values())} resampled drops"
     write_atomic(out, lambda tmp: scene_figure(observation, title, tmp))
-    print(f"wrote {out} ({facts['bags']} bags, settled in {facts['settle_steps']} steps)")
+    print(f"wrote {out} ({scene_title(args.seed, facts)}, settled in {facts['settle_steps']} "
+          "steps)")
     return 0
 
 

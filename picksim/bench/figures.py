@@ -52,6 +52,16 @@ def draw_footprint(image: np.ndarray, grid, grasp, cups, scale: int) -> None:
         cv2.circle(image, (round(col), round(row)), radius, color, 2)
 
 
+def scene_title(seed: int, facts: dict) -> str:
+    """What a scene holds, in the protocol's words: an item is what the robot lifts, a
+    joined pack is one item of two bags (`bags_min`/`bags_max` count bags)."""
+    items, packs = facts["bags"], facts.get("packs", 0)
+    if not packs:
+        return f"scene seed {seed}: {items} items, each a single bag"
+    return (f"scene seed {seed}: {items} items ({items - packs} single bags and {packs} "
+            f"joined packs of two: {items + packs} bags)")
+
+
 def scene_figure(observation: Observation, title: str, path: str | Path) -> None:
     """Both camera views, fused colour, fused height and the ground truth, in one PNG."""
     fig = Figure(figsize=(13.5, 6.6), layout="constrained")  # no pyplot: no backend switched
@@ -62,7 +72,7 @@ def scene_figure(observation: Observation, title: str, path: str | Path) -> None
         (observation.color, "fused colour, 2.5 mm/px", None),
         (observation.height * 1000.0, "fused height above floor (mm)", "viridis"),
         (overlay_instances(observation.color, observation.instances),
-         f"ground truth: {len(np.unique(observation.instances)) - 1} visible bags", None),
+         f"ground truth: {len(np.unique(observation.instances)) - 1} visible items", None),
         (observation.cameras[0].depth, "camera 1 depth (m)", "magma_r"),
     ]
     for ax, (image, label, cmap) in zip(axes.flat, panels, strict=True):

@@ -135,7 +135,8 @@ def render_scene(sim: BulletSim, config: SceneConfig, seed: int, viewer: Viewer 
     """Build and observe one scene; returns the observation and facts about the drop."""
     scene = build_scene(sim, config, seed)
     observation = (viewer or Viewer.from_config(config)).observe(scene, scene.noise_rng())
-    facts = {"bags": len(scene.bags), "attempt": scene.attempt,
+    packs = sum(len(bag.plan.shape.compartments) > 1 for bag in scene.bags)
+    facts = {"bags": len(scene.bags), "packs": packs, "attempt": scene.attempt,
              "resamples": dict(scene.resamples), "settle_steps": scene.settle_steps,
              "observed_share": float(observation.observed.mean())}
     return observation, facts

@@ -1,0 +1,346 @@
+"""Every picture in docs/img and every table README quotes, made anew from the current
+protocol's result files, so that no document shows numbers its results do not hold.
+
+    python experiments/figures.py [--only NAME,NAME] [--report-grasps 40]
+
+Pictures from result files (experiments/results/*.json): the sensitivity sheet and the
+trade-offs. Pictures rendered here: the protocol's scene, the mixed tote, the ambiguity
+knobs and a page of the failure report (from a small MaskRCNN run in runs/figures,
+resumable). Each picture is stamped, in view and in its PNG text, with the protocol it
+shows and what it was made from; tests/test_figures.py checks the stamps against
+`PROTOCOL_VERSION`. README's quoted tables stand between `<!-- figures.py: NAME -->` and
+`<!-- /figures.py -->` and are rewritten from their result files; the same test renders
+them again and compares. Pictures of earlier protocols live in docs/img/history/.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import re
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+from PIL import Image, ImageDraw, ImageFont
+from PIL.PngImagePlugin import PngInfo
+
+from picksim.bench.stats import fisher_exact
+from picksim.errors import run_script
+from picksim.outdir import write_atomic
+from picksim.protocol import PROTOCOL_VERSION
+from picksim.provenance import RESULTS, ROOT
+
+IMG = ROOT / "docs" / "img"
+README = ROOT / "README.md"
+STAMP_KEY = "picksim-protocol"
+SOURCE_KEY = "picksim-source"
+FOOTER_PX = 22
+
+
+# ---- stamps ----------------------------------------------------------------------------
+
+def stamp(path: Path, protocol: str, source: str) -> None:
+    """Add a footer naming the protocol and the source to a PNG, and the same in its text
+    chunks (read back by `read_stamp`)."""
+    image = Image.open(path).convert("RGB")
+    out = Image.new("RGB", (image.width, image.height + FOOTER_PX), "white")
+    out.paste(image, (0, 0))
+    draw = ImageDraw.Draw(out)
+    draw.text((6, image.height + 4), f"picksim protocol {protocol} - made by python "
+              f"experiments/figures.py from {source}", fill=(60, 60, 60),
+              font=ImageFont.load_default(size=13))
+    info = PngInfo()
+    info.add_text(STAMP_KEY, protocol)
+    info.add_text(SOURCE_KEY, source)
+    write_atomic(path, lambda tmp: out.save(tmp, format="PNG", pnginfo=info))
+
+
+def read_stamp(path: Path) -> tuple[str | None, str | None]:
+    """(protocol, source) a picture was stamped with; (None, None) for an unstamped one."""
+    with Image.open(path) as image:
+        text = getattr(image, "text", {}) or {}
+        return text.get(STAMP_KEY), text.get(SOURCE_KEY)
+
+
+def result(name: str) -> dict[str, Any]:
+    path = RESULTS / f"{name}.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{path.relative_to(ROOT)} is missing")
+    return json.loads(path.read_text())
+
+
+def result_protocol(doc: dict[str, Any]) -> str | None:
+    """The protocol a result file was made under: its own field, or its rows', or else
+    the protocol of the commit it names (result files older than the field; None when
+    even that cannot be read)."""
+    found = {doc.get("protocol")} | {r.get("protocol") for r in doc.get("rows", [])
+                                     if isinstance(r, dict)}
+    found.discard(None)
+    if len(found) > 1:
+        raise ValueError(f"a result file of several protocols: {sorted(found)}")
+    if found:
+        return found.pop()
+    return protocol_at(str(doc.get("commit", "")).removesuffix("+dirty"))
+
+
+def protocol_at(commit: str) -> str | None:
+    """PROTOCOL_VERSION as picksim/protocol.py stood at `commit` (None: no such commit)."""
+    if not re.fullmatch(r"[0-9a-f]{7,40}", commit):
+        return None
+    shown = subprocess.run(["git", "show", f"{commit}:picksim/protocol.py"], cwd=ROOT,
+                           capture_output=True, text=True)
+    found = re.search(r'^PROTOCOL_VERSION = "([^"]+)"', shown.stdout, re.MULTILINE)
+    return found[1] if found else None
+
+
+def _script(name: str):
+    """An experiment script as a module (the experiments folder is not a package)."""
+    spec = importlib.util.spec_from_file_location(name, ROOT / "experiments" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+# ---- pictures --------------------------------------------------------------------------
+
+def scene_picture(config_file: str | None) -> Callable[[Path], str]:
+    """`picksim scene --seed 0 [--config FILE]`, as README shows it."""
+    def make(path: Path) -> str:
+        from picksim.cli import main
+
+        argv = ["scene", "--seed", "0", "--out", str(path)]
+        if main(argv + (["--config", config_file] if config_file else [])) != 0:
+            raise RuntimeError(f"picksim {' '.join(argv)} failed")
+        return "picksim scene --seed 0" + (f" --config {config_file}" if config_file else "")
+    return make
+
+
+def knobs_picture(path: Path) -> str:
+    _script("figure_knobs").knobs_figure(seed=2, out=path)
+    return "experiments/figure_knobs.py --seed 2"
+
+
+def sensitivity_picture(path: Path) -> str:
+    from picksim.bench.sensitivity import plot_sheet
+
+    plot_sheet(result("sensitivity")["rows"], path)
+    return "experiments/results/sensitivity.json"
+
+
+def tradeoff_picture(name: str) -> Callable[[Path], str]:
+    def make(path: Path) -> str:
+        _script("tradeoff").plot(result(name)["rows"], path)
+        return f"experiments/results/{name}.json"
+    return make
+
+
+def report_picture(grasps: int) -> Callable[[Path], str]:
+    """The first page of `picksim report` on a small MaskRCNN run: its table line and the
+    first gallery entries (every double pick first), drawn as the report draws them."""
+    def make(path: Path) -> str:
+        from picksim.bench.harness import RunSpec, run
+        from picksim.bench.replay import attempt_picture, replay
+        from picksim.bench.report import gallery_indices
+        from picksim.bench.results import load_run, rate_text
+
+        folder = ROOT / "runs" / "figures" / "report-maskrcnn"
+        run(RunSpec(model="maskrcnn", grasps=grasps, seed=0), folder, workers=1)
+        summary, records = load_run(folder)
+        chosen = sorted(gallery_indices(records, sample=2),
+                        key=lambda i: (records[i]["outcome"] != "double", i))[:3]
+        pictures = [attempt_picture(replay(folder, i)) for i in chosen]
+        figure = Figure(figsize=(11, 0.6 + 2.4 * len(pictures)), layout="constrained")
+        axes = np.atleast_1d(figure.subplots(len(pictures), 1))
+        for ax, index, picture in zip(axes, chosen, pictures, strict=True):
+            r = records[index]
+            ax.imshow(picture)
+            ax.set_title(f"attempt {index} (episode {r['episode']}, step {r['step']}): "
+                         f"{r['outcome']}, lifted {r['lifted'] or 'none'}", fontsize=9,
+                         loc="left")
+            ax.set_axis_off()
+        figure.suptitle(f"picksim report, runs/figures/report-maskrcnn: {summary['attempts']} "
+                        f"attempts, double picks {rate_text(summary)}, "
+                        f"{summary['misses']} misses", fontsize=10)
+        write_atomic(path, lambda tmp: figure.savefig(tmp, dpi=80, format="png"))
+        return f"picksim run --model maskrcnn --grasps {grasps} + picksim report"
+    return make
+
+
+def pictures(report_grasps: int) -> dict[str, tuple[str | None, Callable[[Path], str]]]:
+    """docs/img file -> (the result file whose protocol it shows, or None for a picture
+    rendered under the code's protocol; its maker, which returns the stamp's source)."""
+    return {
+        "protocol_scene.png": (None, scene_picture(None)),
+        "default_scene.png": (None, scene_picture("assets/totes/mixed.json")),
+        "knobs.png": (None, knobs_picture),
+        "report.png": (None, report_picture(report_grasps)),
+        "sensitivity.png": ("sensitivity", sensitivity_picture),
+        "tradeoff.png": ("tradeoff", tradeoff_picture("tradeoff")),
+        "tradeoff_spatial.png": ("tradeoff_spatial", tradeoff_picture("tradeoff_spatial")),
+        "tradeoff_placed.png": ("tradeoff_placed", tradeoff_picture("tradeoff_placed")),
+    }
+
+
+# ---- README's tables --------------------------------------------------------------------
+
+def _row(doc: dict[str, Any], run: str) -> dict[str, Any]:
+    rows = [r for r in doc["rows"] if r.get("run") == run]
+    if len(rows) != 1:
+        raise ValueError(f"no single row {run!r} in a robot table result")
+    return rows[0]
+
+
+def _pvalue(p: float) -> str:
+    return "p < 0.0001" if p < 0.0001 else f"p = {p:.2g}"
+
+
+# (what the robot plans on, result file, its row, compared with that file's MaskRCNN row)
+ROBOT_ROWS = (
+    ("MaskRCNN (`maskrcnn.pt`)", "robot_table", "maskrcnn", False),
+    ("MaskRCNN, masks eroded 3 px", "robot_table", "maskrcnn-erode3", True),
+    ("Latent-MaskRCNN as the paper builds it, 0.9-confidence masks (`latent.pt`)",
+     "robot_table", "latent-p0.9", True),
+    ("ablation: one global z read by place, with a prior that sees where "
+     "(`latent_placed.pt`)", "robot_table_placed_shipped", "latent-p0.9", True),
+    ("ablation: a z per 16 px cell, its posterior started on where the bags meet "
+     "(`latent_spatial.pt`)", "robot_table_spatial", "latent-p0.9", True),
+)
+
+
+def robot_table() -> tuple[str, set[str]]:
+    """README's robot table: each model's double picks and cups, Fisher's test against
+    the MaskRCNN row of the same result file."""
+    lines = ["| masks the robot plans on (file in `assets/weights/`) | double picks "
+             "(Fisher's exact test against MaskRCNN) | mean sealed cups |", "|---|---|---|"]
+    sources = set()
+    for label, name, run, compared in ROBOT_ROWS:
+        doc = result(name)
+        sources.add(name)
+        r = _row(doc, run)
+        text = f"{100 * r['dpr']:.2f} % ({r['double_picks']} of {r['attempts']}"
+        if compared:
+            base = _row(doc, "maskrcnn")
+            text += "; " + _pvalue(fisher_exact(r["double_picks"], r["attempts"],
+                                                base["double_picks"], base["attempts"]))
+        else:
+            text += "; the paper's cell 4.40 %"
+        lines.append(f"| {label} | {text}) | {r['mean_sealed_cups']:.2f} |")
+    return "\n".join(lines), sources
+
+
+def tradeoff_table(name: str, family_label: str) -> Callable[[], tuple[str, set[str]]]:
+    """A trade-off's two families side by side: confidence masks by p, erosion by px."""
+    def render() -> tuple[str, set[str]]:
+        rows = result(name)["rows"]
+        latent = [r for r in rows if r["family"] == "latent"]
+        eroded = [r for r in rows if r["family"] == "maskrcnn"]
+        lines = [f"| {family_label}, confidence masks | double picks | sealed cups | "
+                 "MaskRCNN, eroded | double picks | sealed cups |", "|---|---|---|---|---|---|"]
+
+        def cells(points: list[dict[str, Any]], i: int, point: Callable[[str], str]
+                  ) -> list[str]:
+            if i >= len(points):
+                return ["", "", ""]
+            r = points[i]
+            return [point(r["point"]), f"{r['double_picks']}/{r['attempts']} "
+                    f"({100 * r['dpr']:.2f} %)", f"{r['mean_sealed_cups']:.2f}"]
+
+        for i in range(max(len(latent), len(eroded))):
+            row = cells(latent, i, lambda p: p.replace("=", " = ")) + cells(eroded, i, str)
+            lines.append("| " + " | ".join(row) + " |")
+        return "\n".join(lines + ["", tradeoff_claim(latent, eroded)]), {name}
+    return render
+
+
+def tradeoff_claim(latent: list[dict[str, Any]], eroded: list[dict[str, Any]]) -> str:
+    """The paper's claim at one holding force: p = 0.9 against MaskRCNN eroded 2 px, by a
+    one-sided Fisher's exact test (fewer double picks for the latent)."""
+    from scipy import stats
+
+    a = next(r for r in latent if r["point"] == "p=0.9")
+    b = next(r for r in eroded if r["point"] == "2 px")
+    test = stats.fisher_exact([[a["double_picks"], a["attempts"] - a["double_picks"]],
+                               [b["double_picks"], b["attempts"] - b["double_picks"]]],
+                              alternative="less")
+    return (f"p = 0.9 against 2 px of erosion: {a['double_picks']}/{a['attempts']} at "
+            f"{a['mean_sealed_cups']:.2f} cups against {b['double_picks']}/{b['attempts']} at "
+            f"{b['mean_sealed_cups']:.2f}, one-sided Fisher {_pvalue(float(test.pvalue))}.")
+
+
+def sensitivity_table() -> tuple[str, set[str]]:
+    from picksim.bench.sensitivity import format_sheet
+
+    return format_sheet(result("sensitivity")["rows"]), {"sensitivity"}
+
+
+TABLES: dict[str, Callable[[], tuple[str, set[str]]]] = {
+    "robot_table": robot_table,
+    "tradeoff": tradeoff_table("tradeoff", "latent"),
+    "tradeoff_spatial": tradeoff_table("tradeoff_spatial", "spatial latent"),
+    "tradeoff_placed": tradeoff_table("tradeoff_placed", "placed latent"),
+    "sensitivity": sensitivity_table,
+}
+BLOCK = re.compile(r"<!-- figures\.py: (?P<name>[a-z_]+) -->\n(?P<body>.*?)\n<!-- /figures\.py -->",
+                   re.DOTALL)
+
+
+def table_block(name: str) -> str:
+    """A table as README holds it: the table, then which result files it was made from
+    and under which protocol."""
+    table, sources = TABLES[name]()
+    versions = sorted({result_protocol(result(s)) or "unknown" for s in sorted(sources)})
+    files = ", ".join(f"`experiments/results/{s}.json`" for s in sorted(sources))
+    return f"{table}\n\n(protocol {', '.join(versions)}; made by `python experiments/" \
+           f"figures.py` from {files})"
+
+
+def readme_blocks(text: str) -> dict[str, str]:
+    """README's quoted tables by name, as they stand."""
+    return {m["name"]: m["body"] for m in BLOCK.finditer(text)}
+
+
+def rewrite_readme(text: str) -> str:
+    def fill(match: re.Match) -> str:
+        name = match["name"]
+        if name not in TABLES:
+            raise ValueError(f"README names an unknown table {name!r}")
+        return f"<!-- figures.py: {name} -->\n{table_block(name)}\n<!-- /figures.py -->"
+    return BLOCK.sub(fill, text)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--only", help="comma-separated picture files or table names "
+                        "(default: all)")
+    parser.add_argument("--report-grasps", type=int, default=40,
+                        help="attempts of the MaskRCNN run the report page is drawn from")
+    args = parser.parse_args()
+    wanted = set(args.only.split(",")) if args.only else None
+    for name, (source, make) in pictures(args.report_grasps).items():
+        if wanted is not None and name not in wanted:
+            continue
+        protocol = result_protocol(result(source)) if source else PROTOCOL_VERSION
+        if protocol != PROTOCOL_VERSION:
+            print(f"figures: skipped {name}: its result file is of protocol {protocol}, this "
+                  f"is {PROTOCOL_VERSION}; remake the result first", file=sys.stderr)
+            continue
+        path = IMG / name
+        stamp(path, protocol, make(path))
+        print(f"figures: docs/img/{name} (protocol {protocol})", flush=True)
+    text = README.read_text()
+    new = rewrite_readme(text)
+    if new != text:
+        README.write_text(new)
+        print("figures: README's quoted tables rewritten from their result files")
+    return 0
+
+
+if __name__ == "__main__":
+    run_script(main, "figures.py")

@@ -1,0 +1,72 @@
+"""Documents that cannot go stale: README's quoted tables are what their result files
+render to, and every picture in docs/img is stamped with the current protocol."""
+
+from __future__ import annotations
+
+import importlib.util
+import re
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from picksim.protocol import PROTOCOL_VERSION
+from picksim.provenance import ROOT
+
+spec = importlib.util.spec_from_file_location("figures", ROOT / "experiments" / "figures.py")
+figures = importlib.util.module_from_spec(spec)
+spec.loader.exec_module(figures)
+
+README = (ROOT / "README.md").read_text()
+BLOCKS = figures.readme_blocks(README)
+
+
+def test_readme_quotes_every_table_the_script_makes():
+    assert set(BLOCKS) == set(figures.TABLES)
+
+
+@pytest.mark.parametrize("name", sorted(figures.TABLES))
+def test_a_quoted_table_is_what_its_result_file_renders_to(name):
+    assert BLOCKS[name] == figures.table_block(name), \
+        f"README's {name} table is stale: run python experiments/figures.py"
+
+
+def test_every_picture_in_docs_img_is_made_by_the_script():
+    made = set(figures.pictures(40))
+    present = {p.name for p in (ROOT / "docs" / "img").glob("*.png")}
+    assert present == made
+
+
+@pytest.mark.parametrize("name", sorted(figures.pictures(40)))
+def test_a_picture_is_stamped_with_the_current_protocol(name):
+    source_result, _ = figures.pictures(40)[name]
+    protocol, source = figures.read_stamp(ROOT / "docs" / "img" / name)
+    assert protocol == PROTOCOL_VERSION, f"docs/img/{name} shows protocol {protocol}"
+    assert source
+    if source_result is not None:
+        assert figures.result_protocol(figures.result(source_result)) == protocol
+        assert source == f"experiments/results/{source_result}.json"
+
+
+def test_every_picture_a_document_shows_exists():
+    for doc in ("README.md", "docs/PROTOCOL.md", "docs/HISTORY.md", "docs/PAPER.md"):
+        text = (ROOT / doc).read_text()
+        for link in re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", text):
+            assert ((ROOT / doc).parent / link).is_file(), f"{doc} shows a missing {link}"
+
+
+def test_a_stamp_reads_back_and_an_unstamped_picture_has_none(tmp_path):
+    path = tmp_path / "p.png"
+    Image.fromarray(np.zeros((20, 30, 3), np.uint8)).save(path)
+    assert figures.read_stamp(path) == (None, None)
+    figures.stamp(path, "9.9", "a test")
+    assert figures.read_stamp(path) == ("9.9", "a test")
+    assert Image.open(path).size == (30, 20 + figures.FOOTER_PX)
+
+
+def test_a_result_without_its_protocol_takes_its_commits():
+    assert figures.result_protocol({"protocol": "2.3", "rows": []}) == "2.3"
+    assert figures.result_protocol({"rows": [{"protocol": "2.2"}]}) == "2.2"
+    assert figures.result_protocol({"commit": "not a commit"}) is None
+    with pytest.raises(ValueError, match="several protocols"):
+        figures.result_protocol({"protocol": "2.3", "rows": [{"protocol": "2.2"}]})
