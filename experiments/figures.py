@@ -213,6 +213,10 @@ ROBOT_ROWS = (
 )
 
 
+def results_file(name: str) -> str:
+    return f"experiments/results/{name}.json"
+
+
 def robot_table() -> tuple[str, set[str]]:
     """README's robot table: each model's double picks and cups, Fisher's test against
     the MaskRCNN row of the same result file."""
@@ -221,7 +225,7 @@ def robot_table() -> tuple[str, set[str]]:
     sources = set()
     for label, name, run, compared in ROBOT_ROWS:
         doc = result(name)
-        sources.add(name)
+        sources.add(results_file(name))
         r = _row(doc, run)
         text = f"{100 * r['dpr']:.2f} % ({r['double_picks']} of {r['attempts']}"
         if compared:
@@ -254,7 +258,7 @@ def tradeoff_table(name: str, family_label: str) -> Callable[[], tuple[str, set[
         for i in range(max(len(latent), len(eroded))):
             row = cells(latent, i, lambda p: p.replace("=", " = ")) + cells(eroded, i, str)
             lines.append("| " + " | ".join(row) + " |")
-        return "\n".join(lines + ["", tradeoff_claim(latent, eroded)]), {name}
+        return "\n".join(lines + ["", tradeoff_claim(latent, eroded)]), {results_file(name)}
     return render
 
 
@@ -276,7 +280,22 @@ def tradeoff_claim(latent: list[dict[str, Any]], eroded: list[dict[str, Any]]) -
 def sensitivity_table() -> tuple[str, set[str]]:
     from picksim.bench.sensitivity import format_sheet
 
-    return format_sheet(result("sensitivity")["rows"]), {"sensitivity"}
+    return format_sheet(result("sensitivity")["rows"]), {results_file("sensitivity")}
+
+
+BASELINE = "experiments/baselines/dpr.json"
+
+
+def baseline_table() -> tuple[str, set[str]]:
+    """The shipped CI baseline: its fixed set and each model's counts on it."""
+    doc = json.loads((ROOT / BASELINE).read_text())
+    lines = [f"| model (baseline set: seed {doc['set']['seed']}, {doc['set']['grasps']}+ "
+             "attempts) | double picks | mean sealed cups |", "|---|---|---|"]
+    for name, entry in doc["models"].items():
+        lines.append(f"| {name} | {entry['double_picks']} of {entry['attempts']} "
+                     f"({100 * entry['double_picks'] / entry['attempts']:.2f} %) | "
+                     f"{entry['mean_sealed_cups']:.2f} |")
+    return "\n".join(lines), {BASELINE}
 
 
 TABLES: dict[str, Callable[[], tuple[str, set[str]]]] = {
@@ -285,17 +304,19 @@ TABLES: dict[str, Callable[[], tuple[str, set[str]]]] = {
     "tradeoff_spatial": tradeoff_table("tradeoff_spatial", "spatial latent"),
     "tradeoff_placed": tradeoff_table("tradeoff_placed", "placed latent"),
     "sensitivity": sensitivity_table,
+    "ci_baseline": baseline_table,
 }
-BLOCK = re.compile(r"<!-- figures\.py: (?P<name>[a-z_]+) -->\n(?P<body>.*?)\n<!-- /figures\.py -->",
-                   re.DOTALL)
+BLOCK = re.compile(r"<!-- figures\.py: (?P<name>[a-z_]+) -->\n(?P<body>.*?)\n"
+                   r"<!-- /figures\.py -->", re.DOTALL)
 
 
 def table_block(name: str) -> str:
     """A table as README holds it: the table, then which result files it was made from
     and under which protocol."""
     table, sources = TABLES[name]()
-    versions = sorted({result_protocol(result(s)) or "unknown" for s in sorted(sources)})
-    files = ", ".join(f"`experiments/results/{s}.json`" for s in sorted(sources))
+    versions = sorted({result_protocol(json.loads((ROOT / s).read_text())) or "unknown"
+                       for s in sources})
+    files = ", ".join(f"`{s}`" for s in sorted(sources))
     return f"{table}\n\n(protocol {', '.join(versions)}; made by `python experiments/" \
            f"figures.py` from {files})"
 
