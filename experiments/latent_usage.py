@@ -19,7 +19,7 @@ from pathlib import Path
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import provenance, repository_path
-from segmentation.latent import SpatialEncoder
+from segmentation.latent_spatial import SpatialEncoder
 from segmentation.usage import posterior_usage, prior_fit
 
 

@@ -28,7 +28,7 @@ separations below are not fitted to the scenes they are measured on:
 Beside them, how much of the answer the ground truth's masks hold in plain statistics
 (`truth_auc`, ROC AUC for a two-pack tote, below 0.5 where low values mean two-packs):
 the share of the bags' pixels on a meeting line (what the global truth path adds,
-`segmentation.latent.image_truth`), the mean instance area and the instance count. An
+`segmentation.latent_truth.image_truth`), the mean instance area and the instance count. An
 encoder that reads the truth could pass this much on.
 
 Writes experiments/results/<name>.{json,md}; needs the data set (its command below) and
@@ -54,7 +54,7 @@ from picksim.protocol import (
 )
 from picksim.provenance import provenance, repository_path, write_result
 from picksim.sim.data_compartments import CompartmentTruth
-from segmentation.latent import image_truth
+from segmentation.latent_truth import image_truth
 from segmentation.metrics import roc_auc
 from segmentation.usage import DETECTION_SCORE, encode, kind_code_response
 

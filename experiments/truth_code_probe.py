@@ -19,7 +19,7 @@ are not shipped.
 `--code tote-area` asks the same of the paper's global z, on totes whose two-pack question
 is one per tote (`assets/totes/two_pack_totes.json`): one code per image, dimension 0 the
 tote's mean instance area on a log scale (`tote_area_code`, 3 x the area statistic of
-`segmentation.latent.image_truth`; a pack is two bags' area, so
+`segmentation.truth.image_truth`; a pack is two bags' area, so
 this tells a two-pack tote from a tote of singles with ROC AUC 0.92, `tote_bit.json`).
 After training, each of 100 val totes is decoded with the two kinds' mean codes
 (`segmentation.usage.kind_code_response`): does the decoder's loss answer the code, and
@@ -42,6 +42,9 @@ from torch import Tensor
 from tqdm import tqdm
 
 import segmentation.latent as latent
+import segmentation.latent_cells as cells
+import segmentation.latent_spatial as spatial
+import segmentation.latent_truth as truth
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.errors import run_script
 from picksim.protocol import DATA_SET, open_data_set, open_model
@@ -61,9 +64,9 @@ RESPONSE_TOTES = 100
 def truth_code(channels: slice) -> Callable[..., tuple[Tensor, Tensor]]:
     """A SpatialEncoder.forward that returns the ground truth's `channels` of `cell_truth`
     as each cell's code, in place of q."""
-    def forward(self: latent.SpatialEncoder, features, targets: list[dict[str, Tensor]],
+    def forward(self: spatial.SpatialEncoder, features, targets: list[dict[str, Tensor]],
                 image_sizes) -> tuple[Tensor, Tensor]:
-        pooled = latent.cell_truth(features[latent.SPATIAL_LEVEL], targets)[:, channels] * SCALE
+        pooled = truth.cell_truth(features[cells.SPATIAL_LEVEL], targets)[:, channels] * SCALE
         dim = self.head.out_channels // 2
         mu = F.pad(pooled, (0, 0, 0, 0, 0, dim - pooled.shape[1]))
         return mu, torch.full_like(mu, latent.LOGVAR_RANGE[0])
@@ -71,10 +74,10 @@ def truth_code(channels: slice) -> Callable[..., tuple[Tensor, Tensor]]:
 
 
 def tote_area_code(targets: list[dict[str, Tensor]], dim: int) -> Tensor:
-    """(B, dim): dimension 0 is SCALE x the area statistic of `latent.image_truth`, about -2
+    """(B, dim): dimension 0 is SCALE x the area statistic of `truth.image_truth`, about -2
     for a tote of singles and +2 for a two-pack tote; the rest 0."""
     code = torch.zeros(len(targets), dim)
-    code[:, 0] = SCALE * latent.image_truth(targets, "area")[:, 1]
+    code[:, 0] = SCALE * truth.image_truth(targets, "area")[:, 1]
     return code
 
 
@@ -131,7 +134,7 @@ def main() -> int:
     if tote:
         latent.LatentEncoder.forward = tote_code_forward
     else:
-        latent.SpatialEncoder.forward = truth_code(CODES[args.code])
+        spatial.SpatialEncoder.forward = truth_code(CODES[args.code])
     config = TrainConfig(iters=args.iters, batch=4, threads=args.threads, kl_weight=0.0,
                          posterior_share=1.0, val_every=100)
     begin = time.monotonic()

@@ -224,7 +224,8 @@ def _architecture_given(args: argparse.Namespace) -> bool:
 
 def _latent_config(args: argparse.Namespace):
     """The latent model's config from --layout and --latent-dim (None: MaskRCNN's default)."""
-    from segmentation.latent import LatentConfig, grid_cells
+    from segmentation.latent import LatentConfig
+    from segmentation.latent_cells import grid_cells
 
     if args.model != "latent":
         if args.prior is not None:

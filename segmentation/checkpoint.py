@@ -10,7 +10,8 @@ from typing import Any
 
 import torch
 
-from segmentation.latent import LatentConfig, build_latent
+from segmentation.latent import LatentConfig
+from segmentation.latent_build import build_latent
 from segmentation.maskrcnn import ModelConfig, build_maskrcnn
 
 FORMAT = "picksim-segmentation/1"

@@ -28,7 +28,6 @@ prior samples as one batch; eval-mode `forward` decodes the prior mean (section 
 
 from __future__ import annotations
 
-import math
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -40,7 +39,7 @@ from torchvision.models.detection.image_list import ImageList
 from torchvision.ops import MultiScaleRoIAlign, roi_align
 
 from segmentation.fast_heads import as_native
-from segmentation.maskrcnn import ModelConfig, maskrcnn_parts
+from segmentation.maskrcnn import ModelConfig
 
 LOGVAR_RANGE = (-10.0, 6.0)  # clamped: exp() of a runaway log-variance overflows
 
@@ -112,7 +111,7 @@ def gaussian_kl(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor) 
                   - 1.0)
 
 
-def _gaussian_head(width: int, latent_dim: int, logvar_init: float, spread_means: bool,
+def gaussian_head(width: int, latent_dim: int, logvar_init: float, spread_means: bool,
                    per_cell: bool = False) -> nn.Linear | nn.Conv2d:
     """A linear layer (`per_cell`: a 1 x 1 conv) to (mu, logvar), the log-variance starting
     near `logvar_init`.
@@ -132,12 +131,12 @@ def _gaussian_head(width: int, latent_dim: int, logvar_init: float, spread_means
     return head
 
 
-def _split(out: Tensor, dim: int = -1) -> tuple[Tensor, Tensor]:
+def split_gaussian(out: Tensor, dim: int = -1) -> tuple[Tensor, Tensor]:
     mu, logvar = out.chunk(2, dim=dim)
     return mu, logvar.clamp(*LOGVAR_RANGE)
 
 
-def _prior_convs(channels: int, out: int, kernel: int, groups: int) -> nn.Sequential:
+def prior_convs(channels: int, out: int, kernel: int, groups: int) -> nn.Sequential:
     """The priors' conv stack: a 3 x 3 conv with GroupNorm, then a `kernel` conv to `out`
     channels, each with a ReLU. Its layer numbers are the checkpoints' parameter names
     (conv.0, conv.1, conv.3): keep the order."""
@@ -151,40 +150,14 @@ class LatentPrior(nn.Module):
 
     def __init__(self, channels: int, levels: int, config: LatentConfig) -> None:
         super().__init__()
-        self.conv = _prior_convs(channels, channels, 3, config.groups)
+        self.conv = prior_convs(channels, channels, 3, config.groups)
         self.mlp = nn.Sequential(nn.Linear(channels * levels, config.prior_width), nn.ReLU(),
-                                 _gaussian_head(config.prior_width, config.latent_dim, 0.0,
+                                 gaussian_head(config.prior_width, config.latent_dim, 0.0,
                                                 spread_means=False))
 
     def forward(self, features: OrderedDict[str, Tensor]) -> tuple[Tensor, Tensor]:
         pooled = [self.conv(f).mean(dim=(2, 3)) for f in features.values()]
-        return _split(self.mlp(torch.cat(pooled, dim=1)))
-
-
-class PlacedPrior(nn.Module):
-    """An ablation: p(z|x) from the maps kept cell by cell. The paper's prior averages its
-    maps over the image, so it can tell how much of a tote is in doubt but not where; where
-    the decoder reads z by place (the placed injection's cells), a draw from it marks its
-    seams in cells picked without looking. Here the stride-16 level's conv features are
-    squeezed to `place_channels` per pixel, pooled to GRID_STRIDE cells and the MLP reads
-    every cell's own values, numbered row by row on the batch's canvas as `grid_truth`
-    numbers them."""
-
-    def __init__(self, channels: int, config: LatentConfig) -> None:
-        super().__init__()
-        self.grid = grid_shape(config.image_size)
-        self.conv = _prior_convs(channels, config.place_channels, 1, config.groups)
-        self.mlp = nn.Sequential(
-            nn.Linear(config.place_channels * math.prod(self.grid), config.prior_width),
-            nn.ReLU(), _gaussian_head(config.prior_width, config.latent_dim, 0.0,
-                                      spread_means=False))
-
-    def forward(self, features: OrderedDict[str, Tensor]) -> tuple[Tensor, Tensor]:
-        cells = F.avg_pool2d(self.conv(features[SPATIAL_LEVEL]), GRID_STRIDE // SPATIAL_STRIDE)
-        if tuple(cells.shape[-2:]) not in (self.grid, self.grid[::-1]):
-            raise ValueError(f"a placed prior reads a grid of {self.grid} cells; this batch's "
-                             f"canvas gives {tuple(cells.shape[-2:])}")
-        return _split(self.mlp(cells.flatten(1)))
+        return split_gaussian(self.mlp(torch.cat(pooled, dim=1)))
 
 
 class GraphLayer(nn.Module):
@@ -218,27 +191,11 @@ class LatentEncoder(nn.Module):
             nn.ReLU())
         self.place = nn.Linear(4, w)  # where the box lies, relative to the image
         self.graph = nn.ModuleList(GraphLayer(w) for _ in range(config.graph_layers))
-        self.head = _gaussian_head(w, config.latent_dim, config.posterior_logvar_init,
+        self.head = gaussian_head(w, config.latent_dim, config.posterior_logvar_init,
                                    spread_means=True)
-        self.truth_statistic = config.encoder_truth_statistic
-        if self.truth_statistic == "grid":
-            self.truth = _grid_path(grid_cells(config.image_size), config.latent_dim,
-                                    config.encoder_truth_gain)
-        else:
-            self.truth = _truth_path(nn.Linear(2, config.latent_dim),
-                                     config.encoder_truth_gain)
 
     def forward(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
                 image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
-        mu, logvar = self._learned(features, targets, image_sizes)
-        if self.truth is not None:
-            truth = (grid_truth(features, targets) if self.truth_statistic == "grid"
-                     else image_truth(targets, self.truth_statistic))
-            mu = mu + self.truth(truth)
-        return mu, logvar
-
-    def _learned(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
-                 image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
         boxes = [t["boxes"] for t in targets]
         crops = self.roi_pool(features, boxes, image_sizes)  # (sum N, C, 14, 14)
         masks = []
@@ -258,169 +215,7 @@ class LatentEncoder(nn.Module):
             for layer in self.graph:
                 nodes = layer(nodes)
             pooled.append(nodes.mean(dim=0))
-        return _split(self.head(torch.stack(pooled)))
-
-
-SPATIAL_LEVEL, SPATIAL_STRIDE = "2", 16  # the level a spatial z lives on: a cell 4 cm across
-TOUCH_PX = 3  # pixels within which two instances count as meeting (the film gap is ~2 px)
-
-
-def _truth_path(path: nn.Linear | nn.Conv2d, gain: float) -> nn.Linear | nn.Conv2d | None:
-    """`path` started as gain x (input 1: the share on a meeting line, or the global area
-    statistic) in dimension 0 and nothing elsewhere; None where the gain is 0 (no path, as
-    checkpoints made before)."""
-    if gain <= 0:
-        return None
-    with torch.no_grad():
-        path.weight.zero_()
-        path.bias.zero_()
-        path.weight.view(path.weight.shape[0], -1)[0, 1] = gain
-    return path
-
-
-def _grid_path(cells: int, latent_dim: int, gain: float) -> nn.Linear | None:
-    """A linear map from `grid_truth`'s cells to the code, started as gain x cell k in
-    dimension k (the rest 0); None where the gain is 0."""
-    if gain <= 0:
-        return None
-    if cells > latent_dim:
-        raise ValueError(f"a grid truth path needs latent_dim >= {cells} (its cells)")
-    path = nn.Linear(cells, latent_dim)
-    with torch.no_grad():
-        path.weight.zero_()
-        path.bias.zero_()
-        path.weight[:cells].fill_diagonal_(gain)
-    return path
-
-
-GRID_STRIDE = 32  # px of a grid truth cell: bags are 50-80 px long, so a cell holds a seam
-SIZE_DIVISIBLE = 32  # the transform pads a batch to multiples of this
-
-
-def grid_shape(image_size: tuple[int, int]) -> tuple[int, int]:
-    """Rows and columns of GRID_STRIDE cells on the padded canvas of an image of `image_size`."""
-    rows, cols = (-(-n // SIZE_DIVISIBLE) * SIZE_DIVISIBLE // GRID_STRIDE for n in image_size)
-    return rows, cols
-
-
-def oriented(grid: tuple[int, int], shape: tuple[int, int]) -> tuple[int, int]:
-    """`grid` or its transpose, whichever lies as maps of `shape` do. Training transposes
-    half its batches (segmentation.train.batch_plan), and `grid_truth` numbers the cells
-    row by row on the batch's own canvas: a code read on the untransposed grid there puts
-    each cell's value in another cell (the placed runs before this was mended read their
-    code so in half their batches)."""
-    rows, cols = grid
-    lies = math.log(shape[0] / shape[1])
-    return grid if abs(lies - math.log(rows / cols)) <= abs(lies - math.log(cols / rows)) \
-        else (cols, rows)
-
-
-def grid_cells(image_size: tuple[int, int]) -> int:
-    """How many GRID_STRIDE cells the padded canvas of an image of `image_size` holds."""
-    rows, cols = grid_shape(image_size)
-    return rows * cols
-
-
-def grid_truth(features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]]) -> Tensor:
-    """(B, cells): each image's meeting share (`cell_truth`) pooled further to GRID_STRIDE
-    px cells of the padded canvas, row by row, times GRID_STRIDE / SPATIAL_STRIDE (a line
-    of one width covers a share of a cell inverse to its side: so a cell on a meeting line
-    gets what a stride-16 cell of `cell_truth` on the same line gets)."""
-    meeting = cell_truth(features[SPATIAL_LEVEL], targets)[:, 1:]
-    cells = F.avg_pool2d(meeting, GRID_STRIDE // SPATIAL_STRIDE).flatten(1)
-    return cells * (GRID_STRIDE / SPATIAL_STRIDE)
-
-
-TRUTH_STATISTICS = ("meeting", "area", "grid")
-# The geometric mean of the two kinds' mean instance shares of the image on data/a23t's val
-# totes (0.0704 for singles, 0.1262 for two-packs: 2705 and 4845 of 240 x 160 px): the
-# area statistic's zero.
-AREA_MIDPOINT_SHARE = 0.0943
-
-
-def image_truth(targets: list[dict[str, Tensor]], statistic: str = "meeting") -> Tensor:
-    """(B, 2): each image's share under a bag, then `statistic`. "meeting": the share of
-    that cover on a meeting line (`meeting_map`), lower where packs join what would
-    otherwise be two bags. "area": tanh(2 log2(mean instance share / AREA_MIDPOINT_SHARE)),
-    about -0.7 for a tote of singles and +0.7 for a two-pack tote (a pack is two bags'
-    area); 0 for an empty tote."""
-    rows = []
-    for t in targets:
-        masks = t["masks"]
-        size = masks.shape[-2:].numel()
-        if statistic == "meeting":
-            cover, meeting = meeting_map(masks, tuple(masks.shape[-2:])).flatten(1).sum(1)
-            second = meeting / cover.clamp(min=1.0)
-        elif len(masks):  # the area needs no meeting map (its dilation, every step)
-            cover = masks.float().amax(dim=0).sum()
-            share = masks.flatten(1).sum(1).float().mean() / size
-            second = torch.tanh(2.0 * torch.log2(share / AREA_MIDPOINT_SHARE))
-        else:
-            cover = second = masks.new_zeros((), dtype=torch.float32)
-        rows.append(torch.stack([cover / size, second]))
-    return torch.stack(rows)
-
-
-class SpatialPrior(nn.Module):
-    """p(z|x) per cell of the stride-16 level: two 3 x 3 convs, a 1 x 1 conv to (mu, logvar)."""
-
-    def __init__(self, channels: int, config: LatentConfig) -> None:
-        super().__init__()
-        self.conv = _prior_convs(channels, channels, 3, config.groups)
-        self.head = _gaussian_head(channels, config.latent_dim, 0.0, spread_means=False,
-                                   per_cell=True)
-
-    def forward(self, features: OrderedDict[str, Tensor]) -> tuple[Tensor, Tensor]:
-        return _split(self.head(self.conv(features[SPATIAL_LEVEL])), dim=1)
-
-
-def meeting_map(masks: Tensor, size: tuple[int, int]) -> Tensor:
-    """(N, H, W) instance masks -> (2, rows, cols) maps on a zero-padded canvas of `size`:
-    bag cover, and where two different instances lie within TOUCH_PX of each other. The
-    seal inside a joined pack is one instance on both sides, so it is not a meeting: this
-    is what tells the encoder which seams are gaps."""
-    rows, cols = size
-    canvas = masks.new_zeros((2, rows, cols), dtype=torch.float32)
-    if len(masks):
-        m = masks.float()[:, None]
-        grown = F.max_pool2d(m, 2 * TOUCH_PX + 1, stride=1, padding=TOUCH_PX)[:, 0]
-        h, w = masks.shape[-2:]
-        canvas[0, :h, :w] = m[:, 0].amax(dim=0)
-        canvas[1, :h, :w] = (grown.sum(dim=0) >= 2).float()
-    return canvas
-
-
-def cell_truth(level: Tensor, targets: list[dict[str, Tensor]]) -> Tensor:
-    """(B, 2, rows, cols): each image's `meeting_map` pooled to the cells of `level`, the
-    share of each cell under a bag and on a meeting line."""
-    padded = (level.shape[-2] * SPATIAL_STRIDE, level.shape[-1] * SPATIAL_STRIDE)
-    truth = torch.stack([meeting_map(t["masks"], padded) for t in targets])
-    return F.avg_pool2d(truth, SPATIAL_STRIDE)
-
-
-class SpatialEncoder(nn.Module):
-    """q(z|x, y) per cell: the stride-16 level beside the ground truth's cover and meeting
-    maps pooled to it (`meeting_map`), three 3 x 3 convs, a 1 x 1 conv to (mu, logvar)."""
-
-    def __init__(self, channels: int, config: LatentConfig) -> None:
-        super().__init__()
-        w = config.encoder_width
-        self.conv = nn.Sequential(
-            nn.Conv2d(channels + 2, w, 3, padding=1), nn.GroupNorm(config.groups, w), nn.ReLU(),
-            nn.Conv2d(w, w, 3, padding=1), nn.GroupNorm(config.groups, w), nn.ReLU(),
-            nn.Conv2d(w, w, 3, padding=1), nn.ReLU())
-        self.head = _gaussian_head(w, config.latent_dim, config.posterior_logvar_init,
-                                   spread_means=True, per_cell=True)
-        self.truth = _truth_path(nn.Conv2d(2, config.latent_dim, 1), config.encoder_truth_gain)
-
-    def forward(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
-                image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
-        level = features[SPATIAL_LEVEL]
-        pooled = cell_truth(level, targets)
-        mu, logvar = _split(self.head(self.conv(torch.cat([level, pooled], dim=1))), dim=1)
-        if self.truth is not None:
-            mu = mu + self.truth(pooled)
-        return mu, logvar
+        return split_gaussian(self.head(torch.stack(pooled)))
 
 
 class ConvInjection(nn.Module):
@@ -461,7 +256,7 @@ class ConvInjection(nn.Module):
         h, w = shape
         weight = self.first.weight[:, -self.z_dim:]  # (width, d, 3, 3)
         if z.dim() == 4:
-            return _resized_conv(z, weight, shape)
+            return resized_conv(z, weight, shape)
         taps = torch.einsum("kd,odt->kto", z, weight.flatten(2))  # (k, 9, width)
         inside = F.pad(z.new_ones(1, 1, h, w), (1, 1, 1, 1))
         reach = torch.stack([inside[0, 0, dy:dy + h, dx:dx + w] for dy in range(3)
@@ -478,50 +273,10 @@ class ConvInjection(nn.Module):
         return out
 
 
-def _resized_conv(maps: Tensor, weight: Tensor, shape: tuple[int, int]) -> Tensor:
+def resized_conv(maps: Tensor, weight: Tensor, shape: tuple[int, int]) -> Tensor:
     """(k, m, rows, cols) maps resized bilinearly to `shape`, then a 3 x 3 conv by `weight`."""
     resized = F.interpolate(maps, size=shape, mode="bilinear", align_corners=False)
     return F.conv2d(resized, weight, padding=1)
-
-
-class PlacedInjection(ConvInjection):
-    """An ablation: the paper's injection, plus a place for its global z. A tiled z tells
-    every pixel the same code and nothing tells a pixel which part of the code is about it;
-    the grid truth path's code, one dimension per 32 px cell, went unread through it
-    (experiments/results/README.md, "Every seam's answer in one global code"). Here a
-    learned linear map also spreads z over `place_channels` maps of GRID_STRIDE cells,
-    resized to each level and read by the first conv beside the tiled z: z stays one
-    global code, and a cell can take its own share of it."""
-
-    def __init__(self, channels: int, config: LatentConfig) -> None:
-        super().__init__(channels, config, placed=config.place_channels)
-        self.grid = grid_shape(config.image_size)
-        cells = math.prod(self.grid)
-        self.place = nn.Linear(config.latent_dim, config.place_channels * cells)
-        with torch.no_grad():
-            self.place.bias.zero_()
-            if config.place_start == "random":
-                nn.init.normal_(self.place.weight, std=config.latent_dim ** -0.5)
-            elif config.place_start == "grid":
-                if cells > config.latent_dim:
-                    raise ValueError(f"a grid place start needs latent_dim >= {cells} "
-                                     "(its cells)")
-                self.place.weight.zero_()
-                self.place.weight[:cells].fill_diagonal_(1.0)
-            else:
-                raise ValueError(f"place_start must be random or grid, got "
-                                 f"{config.place_start!r}")
-
-    def code_part(self, z: Tensor, shape: tuple[int, int]) -> Tensor:
-        return self.tiled_part(z, shape) + self.placed_part(z, shape)
-
-    def placed_part(self, z: Tensor, shape: tuple[int, int]) -> Tensor:
-        """The first conv's part from the placed maps, (k, width, h, w)."""
-        if z.dim() != 2:
-            raise ValueError("the placed injection spreads a global z (k, d); got a map")
-        placed = self.place(z).view(len(z), -1, *oriented(self.grid, shape))
-        weight = self.first.weight[:, self.channels:self.channels + placed.shape[1]]
-        return _resized_conv(placed, weight, shape)
 
 
 class BiasInjection(nn.Module):
@@ -565,54 +320,18 @@ def kl_terms(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor
             "kl_per_dim": per_dim.mean(dim=0)}
 
 
-INJECTIONS = {"convs": ConvInjection, "bias": BiasInjection, "placed": PlacedInjection}
-LAYOUTS = ("global", "spatial")
-PRIORS = ("pooled", "placed")
-
-
 class LatentMaskRCNN(MaskRCNN):
-    """MaskRCNN whose RPN and heads see FPN maps augmented with an image-wide latent z."""
+    """MaskRCNN whose RPN and heads see FPN maps augmented with a latent z: MaskRCNN's parts
+    plus the three of the paper, each passed in (`segmentation.latent_build` makes them
+    from a config, the paper's or a variant's)."""
 
-    def __init__(self, config: LatentConfig) -> None:
-        super().__init__(**maskrcnn_parts(config))
+    def __init__(self, prior: nn.Module, encoder: nn.Module, injection: nn.Module,
+                 latent_dim: int, **maskrcnn_parts) -> None:
+        super().__init__(**maskrcnn_parts)
         self.transform = as_native(self.transform)
-        c, levels = config.fpn_channels, config.body_layers + 1
-        self.latent_dim = config.latent_dim
+        self.prior, self.encoder, self.injection = prior, encoder, injection
+        self.latent_dim = latent_dim
         self.posterior_share = 0.5  # images per batch decoded from q; the rest the prior mean
-        if config.injection not in INJECTIONS:
-            raise ValueError(f"injection must be one of {', '.join(INJECTIONS)}, "
-                             f"got {config.injection!r}")
-        if config.layout not in LAYOUTS:
-            raise ValueError(f"layout must be one of {', '.join(LAYOUTS)}, got {config.layout!r}")
-        if config.layout == "spatial" and config.injection != "convs":
-            raise ValueError("a spatial z needs the convs injection (a bias is one shift "
-                             "everywhere; placing is for a global z)")
-        if config.injection_tiled_z_std is not None and config.injection_tiled_z_std < 0:
-            raise ValueError(f"injection_tiled_z_std must be >= 0, got "
-                             f"{config.injection_tiled_z_std}")
-        if config.place_channels < 1:
-            raise ValueError(f"place_channels must be at least 1, got {config.place_channels}")
-        if config.encoder_truth_gain < 0:
-            raise ValueError(f"encoder_truth_gain must be >= 0, got {config.encoder_truth_gain}")
-        if config.encoder_truth_statistic not in TRUTH_STATISTICS:
-            raise ValueError(f"encoder_truth_statistic must be one of "
-                             f"{', '.join(TRUTH_STATISTICS)}, got "
-                             f"{config.encoder_truth_statistic!r}")
-        if config.layout == "spatial" and config.encoder_truth_statistic != "meeting":
-            raise ValueError("a spatial truth path reads each cell's meeting map; the area "
-                             "and grid statistics are one code per image (global layout)")
-        if config.prior not in PRIORS:
-            raise ValueError(f"prior must be one of {', '.join(PRIORS)}, got {config.prior!r}")
-        if config.layout == "spatial" and config.prior != "pooled":
-            raise ValueError("a spatial z has a prior per cell already; a placed prior is for "
-                             "a global z")
-        if config.layout == "spatial":
-            self.prior, self.encoder = SpatialPrior(c, config), SpatialEncoder(c, config)
-        else:
-            self.prior = (PlacedPrior(c, config) if config.prior == "placed"
-                          else LatentPrior(c, levels, config))
-            self.encoder = LatentEncoder(c, config)
-        self.injection = INJECTIONS[config.injection](c, config)
 
     def _decode(self, images: ImageList, features: OrderedDict[str, Tensor], z: Tensor,
                 targets: list[dict[str, Tensor]] | None = None):
@@ -693,7 +412,3 @@ class LatentMaskRCNN(MaskRCNN):
         feats = OrderedDict((n, f[b:b + 1]) for n, f in features.items())
         detections, _ = self._decode(repeated, feats, z)
         return self.transform.postprocess(detections, repeated.image_sizes, [size] * k)
-
-
-def build_latent(config: LatentConfig = LatentConfig()) -> LatentMaskRCNN:
-    return LatentMaskRCNN(config)

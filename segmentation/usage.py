@@ -18,15 +18,11 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from segmentation.latent import (
-    SPATIAL_LEVEL,
-    ConvInjection,
-    LatentMaskRCNN,
-    PlacedInjection,
-    SpatialEncoder,
-    cell_truth,
-    gaussian_kl,
-)
+from segmentation.latent import ConvInjection, LatentMaskRCNN, gaussian_kl
+from segmentation.latent_cells import SPATIAL_LEVEL
+from segmentation.latent_placed import PlacedInjection
+from segmentation.latent_spatial import SpatialEncoder
+from segmentation.latent_truth import cell_truth
 
 SEAM_CELL_SHARE = 0.2  # a cell with at least this share on a meeting line is a seam cell
 DETECTION_SCORE = 0.5  # a detection counted as one the decoder asserts

@@ -14,7 +14,8 @@ from segmentation.checkpoint import load, save
 from segmentation.data import ToteDataset
 from segmentation.eval_figures import tables, write_report
 from segmentation.evaluate import evaluate, predict_split
-from segmentation.latent import LatentConfig, build_latent
+from segmentation.latent import LatentConfig
+from segmentation.latent_build import build_latent
 from segmentation.maskrcnn import ModelConfig, build_maskrcnn
 from segmentation.segmenter import LatentSegmenter
 

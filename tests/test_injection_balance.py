@@ -7,7 +7,7 @@ import torch
 from tiny import TINY_LATENT, TinyScenes
 
 from picksim.provenance import ROOT
-from segmentation.latent import build_latent
+from segmentation.latent_build import build_latent
 
 spec = importlib.util.spec_from_file_location("injection_balance",
                                               ROOT / "experiments" / "injection_balance.py")

@@ -10,14 +10,10 @@ from hypothesis import strategies as st
 from tiny import TINY, TINY_LATENT, posteriors_with_a_truth_path, tiny_batch
 
 from segmentation.checkpoint import CheckpointError, load, save
-from segmentation.latent import (
-    BiasInjection,
-    LatentPrior,
-    PlacedPrior,
-    build_latent,
-    gaussian_kl,
-    grid_truth,
-)
+from segmentation.latent import BiasInjection, LatentEncoder, LatentPrior, gaussian_kl
+from segmentation.latent_build import build_latent
+from segmentation.latent_placed import PlacedPrior
+from segmentation.latent_truth import grid_truth
 from segmentation.maskrcnn import build_maskrcnn
 from segmentation.segmenter import LatentSegmenter
 from segmentation.train import initialise
@@ -276,7 +272,7 @@ def test_a_checkpoint_from_before_the_injection_field_loads_as_the_bias_ablation
 def test_image_truth_counts_meetings_per_bag_pixel():
     """Two 10 x 10 bags 2 px apart meet (within 3 px) along a band; joined into one
     instance they do not: the pack's seal is no meeting."""
-    from segmentation.latent import image_truth
+    from segmentation.latent_truth import image_truth
 
     masks = torch.zeros(2, 20, 40, dtype=torch.uint8)
     masks[0, 5:15, 5:15] = 1
@@ -291,7 +287,7 @@ def test_image_truth_counts_meetings_per_bag_pixel():
 
 
 def test_a_global_truth_path_adds_gain_times_the_meeting_share():
-    from segmentation.latent import image_truth
+    from segmentation.latent_truth import image_truth
 
     gain = 10.0
     _, _, targets, _, (mu_plain, logvar_plain), (mu, logvar) = posteriors_with_a_truth_path(
@@ -303,7 +299,7 @@ def test_a_global_truth_path_adds_gain_times_the_meeting_share():
 
 
 def test_the_area_statistic_is_zero_at_the_midpoint_and_doubles_to_tanh_2():
-    from segmentation.latent import AREA_MIDPOINT_SHARE, image_truth
+    from segmentation.latent_truth import AREA_MIDPOINT_SHARE, image_truth
 
     def tote(share, n):
         masks = torch.zeros(n, 100, 100, dtype=torch.uint8)
@@ -320,7 +316,7 @@ def test_the_area_statistic_is_zero_at_the_midpoint_and_doubles_to_tanh_2():
 
 
 def test_a_global_truth_path_can_start_from_the_area_statistic():
-    from segmentation.latent import image_truth
+    from segmentation.latent_truth import image_truth
 
     config = dataclasses.replace(TINY_LATENT, encoder_truth_statistic="area")
     _, _, targets, _, (mu_plain, _), (mu, _) = posteriors_with_a_truth_path(config, 3.0, n=2)
@@ -337,7 +333,8 @@ def test_the_area_statistic_is_refused_for_a_spatial_z_or_a_bad_name():
 
 
 def test_the_grid_truth_marks_the_cell_where_two_bags_meet():
-    from segmentation.latent import GRID_STRIDE, SPATIAL_STRIDE, grid_cells, grid_truth
+    from segmentation.latent_cells import GRID_STRIDE, SPATIAL_STRIDE, grid_cells
+    from segmentation.latent_truth import grid_truth
 
     masks = torch.zeros(2, 64, 96, dtype=torch.uint8)
     masks[0, 0:20, 0:40] = 1
@@ -350,7 +347,7 @@ def test_the_grid_truth_marks_the_cell_where_two_bags_meet():
 
 
 def test_a_grid_truth_path_starts_each_cell_in_its_own_dimension():
-    from segmentation.latent import grid_truth
+    from segmentation.latent_truth import grid_truth
 
     config = dataclasses.replace(TINY_LATENT, encoder_truth_statistic="grid")
     _, _, targets, features, (mu_plain, _), (mu, _) = posteriors_with_a_truth_path(config, 3.0,
@@ -367,7 +364,7 @@ def test_a_grid_with_more_cells_than_the_code_has_dimensions_is_refused():
     with pytest.raises(ValueError, match="latent_dim >= 6"):
         build_latent(config)
     plain = build_latent(dataclasses.replace(config, encoder_truth_gain=0.0))
-    assert plain.encoder.truth is None  # no path, no cells to fit
+    assert type(plain.encoder) is LatentEncoder  # the paper's: no path, no cells to fit
 
 
 def placed_model():

@@ -7,7 +7,9 @@ import torch
 from tiny import TINY_LATENT, posteriors_with_a_truth_path, tiny_batch
 
 from segmentation.checkpoint import load, save
-from segmentation.latent import SPATIAL_LEVEL, build_latent, meeting_map
+from segmentation.latent_build import build_latent
+from segmentation.latent_cells import SPATIAL_LEVEL
+from segmentation.latent_truth import meeting_map
 
 SPATIAL = dataclasses.replace(TINY_LATENT, layout="spatial")
 

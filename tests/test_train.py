@@ -10,7 +10,7 @@ from picksim.config import SceneConfig
 from picksim.sim.dataset import generate
 from segmentation.checkpoint import CheckpointError, load
 from segmentation.data import DataError, ToteDataset
-from segmentation.latent import PlacedPrior
+from segmentation.latent_placed import PlacedPrior
 from segmentation.train import TrainConfig, batch_plan, kl_beta, train
 
 
@@ -195,7 +195,8 @@ def test_a_placed_injection_needs_a_global_code(tmp_path, capsys):
 def test_a_placed_prior_needs_a_global_code(tmp_path, capsys):
     from picksim.cli import main
     from segmentation.checkpoint import save
-    from segmentation.latent import LatentConfig, build_latent
+    from segmentation.latent import LatentConfig
+    from segmentation.latent_build import build_latent
 
     args = ["train", "--model", "latent", "--data", str(tmp_path), "--prior", "placed"]
     assert main([*args, "--layout", "spatial"]) == 2

@@ -7,7 +7,7 @@ import pytest
 import torch
 from tiny import TINY_LATENT, TinyScenes
 
-from segmentation.latent import build_latent
+from segmentation.latent_build import build_latent
 from segmentation.usage import (
     best_code,
     code_loss,

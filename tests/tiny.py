@@ -3,7 +3,8 @@
 import numpy as np
 import torch
 
-from segmentation.latent import LatentConfig, build_latent
+from segmentation.latent import LatentConfig
+from segmentation.latent_build import build_latent
 from segmentation.maskrcnn import ModelConfig
 
 TINY = ModelConfig(image_size=(64, 96), anchor_sizes=(8, 16, 32, 64))

@@ -1,0 +1,54 @@
+"""The spatial extension (not the paper's): z is a map, one code of `latent_dim` per cell
+of the stride-16 FPN level, which the paper's `ConvInjection` resizes to each level. One
+image-wide z must carry every seam's seal-or-gap choice at once; a code per cell lets
+each seam choose on its own."""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+
+import torch
+from torch import Tensor, nn
+
+from segmentation.latent import LatentConfig, gaussian_head, prior_convs, split_gaussian
+from segmentation.latent_cells import SPATIAL_LEVEL
+from segmentation.latent_truth import _truth_path, cell_truth
+
+
+class SpatialPrior(nn.Module):
+    """p(z|x) per cell of the stride-16 level: two 3 x 3 convs, a 1 x 1 conv to (mu, logvar)."""
+
+    def __init__(self, channels: int, config: LatentConfig) -> None:
+        super().__init__()
+        self.conv = prior_convs(channels, channels, 3, config.groups)
+        self.head = gaussian_head(channels, config.latent_dim, 0.0, spread_means=False,
+                                   per_cell=True)
+
+    def forward(self, features: OrderedDict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        return split_gaussian(self.head(self.conv(features[SPATIAL_LEVEL])), dim=1)
+
+
+class SpatialEncoder(nn.Module):
+    """q(z|x, y) per cell: the stride-16 level beside the ground truth's cover and meeting
+    maps pooled to it (`meeting_map`), three 3 x 3 convs, a 1 x 1 conv to (mu, logvar)."""
+
+    def __init__(self, channels: int, config: LatentConfig) -> None:
+        super().__init__()
+        w = config.encoder_width
+        self.conv = nn.Sequential(
+            nn.Conv2d(channels + 2, w, 3, padding=1), nn.GroupNorm(config.groups, w), nn.ReLU(),
+            nn.Conv2d(w, w, 3, padding=1), nn.GroupNorm(config.groups, w), nn.ReLU(),
+            nn.Conv2d(w, w, 3, padding=1), nn.ReLU())
+        self.head = gaussian_head(w, config.latent_dim, config.posterior_logvar_init,
+                                   spread_means=True, per_cell=True)
+        self.truth = _truth_path(nn.Conv2d(2, config.latent_dim, 1), config.encoder_truth_gain)
+
+    def forward(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
+                image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:
+        level = features[SPATIAL_LEVEL]
+        pooled = cell_truth(level, targets)
+        mu, logvar = split_gaussian(self.head(self.conv(torch.cat([level, pooled], dim=1))), dim=1)
+        if self.truth is not None:
+            mu = mu + self.truth(pooled)
+        return mu, logvar
+
