@@ -4,26 +4,18 @@
 - `LatentEncoder` q(z|x, y), training only: RoIAlign of each ground-truth box on the FPN
   plus its ground-truth mask, a small CNN per instance, a fully connected graph network
   over the instances, mean-pool, FC -> N(mu, var).
-- `ConvInjection` (the paper's): z tiled over every FPN level, concatenated with it, and
-  a few (two) 3 x 3 convs with a ReLU between, added back to the level (residual), so z
-  interacts with the image features and can act differently at every pixel.
-  `BiasInjection`, an ablation (`injection="bias"`, and what checkpoints made before the
-  field existed hold): one 1 x 1 conv over [features, tiled z], whose z part is exactly a
-  per-channel shift, equal at every pixel and on every level. `PlacedInjection`, an
-  ablation (`injection="placed"`): the paper's, plus a learned linear map spreading the
-  global z over a coarse grid of cells, so a pixel can read its own part of the code.
+- The injection of z into every FPN level. `BiasInjection` is the form of the authors'
+  public implementation: one 1 x 1 conv over [features, tiled z] whose output replaces
+  the features. `ConvInjection` is the paper's text, "a few convolutional layers": two
+  3 x 3 convs over [features, tiled z], added back to the features.
+- `LatentMaskRCNN`: MaskRCNN's forward with z put in before the RPN, built from the three
+  parts passed to it. In training it also returns `kl` (nats per image) and `kl_per_dim`;
+  `sample(images, k)` runs the backbone once and decodes k prior samples as one batch;
+  eval-mode `forward` decodes the prior mean (section IV-D).
 
-A named ablation (`layout="spatial"`), not the paper's model: z is a map, one code of
-`latent_dim` per cell of the stride-16 FPN level (`SpatialPrior`, `SpatialEncoder`), which
-the same `ConvInjection` upsamples to each level. One image-wide z must carry every seam's
-seal-or-gap choice at once; the robot's latent double picks sat at seams where all 16
-samples merged (experiments/results/double_pick_agreement.md), and a code per cell lets
-each seam choose on its own.
-
-`LatentMaskRCNN.forward` is MaskRCNN's with z put in before the RPN. In training it also
-returns `kl` (nats per image, summed over dimensions) and `kl_per_dim`; the trainer weights
-the KL with its beta schedule. `sample(images, k)` runs the backbone once and decodes k
-prior samples as one batch; eval-mode `forward` decodes the prior mean (section IV-D).
+The extensions (placed, spatial, truth path) live in modules of their own;
+`segmentation.latent_build` makes a model from a config. Why each constant is what it is:
+docs/LATENT.md.
 """
 
 from __future__ import annotations
@@ -46,63 +38,26 @@ LOGVAR_RANGE = (-10.0, 6.0)  # clamped: exp() of a runaway log-variance overflow
 
 @dataclass(frozen=True)
 class LatentConfig(ModelConfig):
-    latent_dim: int = 64
+    """The latent model's settings, stored in every checkpoint. The paper's first; the
+    extensions' fields keep the paper's model where left at their defaults."""
+
+    latent_dim: int = 64  # the reference's z size
     encoder_width: int = 64
     graph_layers: int = 2
     prior_width: int = 128
-    # "convs": the paper's few 3 x 3 convs; "bias" and "placed": ablations
-    injection: str = "convs"
+    injection: str = "convs"  # "convs" (the text), "bias" (the reference), "placed" (ext.)
     injection_width: int = 64  # channels between the two 3 x 3 convs
-    # The residual branch starts small: the last conv's weights are torch's default times
-    # this gain, so a checkpoint's decoder starts with its maps moved by ~5 % of their
-    # spread (measured on the shipped weights' FPN maps of a protocol scene).
-    injection_gain: float = 0.3
-    # Std of the first conv's weights on z: with 1.0 a unit change of one z dimension moves
-    # the maps by ~10 % of their spread and a prior sample's spread (norm ~2.7) by ~30 %;
-    # torch's default (fan-in 128 x 9) gave 0.7 % and the bias injection 1 %, too little
-    # for the decoder to notice z before it learns to do without it.
-    injection_z_std: float = 1.0
-    # Of the tiled z's weights alone, where it differs (None: injection_z_std). A whole code
-    # adds up: under N(0, I) the 64 dimensions' 9 taps give each hidden unit of the first
-    # conv a shift of std ~3 |z| ~ 24 at std 1.0, against ~1 from the image at the start,
-    # and a placed injection's cells (~2.5) drown in it (measured on a grid truth code,
-    # experiments/results/README.md, "A place for the global code").
-    injection_tiled_z_std: float | None = None
-    injection_init_std: float = 0.01  # "bias" only: of the z part of its 1 x 1 conv
-    # "placed" only: maps the global z is spread into, one value per GRID_STRIDE cell each
-    # (`PlacedInjection`), and how that map starts: "random", every cell a random mix of z
-    # (a placed value as large as one z dimension); "grid", map 0's cell k is z's
-    # dimension k and the other maps 0, the layout the grid truth path writes in.
-    place_channels: int = 8
-    place_start: str = "random"
-    # "pooled": the paper's prior, the maps averaged over the image; "placed" (an ablation,
-    # global layout): one value per GRID_STRIDE cell kept for its MLP (`PlacedPrior`), so a
-    # draw can say where, as a placed injection or grid truth path reads the code.
-    prior: str = "pooled"
-    posterior_logvar_init: float = -4.0  # started at 0, the posterior collapsed in the first probe
-    layout: str = "global"  # "global": the paper's one z per image; "spatial": the ablation
-    # > 0 adds a path from the ground truth's meeting map (`meeting_map`) to the posterior
-    # mean, started so that dimension 0 is this gain times a share of meeting line: spatial,
-    # a 1 x 1 conv from each cell's cover and meeting shares (the cell's share on a meeting
-    # line); global, a linear map from the image's (cover share, share of the cover on a
-    # meeting line). The learned spatial encoder never passed the meeting map on (one
-    # channel beside 256 FPN channels), while a decoder given it as the code read it within
-    # 200 steps (experiments/results/README.md, "Can a decoder read a seam's truth at
-    # all?"); the learned global encoder's answer to a tote's two-pack question was too
-    # small for its decoder to act on ("One z per tote"). 0: no such path (the models as
-    # first trained).
-    encoder_truth_gain: float = 0.0
-    # Global layout: which per-image statistic dimension 0 starts from (`image_truth`):
-    # "meeting", the share of the bags' pixels on a meeting line; "area", the mean
-    # instance's share of the image on a log scale. On two-pack totes the area tells a
-    # two-pack tote from one of singles far better (ROC AUC 0.92 against 0.76), and at gain
-    # 3 it puts the two kinds about 4 apart, the code a decoder acted on within 400 steps
-    # (experiments/results/README.md, "One z per tote"). "grid": not one statistic but the
-    # meeting map pooled to GRID_STRIDE px cells (`grid_truth`), cell k started into
-    # dimension k: every seam's answer in one global code, for the paper's injection to
-    # read if it can (no code searched for its decoder splits the gaps,
-    # experiments/results/README.md, "Could any code split the gaps?").
-    encoder_truth_statistic: str = "meeting"
+    injection_gain: float = 0.3  # the residual branch starts small (docs/LATENT.md)
+    injection_z_std: float = 1.0  # init std of the convs' weights on z (docs/LATENT.md)
+    injection_tiled_z_std: float | None = None  # of the tiled z's weights alone, if set
+    injection_init_std: float = 0.01  # "bias": init std of the z part of its 1 x 1 conv
+    place_channels: int = 8  # "placed": maps z is spread into (segmentation.latent_placed)
+    place_start: str = "random"  # "placed": "random" or "grid", how that map starts
+    prior: str = "pooled"  # "pooled": the paper's; "placed": the extension's
+    posterior_logvar_init: float = -4.0  # at 0 the posterior collapsed (docs/LATENT.md)
+    layout: str = "global"  # "global": one z per image; "spatial": a z per cell (ext.)
+    encoder_truth_gain: float = 0.0  # > 0: the truth path (segmentation.latent_truth)
+    encoder_truth_statistic: str = "meeting"  # its statistic: "meeting", "area", "grid"
 
 
 def gaussian_kl(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor) -> Tensor:
