@@ -18,6 +18,7 @@ from pathlib import Path
 
 from picksim.bench.harness import RunSpec, run
 from picksim.config import SceneConfig
+from picksim.errors import run_script
 from picksim.provenance import provenance, write_result
 from picksim.sim.dataset import generate
 from picksim.workers import LOCAL, Backend, ordered_map
@@ -87,4 +88,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "bench_backends.py")

@@ -35,6 +35,7 @@ import torch
 from torch.utils.flop_counter import FlopCounterMode
 
 from picksim.bench.registry import WEIGHTS_DIR
+from picksim.errors import run_script
 from picksim.provenance import provenance, repository_path
 from segmentation.checkpoint import KINDS, load
 from segmentation.data import DataError, ToteDataset
@@ -172,4 +173,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "bench_inference.py")

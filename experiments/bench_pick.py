@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from picksim.bench.harness import RunSpec, run
+from picksim.errors import run_script
 from picksim.provenance import provenance
 
 GOAL_PER_CORE = 2.0
@@ -40,4 +41,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "bench_pick.py")

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 from picksim.config import SceneConfig
+from picksim.errors import run_script
 from picksim.provenance import provenance
 from picksim.sim.bullet import BulletSim
 from picksim.sim.camera import camera_rig
@@ -110,4 +111,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "bench_scene.py")

@@ -16,8 +16,9 @@ import time
 from pathlib import Path
 
 import torch
+from lab.inputs import DATA_SET, open_data_set
 
-from picksim.protocol import DATA_SET, open_data_set
+from picksim.errors import run_script
 from picksim.provenance import provenance
 from segmentation.checkpoint import KINDS
 from segmentation.data import ToteDataset
@@ -59,7 +60,7 @@ def main() -> None:
     parser.add_argument("--json", default="experiments/results/bench_train.json")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    dataset = open_data_set(args.data, "train", "bench_train")
+    dataset = open_data_set(args.data, "train")
     result = {**provenance(), "threads": args.threads, "batch": args.batch, "steps": args.steps,
               "torch": torch.__version__}
     for kind in ("maskrcnn", "latent"):
@@ -71,4 +72,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "bench_train.py")

@@ -30,14 +30,14 @@ from typing import Any
 
 import numpy as np
 import torch
+from lab.compartments import MIN_BAG_PX, CompartmentTruth
+from lab.inputs import DATA_SET, open_data_set, open_model
+from lab.seams import SEAL_LOOKING, SEAM_KINDS, pair_merges, touching_pairs
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.bench.seams import SEAL_LOOKING, SEAM_KINDS, pair_merges, touching_pairs
 from picksim.errors import run_script
-from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import provenance, repository_path, write_result
-from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
 from segmentation.data import ToteDataset
 from segmentation.inference import detection_set, prepare
 from segmentation.latent import LatentMaskRCNN
@@ -200,8 +200,8 @@ def main() -> None:
     parser.add_argument("--name", default="best_code")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    dataset = open_data_set(args.data, args.split, "best_code")
-    model = prepare(open_model(args.latent, "latent", "best_code"))
+    dataset = open_data_set(args.data, args.split)
+    model = prepare(open_model(args.latent, "latent"))
     for p in model.parameters():
         p.requires_grad_(False)  # only the code is searched
     measured = measure(model, dataset, args.images, args.steps, args.lr)

@@ -11,7 +11,7 @@ in cells that also hold a seal, a cell's "two bags meet here" cannot say which o
 two alike seams to split: the decoder must guess there, as MaskRCNN does. Per stride, of
 the gaps end to end: how many share at least one cell with a seal and how many have all
 their cells shared; of the seals, how many share a cell with such a gap. The seams are
-those of `picksim.bench.seams`, on each tote's compartments rebuilt from its seed.
+those of `lab.seams`, on each tote's compartments rebuilt from its seed.
 Writes experiments/results/<name>.{json,md}; needs a data set.
 """
 
@@ -21,13 +21,13 @@ import argparse
 import sys
 from typing import Any
 
+from lab.compartments import CompartmentTruth
+from lab.inputs import DATA_SET, open_data_set
+from lab.seams import seam_cells
 from tqdm import tqdm
 
-from picksim.bench.seams import seam_cells
 from picksim.errors import run_script
-from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import provenance, write_result
-from picksim.sim.data_compartments import CompartmentTruth
 from segmentation.data import ToteDataset
 
 
@@ -97,7 +97,7 @@ def main() -> None:
         print(f"cell_seams: --strides wants positive whole pixels, got {args.strides!r}",
               file=sys.stderr)
         sys.exit(2)
-    dataset = open_data_set(args.data, args.split, "cell_seams")
+    dataset = open_data_set(args.data, args.split)
     result = {**provenance(), "data": args.data, "split": args.split,
               **measure(dataset, args.images, strides)}
     write_result(args.name, result, markdown(result))

@@ -23,6 +23,7 @@ from pathlib import Path
 from picksim.bench.harness import RunSpec, run
 from picksim.bench.results import cups_text, rate_text
 from picksim.config import SceneConfig
+from picksim.errors import run_script
 from picksim.protocol import NAMED_RUNS
 from picksim.provenance import provenance, write_result
 from picksim.robot.creases import leak_probability
@@ -69,4 +70,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "crease_sweep.py")

@@ -19,6 +19,7 @@ from pathlib import Path
 
 from picksim.bench.harness import RunSpec, run
 from picksim.config import SceneConfig
+from picksim.errors import run_script
 from picksim.provenance import provenance, write_result
 
 # (length range, width range) in metres, largest first: protocol 2.1's bags, 2.1's and
@@ -64,4 +65,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "cups_by_bag_size.py")

@@ -10,7 +10,7 @@ spread where it matters; if they sit elsewhere, that is where to look next.
 RUN is a folder `picksim run` or robot_table.py wrote; the runs must share their starting
 totes (one robot table). Each double pick is replayed (`picksim replay`'s code, which checks
 the outcome again) and the seam between the two lifted bags (the first two, where more
-came up) classified by `picksim.bench.seams.seam_between` on the compartments of the tote
+came up) classified by `lab.seams.seam_between` on the compartments of the tote
 before the grasp: flush end to end, flush side by side, across a height step, or apart
 (not touching in view: one lay under the other). Beside each kind: how many grasps were
 planned on a mask merging the two (record `truth`), and for a latent run how many of its
@@ -36,12 +36,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
+from lab.seams import SEAM_KINDS, merged_by, seam_between, split_map, touching_pairs
 from tqdm import tqdm
 
 from picksim.bench.env import TotePickEnv
 from picksim.bench.harness import episode_seed
 from picksim.bench.replay import load_run_settings, replay
-from picksim.bench.seams import SEAM_KINDS, merged_by, seam_between, split_map, touching_pairs
 from picksim.errors import UsageError, run_script
 from picksim.provenance import RESULTS, provenance, repository_path, write_result
 from picksim.sim.compartments import compartment_labels

@@ -29,12 +29,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
+from lab.inputs import DATA_SET, open_data_set, open_model
 from tqdm import tqdm
 
 from picksim.bench.diagnosis import MERGE_COVER
 from picksim.bench.figures import overlay_instances
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.protocol import DATA_SET, open_data_set, open_model
+from picksim.errors import run_script
 from picksim.provenance import provenance
 from picksim.robot.gripper import cup_radius_px
 from segmentation.inference import detect, draw_samples, prepare, sample_generator
@@ -108,10 +109,10 @@ def main() -> None:
     parser.add_argument("--figure", default="experiments/results/double_pick_sites.png")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    dataset = open_data_set(args.data, "val", "double_pick_causes")
+    dataset = open_data_set(args.data, "val")
     radius = cup_radius_px(dataset.pixel_size)
-    baseline = prepare(open_model(args.maskrcnn, "maskrcnn", "double_pick_causes"))
-    latent = prepare(open_model(args.latent, "latent", "double_pick_causes"))
+    baseline = prepare(open_model(args.maskrcnn, "maskrcnn"))
+    latent = prepare(open_model(args.latent, "latent"))
     ways = ("maskrcnn", "prior_mean", "confidence", f"prior_mean_eroded_{ERODE_PX}px")
     totals = {w: {"double": 0, "from_merge": 0, "inside_one": 0, "merged_masks": 0,
                   "masks": 0} for w in ways}
@@ -181,4 +182,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "double_pick_causes.py")

@@ -51,13 +51,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
+from lab.compartments import CompartmentTruth
+from lab.inputs import TWO_PACK_DATA_SET, open_global_latent, open_two_pack_data_set
+from lab.seams import seam_pixels, split_map
 from tqdm import tqdm
 
-from picksim.bench.seams import seam_pixels, split_map
 from picksim.errors import run_script
-from picksim.protocol import TWO_PACK_DATA_SET, open_global_latent, open_two_pack_data_set
 from picksim.provenance import RESULTS, provenance, repository_path, write_result
-from picksim.sim.data_compartments import CompartmentTruth
 from segmentation.inference import detection_set, sample_generator
 from segmentation.maskrcnn import image_tensor
 from segmentation.usage import DETECTION_SCORE, encode
@@ -129,8 +129,8 @@ def main() -> None:
     parser.add_argument("--name", default="draw_response")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    dataset = open_two_pack_data_set(args.data, "val", "draw_response")
-    model = open_global_latent(args.weights, "draw_response")
+    dataset = open_two_pack_data_set(args.data, "val")
+    model = open_global_latent(args.weights)
     packs = CompartmentTruth(dataset)
     count = min(args.images, len(dataset))
     labelled, kinds = [], []  # each tote rebuilt once: its compartments and its kind

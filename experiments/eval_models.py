@@ -17,9 +17,10 @@ import shutil
 from pathlib import Path
 
 import torch
+from lab.inputs import DATA_SET, open_data_set
 
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.protocol import DATA_SET, open_data_set
+from picksim.errors import run_script
 from picksim.provenance import RESULTS, provenance, write_result
 from picksim.robot.gripper import CUP_RADIUS
 from segmentation.eval_figures import write_report
@@ -37,7 +38,7 @@ def main() -> None:
     parser.add_argument("--name", help="result file name (default eval_<split>)")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    open_data_set(args.data, args.split, "eval_models")  # present and well-formed, or exit 2
+    open_data_set(args.data, args.split)  # present and well-formed, or exit 2
     out, data = Path(args.out), Path(args.data)
     out.mkdir(parents=True, exist_ok=True)
     evaluate(data, args.split, "oracle", out, cup_radius_m=CUP_RADIUS)
@@ -59,4 +60,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "eval_models.py")

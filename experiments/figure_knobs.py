@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt
 
 from picksim.bench.figures import overlay_instances
 from picksim.config import SceneConfig
+from picksim.errors import run_script
 from picksim.sim.bullet import BulletSim
 from picksim.sim.dataset import render_scene
 
@@ -81,4 +82,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "figure_knobs.py")

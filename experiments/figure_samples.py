@@ -20,9 +20,10 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
+from lab.inputs import DATA_SET, open_data_set
 
 from picksim.bench.figures import overlay_instances
-from picksim.protocol import DATA_SET, open_data_set
+from picksim.errors import run_script
 from picksim.robot.gripper import cup_radius_px
 from segmentation.evaluate import read_cache
 from segmentation.metrics import circle_double_pick_rate, label_map
@@ -43,7 +44,7 @@ def main() -> None:
     args = parser.parse_args()
     folder = Path(args.eval)
     models = json.loads((folder / "metrics.json").read_text())["models"]
-    dataset = open_data_set(args.data, args.split, "figure_samples")
+    dataset = open_data_set(args.data, args.split)
     shape = (dataset.images[0]["height"], dataset.images[0]["width"])
     plain = read_cache(folder / "cache" / f"{models['maskrcnn']}.jsonl", shape)
     latent = read_cache(folder / "cache" / f"{models['latent']}.jsonl", shape)
@@ -90,4 +91,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "figure_samples.py")

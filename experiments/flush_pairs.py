@@ -22,6 +22,7 @@ from tqdm import tqdm
 
 from picksim.bench.perturb import touching_pairs
 from picksim.config import SceneConfig
+from picksim.errors import run_script
 from picksim.provenance import provenance, write_result
 from picksim.robot.planner import PlannerConfig
 from picksim.sim.bullet import BulletSim
@@ -103,4 +104,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "flush_pairs.py")

@@ -23,9 +23,10 @@ from typing import Any
 
 import numpy as np
 import torch
+from lab.inputs import DATA_SET, open_data_set, open_model
 from tqdm import tqdm
 
-from picksim.protocol import DATA_SET, open_data_set, open_model
+from picksim.errors import run_script
 from picksim.provenance import provenance, repository_path, write_result
 from segmentation.latent import ConvInjection, LatentMaskRCNN
 from segmentation.usage import encode, injection_balance
@@ -91,10 +92,10 @@ def main() -> None:
     if any(not name or not path for name, _, path in named):
         print("injection_balance: each --latent is NAME=FILE", file=sys.stderr)
         sys.exit(2)
-    dataset = open_data_set(args.data, args.split, "injection_balance")
+    dataset = open_data_set(args.data, args.split)
     models = {}
     for name, _, path in named:
-        model = open_model(path, "latent", "injection_balance")
+        model = open_model(path, "latent")
         if not isinstance(model.injection, ConvInjection):
             print(f"injection_balance: {path} has the bias injection, which has no hidden "
                   "units to measure", file=sys.stderr)
@@ -107,4 +108,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "injection_balance.py")

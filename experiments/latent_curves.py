@@ -15,12 +15,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
 import torch
 
+from picksim.errors import run_script
 from picksim.provenance import provenance, repository_path, write_result
 from segmentation.train import TrainConfig, kl_beta
 
@@ -87,4 +87,4 @@ def main() -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_script(main, "latent_curves.py")

@@ -29,11 +29,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
+from lab.inputs import DATA_SET, open_data_set, open_model
 from pycocotools.coco import COCO
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.protocol import DATA_SET, open_data_set, open_model
+from picksim.errors import run_script
 from picksim.provenance import provenance, repository_path
 from picksim.robot.gripper import cup_radius_px
 from segmentation.evaluate import EROSION_PX, row_metrics
@@ -127,13 +128,13 @@ def main() -> None:
     parser.add_argument("--json", default="experiments/results/latent_temperature.json")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    dataset = open_data_set(args.data, "val", "latent_temperature")
+    dataset = open_data_set(args.data, "val")
     count = min(args.images, len(dataset))
     ids = [dataset.images[i]["id"] for i in range(count)]
     coco = subset_coco(Path(args.data) / "annotations" / "val.json", ids)
     truths = [dataset.truth_masks(i).astype(bool) for i in range(count)]
-    baseline = prepare(open_model(args.maskrcnn, "maskrcnn", "latent_temperature"))
-    latent = prepare(open_model(args.latent, "latent", "latent_temperature"))
+    baseline = prepare(open_model(args.maskrcnn, "maskrcnn"))
+    latent = prepare(open_model(args.latent, "latent"))
     plain: list[SampleSet] = []
     mean: list[SampleSet] = []
     merged = {t: {p: [] for p in args.p} for t in args.temperatures}
@@ -181,4 +182,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "latent_temperature.py")

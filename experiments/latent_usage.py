@@ -16,8 +16,10 @@ import argparse
 import json
 from pathlib import Path
 
+from lab.inputs import DATA_SET, open_data_set, open_model
+
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.protocol import DATA_SET, open_data_set, open_model
+from picksim.errors import run_script
 from picksim.provenance import provenance, repository_path
 from segmentation.latent_spatial import SpatialEncoder
 from segmentation.usage import posterior_usage, prior_fit
@@ -31,8 +33,8 @@ def main() -> None:
     parser.add_argument("--images", type=int, default=32)
     parser.add_argument("--json", default="experiments/results/latent_usage.json")
     args = parser.parse_args()
-    model = open_model(args.weights, "latent", "latent_usage")
-    dataset = open_data_set(args.data, "val", "latent_usage")
+    model = open_model(args.weights, "latent")
+    dataset = open_data_set(args.data, "val")
     result = {**provenance(), "weights": repository_path(args.weights),
               **posterior_usage(model, dataset, args.images)}
     if isinstance(model.encoder, SpatialEncoder):
@@ -42,4 +44,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "latent_usage.py")

@@ -15,7 +15,7 @@ with the pack; a *whole* mask has IoU >= 0.5 with a bag; a *part* lies at least 
 inside one bag and covers less than half of it; the rest is *other* (background,
 bleed). Per bag (at least 200 visible pixels): found whole by a mask that is not a
 merge, held in a merge, only in parts, or missed. Each image's tote is rebuilt from its
-seed to find the packs' compartments (picksim.sim.data_compartments). Writes
+seed to find the packs' compartments (lab.compartments). Writes
 experiments/results/<name>.{json,md}.
 """
 
@@ -27,14 +27,14 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
+from lab.compartments import MIN_BAG_PX, CompartmentTruth
+from lab.inputs import DATA_SET, open_data_set
 from pycocotools import mask as mask_utils
 from tqdm import tqdm
 
 from picksim.bench.diagnosis import MERGE_COVER
 from picksim.errors import run_script
-from picksim.protocol import DATA_SET, open_data_set
 from picksim.provenance import provenance, repository_path, write_result
-from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
 from segmentation.data import ToteDataset
 
 WHOLE_IOU = 0.5  # the data-set metrics' "correct"
@@ -95,7 +95,7 @@ def main() -> None:
     parser.add_argument("--images", type=int, default=200)
     parser.add_argument("--name", default="mask_fragments")
     args = parser.parse_args()
-    open_data_set(args.data, args.split, "mask_fragments")  # present and well-formed, or exit 2
+    open_data_set(args.data, args.split)  # present and well-formed, or exit 2
     rows: dict[str, dict[int, list[dict]]] = {}
     for folder in args.eval:
         if not (Path(folder) / "metrics.json").is_file():

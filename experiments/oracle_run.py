@@ -17,6 +17,7 @@ from pathlib import Path
 
 from picksim.bench.harness import RunSpec, run
 from picksim.bench.results import format_table, read_records
+from picksim.errors import run_script
 from picksim.provenance import provenance
 
 
@@ -52,4 +53,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "oracle_run.py")

@@ -18,6 +18,7 @@ import dataclasses
 import numpy as np
 
 from picksim.config import JOINED_PAIR_SCOPES, SceneConfig
+from picksim.errors import run_script
 from picksim.provenance import provenance, write_result
 from picksim.sim.scene import join_pairs, layout_slots, next_along_length, sample_contents
 
@@ -63,4 +64,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "seal_share.py")

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from picksim.bench.results import read_records
 from picksim.bench.sensitivity import format_sheet, sensitivity
+from picksim.errors import run_script
 from picksim.provenance import RESULTS, provenance, write_result
 
 
@@ -50,4 +51,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "sensitivity_sheet.py")

@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 from picksim.bench.registry import WEIGHTS_DIR
+from picksim.errors import run_script
 from picksim.provenance import provenance, repository_path
 from segmentation.checkpoint import load, read, save, weights_key
 
@@ -109,4 +110,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "ship_weights.py")

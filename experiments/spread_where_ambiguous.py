@@ -5,7 +5,7 @@ touching bags, how often its K prior samples split them, and how often MaskRCNN 
         [--images 100] [--samples 16] [--temperature 1] [--latent W] [--maskrcnn W]
         [--name spread_where_ambiguous]
 
-The seams are those of `picksim.bench.seams`: seals of joined packs (one item: merging is
+The seams are those of `lab.seams`: seals of joined packs (one item: merging is
 right), flush pairs end to end (the look a seal has, so the place a model cannot decide)
 and side by side, and steps. Each image's tote is rebuilt from its seed to find the
 seals (picksim.sim.compartments), and checked against the data set's ground truth.
@@ -58,14 +58,14 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 import torch
+from lab.compartments import MIN_BAG_PX, CompartmentTruth
+from lab.inputs import DATA_SET, open_data_set, open_model
+from lab.seams import SEAL_LOOKING, SEAM_KINDS, pair_merges, seam_pixels, split_map
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.bench.seams import SEAL_LOOKING, SEAM_KINDS, pair_merges, seam_pixels, split_map
 from picksim.errors import run_script
-from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import RESULTS, provenance, repository_path, write_result
-from picksim.sim.data_compartments import MIN_BAG_PX, CompartmentTruth
 from segmentation.data import ToteDataset
 from segmentation.inference import (
     combine,
@@ -309,9 +309,9 @@ def main() -> None:
     parser.add_argument("--name", default="spread_where_ambiguous")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    dataset = open_data_set(args.data, args.split, "spread_where_ambiguous")
-    latent = prepare(open_model(args.latent, "latent", "spread_where_ambiguous"))
-    baseline = prepare(open_model(args.maskrcnn, "maskrcnn", "spread_where_ambiguous"))
+    dataset = open_data_set(args.data, args.split)
+    latent = prepare(open_model(args.latent, "latent"))
+    baseline = prepare(open_model(args.maskrcnn, "maskrcnn"))
     if args.temperature <= 0:
         print("spread_where_ambiguous: --temperature must be positive", file=sys.stderr)
         sys.exit(2)

@@ -42,18 +42,13 @@ import sys
 
 import numpy as np
 import torch
+from lab.compartments import CompartmentTruth
+from lab.inputs import TWO_PACK_DATA_SET, open_global_latent, open_model, open_two_pack_data_set
 from tqdm import tqdm
 
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.errors import run_script
-from picksim.protocol import (
-    TWO_PACK_DATA_SET,
-    open_global_latent,
-    open_model,
-    open_two_pack_data_set,
-)
 from picksim.provenance import provenance, repository_path, write_result
-from picksim.sim.data_compartments import CompartmentTruth
 from segmentation.latent_truth import image_truth
 from segmentation.metrics import roc_auc
 from segmentation.usage import DETECTION_SCORE, encode, kind_code_response
@@ -119,7 +114,7 @@ def two_pack_side_share(mu_p: np.ndarray, sigma_p: np.ndarray, direction: np.nda
 def maskrcnn_instances(weights: str, dataset, indices: np.ndarray) -> np.ndarray:
     """A deterministic model's detections (score >= DETECTION_SCORE) per tote, beside the
     latent's."""
-    model = open_model(weights, "maskrcnn", "tote_bit")
+    model = open_model(weights, "maskrcnn")
     model.eval()
     return np.array([int((model([dataset.load(int(i))[0]])[0]["scores"] >= DETECTION_SCORE)
                           .sum()) for i in tqdm(indices, desc="maskrcnn", unit="img")])
@@ -137,8 +132,8 @@ def main() -> None:
                         help="also count this MaskRCNN's detections on the reading totes")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    dataset = open_two_pack_data_set(args.data, "val", "tote_bit")
-    model = open_global_latent(args.weights, "tote_bit")
+    dataset = open_two_pack_data_set(args.data, "val")
+    model = open_global_latent(args.weights)
     packs = CompartmentTruth(dataset)
     model.train()  # the encoder reads the targets through the training transform
     rows = []

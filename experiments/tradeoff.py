@@ -23,6 +23,7 @@ from matplotlib.figure import Figure
 
 from picksim.bench.harness import RunSpec, run
 from picksim.bench.results import cups_text, rate_text
+from picksim.errors import run_script
 from picksim.protocol import PROTOCOL_VERSION
 from picksim.provenance import RESULTS, provenance, write_result
 
@@ -99,4 +100,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    run_script(main, "tradeoff.py")

@@ -38,6 +38,8 @@ from typing import Any
 import numpy as np
 import torch
 import torch.nn.functional as F
+from lab.compartments import CompartmentTruth
+from lab.inputs import DATA_SET, open_data_set, open_model
 from torch import Tensor
 from tqdm import tqdm
 
@@ -47,9 +49,7 @@ import segmentation.latent_spatial as spatial
 import segmentation.latent_truth as truth
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.errors import run_script
-from picksim.protocol import DATA_SET, open_data_set, open_model
 from picksim.provenance import provenance, repository_path
-from picksim.sim.data_compartments import CompartmentTruth
 from segmentation.train import TrainConfig, train
 from segmentation.usage import encode, kind_code_response
 
@@ -91,8 +91,8 @@ def tote_code_forward(self: latent.LatentEncoder, features, targets: list[dict[s
 def tote_code_response(weights: Path, data: Path) -> dict[str, Any]:
     """Each of RESPONSE_TOTES val totes decoded with the two kinds' mean codes: the loss
     with its own kind's code minus the other's, and detections per tote by kind."""
-    dataset = open_data_set(str(data), "val", "truth_code_probe")
-    model = open_model(str(weights), "latent", "truth_code_probe")
+    dataset = open_data_set(str(data), "val")
+    model = open_model(str(weights), "latent")
     model.train()
     packs = CompartmentTruth(dataset)
     scenes, kinds = [], []

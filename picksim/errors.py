@@ -13,6 +13,9 @@ class UsageError(Exception):
 def run_script(main: Callable[[], int | None], script: str) -> None:
     """Run an experiment script's main as the command line runs a command: a UsageError
     from anywhere below becomes one line naming the script, and exit 2."""
+    from picksim.provenance import commit
+
+    commit()  # the code the run starts from, before a long run can outlast an edit
     try:
         sys.exit(main())
     except UsageError as exc:

@@ -20,16 +20,14 @@ RESULTS = ROOT / "experiments" / "results"
 def commit() -> str:
     """The checked-out commit, with '+dirty' when tracked code differs from it (result
     files, baselines and figures written by an earlier script of the same run do not
-    count)."""
+    count). Cached: read once when a run starts (`errors.run_script`, `regress`), a long
+    run records the code it started from, not what it ended on."""
     def git(*args: str) -> str:
         return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout
     sha = git("rev-parse", "HEAD").strip() or "unknown"
     changed = git("status", "--porcelain", "--untracked-files=no", "--", ".",
                   ":!experiments/results", ":!experiments/baselines", ":!docs/img").strip()
     return sha + ("+dirty" if changed else "")
-
-
-commit()  # read at import: a long run records the code it started from, not what it ended on
 
 
 def repository_path(path: str | Path) -> str:

@@ -3,8 +3,8 @@
 import importlib.util
 
 import numpy as np
+from lab import seams
 
-from picksim.bench import seams
 from picksim.provenance import ROOT
 
 spec = importlib.util.spec_from_file_location("cell_seams", ROOT / "experiments" / "cell_seams.py")

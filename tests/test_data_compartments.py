@@ -3,10 +3,10 @@ data set the scene code no longer makes is refused, not measured."""
 
 import numpy as np
 import pytest
+from lab.compartments import CompartmentTruth
 
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
-from picksim.sim.data_compartments import CompartmentTruth
 from picksim.sim.dataset import generate
 from segmentation.data import ToteDataset
 from segmentation.metrics import label_map

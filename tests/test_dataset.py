@@ -8,7 +8,6 @@ from pycocotools.coco import COCO
 from picksim.bench.harness import episode_seed
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
-from picksim.protocol import GENERATE_DATA_SET, open_data_set
 from picksim.sim.dataset import generate, parse_split, scene_seed
 
 CONFIG = SceneConfig(bags_min=6, bags_max=7)
@@ -103,11 +102,3 @@ def test_one_and_two_workers_give_the_same_data_set(dataset, tmp_path):
     for name in ("000001_color.png", "000002_height.png"):
         assert ((tmp_path / "two" / "images" / "train" / name).read_bytes()
                 == (out / "images" / "train" / name).read_bytes())
-
-
-def test_an_experiment_without_its_data_set_names_the_command_and_exits_2(tmp_path, capsys):
-    with pytest.raises(SystemExit) as stop:
-        open_data_set(str(tmp_path / "missing"), "val", "some_script")
-    assert stop.value.code == 2
-    err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "some_script:" in err and GENERATE_DATA_SET in err

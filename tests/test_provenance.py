@@ -19,3 +19,16 @@ def test_a_result_is_written_as_json_and_markdown_and_printed(tmp_path, monkeypa
 def test_paths_inside_the_repository_are_written_relative_to_it(tmp_path):
     assert repository_path(ROOT / "runs" / "robot") == "runs/robot"
     assert repository_path(tmp_path) == str(tmp_path)
+
+
+def test_importing_the_product_runs_no_subprocess():
+    """git is asked when a run starts, never at import (a library import must not fork)."""
+    import subprocess
+    import sys
+
+    code = ("import subprocess\n"
+            "def refuse(*a, **k): raise SystemExit('a subprocess at import')\n"
+            "subprocess.run = subprocess.Popen = subprocess.check_output = refuse\n"
+            "import picksim.provenance, picksim.cli, picksim.bench.regress, picksim.errors\n")
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr

@@ -1,9 +1,8 @@
-"""The seam kinds of picksim.bench.seams, on hand-made label maps."""
+"""The seam kinds of lab.seams, on hand-made label maps."""
 
 import numpy as np
 import pytest
-
-from picksim.bench import seams
+from lab import seams
 
 
 def three_bags():

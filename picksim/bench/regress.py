@@ -165,6 +165,7 @@ def regress(baseline_path: Path, out: Path, only: list[str] | None = None,
     with `update`, write the baseline anew from these runs (a new baseline file uses
     `new_set`). Returns the verdicts (none for models new to the baseline) and the
     regression document written to out."""
+    commit()  # the code the regression starts from (cached for its document)
     if models and not update:
         raise UsageError("--models chooses what a new baseline holds; it needs --update")
     if workers < 1:  # before _start_over removes anything
