@@ -150,8 +150,8 @@ def confidence_masks(samples: list[SampleSet], p: float, min_score: float = 0.1
         best: tuple[float, int, np.ndarray] | None = None
         checked = 0
         for h in np.argsort(-guess, kind="stable"):  # best pooled estimate first
-            if guess[h] <= min_score or checked == EVALUATED:
-                break
+            if guess[h] <= min_score or (checked >= EVALUATED and guess[h] <= best[0]):
+                break  # the rest cannot beat the best exact score (pooled bounds)
             if h not in exact:
                 inter = np.bitwise_and.reduce(bits[plans[h]], axis=0) & ~taken
                 size = float(np.bitwise_count(inter).sum())
@@ -177,6 +177,7 @@ def confidence_masks(samples: list[SampleSet], p: float, min_score: float = 0.1
         cells = np.flatnonzero(gained)
         part = small[:, cells]
         stale = np.flatnonzero(part.any(axis=1))
+        rejected[stale] = False  # a new plan may intersect where the old one did not
         for h in stale.tolist():
             exact.pop(h, None)
         # Whole rows (a mask missing the cells adds 0), cheaper than a stale x stale block.

@@ -1,6 +1,7 @@
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -127,3 +128,65 @@ def test_samples_without_masks_give_empty_outputs_of_the_image_size():
     assert confidence_masks(empty, p=0.5).masks.shape == (0, H, W)
     prediction, clusters = union_nms(empty)
     assert prediction.masks.shape == (0, H, W) and clusters == ()
+
+
+CELL = 8  # confidence_masks matches on 8 x 8 cells: masks of whole cells match exactly
+
+
+@st.composite
+def cell_sample_sets(draw):
+    """k samples of rectangles on the 8 px grid of a 48 x 64 image, scores in [0.2, 1]
+    (up to 9 masks a sample: with 4 the greedy's shortcuts never showed)."""
+    k = draw(st.integers(1, 6))
+    samples = []
+    for _ in range(k):
+        n = draw(st.integers(0, 9))
+        masks = []
+        for _ in range(n):
+            r0, c0 = draw(st.integers(0, H // CELL - 1)), draw(st.integers(0, W // CELL - 1))
+            r1 = draw(st.integers(r0 + 1, H // CELL))
+            c1 = draw(st.integers(c0 + 1, W // CELL))
+            masks.append(box(r0 * CELL, r1 * CELL, c0 * CELL, c1 * CELL))
+        scores = [draw(st.floats(0.2, 1.0)) for _ in masks]
+        samples.append(sample(*masks, scores=scores))
+    return samples
+
+
+TIE = 1e-9  # relative: candidates this close score the same (float rounding decides)
+
+
+@given(samples=cell_sample_sets(), p=st.sampled_from([0.25, 0.5, 0.75, 0.9, 1.0]))
+@settings(max_examples=200, deadline=None)
+def test_confidence_masks_are_the_literal_algorithm_1(samples, p):
+    """On masks of whole 8 x 8 cells the pooled matching is exact: at every step the fast
+    greedy must choose a best candidate of the literal algorithm (one of them where
+    several score the same), with its score, and stop where no candidate scores above
+    the floor."""
+    from literal_confidence import candidates
+
+    fast = confidence_masks(samples, p)
+    taken = np.zeros((H, W), bool)
+    for mask, score in zip(fast.masks, fast.scores, strict=True):
+        found = candidates(samples, p, taken)
+        best = max(c[0] for c in found)
+        assert best > 0.1 * (1 - TIE)
+        tied = [m for s, m in found if s >= best * (1 - TIE)]
+        assert any(np.array_equal(mask, m) for m in tied), "not a best candidate"
+        assert score == pytest.approx(best, rel=TIE)
+        taken |= mask
+    left = candidates(samples, p, taken)
+    assert all(s <= 0.1 * (1 + TIE) for s, _ in left), "stopped while a candidate scored"
+
+
+def test_the_literal_algorithm_on_a_hand_made_case():
+    """Two samples agree on a bag, one of them also sees a second: at p = 1 only the
+    agreed bag, at p = 0.5 both, each scored s |c| / |m| averaged over its members."""
+    from literal_confidence import literal_confidence_masks
+
+    a, b = box(0, 16, 0, 16), box(32, 48, 32, 64)
+    samples = [sample(a, b, scores=[0.8, 0.6]), sample(a, scores=[0.4])]
+    strict = literal_confidence_masks(samples, 1.0)
+    assert len(strict) == 1 and np.array_equal(strict[0][0], a)
+    assert strict[0][1] == pytest.approx((0.8 + 0.4) / 2)
+    loose = literal_confidence_masks(samples, 0.5)
+    assert [round(s, 6) for _, s in loose] == [0.8, 0.6]
