@@ -38,6 +38,7 @@ def test_training_outputs_losses_and_kl():
 
 def test_eval_and_samples_follow_torchvisions_convention():
     model = latent_model().eval()
+    model.roi_heads.score_thresh = 0.0  # an untrained model's scores: keep its detections
     images, _ = tiny_batch(2)
     with torch.no_grad():
         mean = model(images)
@@ -45,6 +46,7 @@ def test_eval_and_samples_follow_torchvisions_convention():
     assert len(mean) == 2 and len(samples) == 2 and all(len(s) == 3 for s in samples)
     for det in [*mean, *samples[0], *samples[1]]:
         n = len(det["scores"])
+        assert n > 0  # shapes of an empty output would say nothing
         assert det["boxes"].shape == (n, 4) and det["masks"].shape == (n, 1, 64, 96)
         assert det["masks"].dtype == torch.float32 and det["labels"].dtype == torch.int64
     again = model.sample(images, 3, torch.Generator().manual_seed(0))

@@ -21,9 +21,11 @@ def test_outputs_have_torchvisions_shapes():
     assert set(losses) == {"loss_classifier", "loss_box_reg", "loss_mask", "loss_objectness",
                            "loss_rpn_box_reg"}
     model.eval()
+    model.roi_heads.score_thresh = 0.0  # an untrained model's scores: keep its detections
     with torch.no_grad():
         out = model(images[:1])[0]
     n = len(out["scores"])
+    assert n > 0  # shapes of an empty output would say nothing
     assert out["boxes"].shape == (n, 4) and out["masks"].shape == (n, 1, 64, 96)
     assert out["masks"].dtype == torch.float32 and n <= TINY.detections
     assert isinstance(model.backbone.body.bn1, torch.nn.GroupNorm)
@@ -84,8 +86,12 @@ def test_segmenter_returns_a_prediction(monkeypatch):
     obs = SimpleNamespace(color=np.zeros((64, 96, 3), np.uint8),
                           height=np.zeros((64, 96), np.float32))
     prediction = segmenter.predict(obs)
-    assert prediction.masks.dtype == bool and prediction.masks.shape[1:] == (64, 96)
-    assert prediction.scores.shape == (len(prediction.masks),)
+    # The segmenter's masks are the model's own detections, thresholded at 0.5.
+    with torch.no_grad():
+        raw = segmenter.model([torch.zeros(4, 64, 96)])[0]
+    assert len(prediction.masks) == len(raw["scores"]) > 0
+    np.testing.assert_array_equal(prediction.masks, raw["masks"][:, 0].numpy() > 0.5)
+    np.testing.assert_allclose(prediction.scores, raw["scores"].numpy())
 
 
 @pytest.mark.slow

@@ -3,6 +3,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 import torch
 
@@ -43,8 +44,23 @@ def test_bad_data_sets_name_the_problem(tmp_path, data):
 
 
 def test_batches_follow_from_seed_and_step():
-    assert batch_plan(0, 7, 10, 4) == batch_plan(0, 7, 10, 4)
+    """The plan of a step depends on (seed, step) alone: the global generators a run also
+    uses (numpy's, torch's, Python's) can be anywhere, as after a resume."""
+    import random
+
+    def move_the_global_generators(seed):
+        np.random.seed(seed)
+        torch.manual_seed(seed)
+        random.seed(seed)
+        np.random.random(seed)
+        torch.rand(seed)
+
+    move_the_global_generators(1)
+    first = batch_plan(0, 7, 10, 4)
+    move_the_global_generators(2)
+    assert batch_plan(0, 7, 10, 4) == first
     assert batch_plan(0, 7, 10, 4) != batch_plan(0, 8, 10, 4)
+    assert batch_plan(0, 7, 10, 4) != batch_plan(1, 7, 10, 4)
     plan, _ = batch_plan(3, 1, 10, 4)
     assert len({i for i, _, _ in plan}) == 4
     assert {batch_plan(0, step, 10, 4)[1] for step in range(20)} == {False, True}
