@@ -6,7 +6,7 @@ import math
 import pytest
 import torch
 
-import segmentation.latent as latent
+import segmentation.latent_truth as truth
 from picksim.provenance import ROOT
 
 spec = importlib.util.spec_from_file_location("truth_code_probe",
@@ -23,7 +23,7 @@ def masks_of(areas, side=200):
 
 
 def test_the_tote_code_is_zero_at_the_midpoint_and_signed_by_size():
-    mid = round(latent.AREA_MIDPOINT_SHARE * 200 * 200)
+    mid = round(truth.AREA_MIDPOINT_SHARE * 200 * 200)
     code = probe.tote_area_code([masks_of([mid, mid]), masks_of([2 * mid]),
                                  masks_of([mid // 2, mid // 2])], dim=4)
     assert code.shape == (3, 4)

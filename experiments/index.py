@@ -1,0 +1,113 @@
+"""experiments/README.md, the index of the lab: per script, the question it answers, how to
+run it, and the result files it wrote, each marked current (this protocol) or history.
+
+    python experiments/index.py
+
+The question is the first paragraph of the script's docstring; a result file belongs to
+the script its recorded command ran (`command` in its JSON; a Markdown or picture file
+goes with the JSON of its name). tests/test_experiments_index.py checks that the file is
+what this script writes and that it names every file in experiments/results.
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+import re
+import sys
+from pathlib import Path
+
+from picksim.errors import run_script
+from picksim.protocol import PROTOCOL_VERSION
+from picksim.provenance import RESULTS, ROOT
+
+EXPERIMENTS = ROOT / "experiments"
+INDEX = EXPERIMENTS / "README.md"
+OTHER = "(no script: written by hand or by a command of the CLI)"
+
+
+def question(script: Path) -> str:
+    doc = ast.get_docstring(ast.parse(script.read_text())) or ""
+    return " ".join(doc.split("\n\n")[0].split())
+
+
+def usage(script: Path) -> str:
+    """The docstring's indented usage line(s), or `python experiments/NAME.py`."""
+    doc = ast.get_docstring(ast.parse(script.read_text())) or ""
+    lines = [line.strip() for line in doc.splitlines() if line.startswith("    python ")
+             or (line.startswith("        ") and line.strip().startswith("["))]
+    return " ".join(lines) if lines else f"python experiments/{script.name}"
+
+
+def result_owner(stem: str, scripts: set[str]) -> tuple[str, str | None]:
+    """(script name, protocol) of result `stem`: from its JSON's command and protocol."""
+    path = RESULTS / f"{stem}.json"
+    doc: dict = {}
+    if path.is_file():
+        try:
+            loaded = json.loads(path.read_text())
+            doc = loaded if isinstance(loaded, dict) else {}
+        except (json.JSONDecodeError, UnicodeDecodeError):
+            doc = {}
+    found = re.search(r"experiments/([a-z_0-9]+)\.py", str(doc.get("command", "")))
+    owner = found[1] if found and found[1] in scripts else OTHER
+    return owner, protocol_of(doc)
+
+
+def protocol_of(doc: dict) -> str | None:
+    sys.path.insert(0, str(EXPERIMENTS))
+    from figures import result_protocol
+
+    try:
+        return result_protocol(doc)
+    except ValueError:
+        return "several"
+
+
+def index_text() -> str:
+    scripts = sorted(p for p in EXPERIMENTS.glob("*.py"))
+    names = {p.stem for p in scripts}
+    files: dict[str, list[tuple[str, str | None]]] = {}
+    stems = sorted({p.name.split(".")[0] for p in RESULTS.iterdir()
+                    if p.is_file() and p.name != "README.md"})
+    owners = {stem: result_owner(stem, names) for stem in stems}
+    for path in sorted(RESULTS.iterdir()):
+        if not path.is_file() or path.name == "README.md":
+            continue
+        owner, protocol = owners[path.name.split(".")[0]]
+        files.setdefault(owner, []).append((path.name, protocol))
+    lines = ["# The lab: experiments and their results", "",
+             "Made by `python experiments/index.py` (a test checks it is current). Each "
+             "script answers one question; run it from the repository's root. A result "
+             f"file is **current** when made under protocol {PROTOCOL_VERSION}, else "
+             "history (its protocol named; what changed is in docs/HISTORY.md). The "
+             "figures README quotes are made by `python experiments/figures.py`; the "
+             "narrative of the results is experiments/results/README.md. Lab-only code the "
+             "scripts share is in `experiments/lab/`.", ""]
+    for script in scripts:
+        lines += [f"## {script.name}", "", question(script), "", f"`{usage(script)}`", ""]
+        lines += _file_lines(files.get(script.stem, []))
+    if OTHER in files:
+        lines += ["## Other result files", "", OTHER, ""] + _file_lines(files[OTHER])
+    return "\n".join(lines).rstrip("\n") + "\n"
+
+
+def _file_lines(entries: list[tuple[str, str | None]]) -> list[str]:
+    if not entries:
+        return ["Writes no result file.", ""]
+    out = []
+    for name, protocol in entries:
+        state = ("current" if protocol == PROTOCOL_VERSION
+                 else f"history, protocol {protocol}" if protocol else "history, protocol unknown")
+        out.append(f"- `results/{name}` ({state})")
+    return out + [""]
+
+
+def main() -> int:
+    INDEX.write_text(index_text())
+    print(f"wrote {INDEX.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    run_script(main, "index.py")
