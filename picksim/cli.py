@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, NoReturn
 
 from picksim.bench.registry import BUILTINS, MODES, builtin_help
 from picksim.bench.runspec import RunSpec as RunSpecDefaults
+from picksim.bench.runspec import usage_check
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 
@@ -334,9 +335,9 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from segmentation.data import DataError
     from segmentation.eval_figures import write_report
     from segmentation.evaluate import evaluate
+    from segmentation.modes import check_confidence
 
-    if not 0.0 < args.p <= 1.0:
-        raise UsageError(f"--p must lie in (0, 1], got {args.p}")
+    usage_check(check_confidence, args.p, flag="--")
     if args.samples < 1:
         raise UsageError(f"--samples must be at least 1, got {args.samples}")
     if args.mode and args.mode not in BUILTINS[args.model].modes:

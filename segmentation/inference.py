@@ -19,12 +19,12 @@ import zlib
 import numpy as np
 import torch
 
+from segmentation.modes import check_mode
 from segmentation.postprocess import confidence_masks, union_nms
 from segmentation.prediction import Prediction, SampleSet
 
 MIN_SCORE = 0.5  # the score a detection needs to be kept, everywhere
 MASK_THRESHOLD = 0.5  # torchvision's eval masks are soft (N, 1, H, W)
-LATENT_MODES = ("confidence", "mean", "union")
 
 
 def image_seed(seed: int, color: np.ndarray, height: np.ndarray) -> int:
@@ -86,8 +86,7 @@ def predict(model: torch.nn.Module, image: torch.Tensor, mode: str = "mean", p: 
             k: int = 16, generator: torch.Generator | None = None) -> Prediction:
     """One image's prediction: `mode` "mean" is a single pass (MaskRCNN, or the latent
     prior mean); "confidence" and "union" draw k samples from `generator` and combine them."""
-    if mode not in LATENT_MODES:
-        raise ValueError(f"unknown mode {mode!r}; choose from {', '.join(LATENT_MODES)}")
+    check_mode(mode)
     if mode == "mean":
         found = detect(model, image)
         return Prediction(masks=found.masks, scores=found.scores)

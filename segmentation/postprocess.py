@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from segmentation.modes import check_confidence
 from segmentation.prediction import Prediction, SampleSet
 
 POOL = 8  # one packed byte is 8 pixels of a row; a cell is 8 such bytes stacked
@@ -90,8 +91,7 @@ def confidence_masks(samples: list[SampleSet], p: float, min_score: float = 0.1
     the output while its score exceeds `min_score`; outputs are disjoint and each lies
     inside every mask it was intersected from, which come from ceil(k p) samples.
     """
-    if not 0.0 < p <= 1.0:
-        raise ValueError(f"p must lie in (0, 1], got {p}")
+    check_confidence(p)
     k = len(samples)
     shape = _shape(samples)
     if not any(len(s.masks) for s in samples):

@@ -7,8 +7,9 @@ from typing import Any
 
 import torch
 
-from segmentation.inference import LATENT_MODES, predict, prepare, sample_generator
+from segmentation.inference import predict, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
+from segmentation.modes import check_confidence, check_mode
 from segmentation.prediction import Prediction
 
 
@@ -40,10 +41,8 @@ class LatentSegmenter:
 
     def __init__(self, model: torch.nn.Module, mode: str = "confidence", p: float = 0.9,
                  samples: int = 16, seed: int = 0) -> None:
-        if mode not in LATENT_MODES:
-            raise ValueError(f"unknown mode {mode!r}; choose from {', '.join(LATENT_MODES)}")
-        if not 0.0 < p <= 1.0:
-            raise ValueError(f"p must lie in (0, 1], got {p}")
+        check_mode(mode)
+        check_confidence(p)
         self.model, self.mode, self.p, self.k, self.seed = prepare(model), mode, p, samples, seed
 
     def predict(self, observation: Any) -> Prediction:

@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from picksim.errors import UsageError
+from segmentation.modes import LATENT_MODES
 
 if TYPE_CHECKING:
     from picksim.bench.harness import RunSpec
@@ -36,7 +37,7 @@ if TYPE_CHECKING:
 
 WEIGHTS_DIR = Path(__file__).resolve().parents[2] / "assets" / "weights"
 PLUGIN_GROUP = "picksim.segmenters"
-MODES = ("confidence", "mean", "union")  # how the latent model turns K samples into masks
+MODES = LATENT_MODES  # how the latent model turns K samples into masks
 # The run options each latent mode reads: the prior mean draws no samples, Union-NMS has
 # no confidence level.
 MODE_OPTIONS = {"confidence": ("p", "samples"), "mean": (), "union": ("samples",)}

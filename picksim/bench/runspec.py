@@ -7,6 +7,16 @@ from pathlib import Path
 
 from picksim.bench.registry import MODES, resolve
 from picksim.errors import UsageError
+from segmentation.modes import check_confidence, check_mode
+
+
+def usage_check(check, value, flag: str = "") -> None:
+    """segmentation's own check of a run option, as a usage error (`flag`: "--" where its
+    message names the option, "p must ..." becoming "--p must ...")."""
+    try:
+        check(value)
+    except ValueError as exc:
+        raise UsageError(f"{flag}{exc}") from None
 
 
 @dataclass(frozen=True)
@@ -28,12 +38,10 @@ class RunSpec:
 
     def validate(self) -> None:
         entry = resolve(self.model)  # an unknown name or a broken plug-in is a usage error
-        if self.mode not in MODES:
-            raise UsageError(f"unknown mode {self.mode!r}; choose from {', '.join(MODES)}")
+        usage_check(check_mode, self.mode)
         if self.mode != MODES[0] and self.mode not in entry.modes:
             raise UsageError(f"--mode applies to --model latent only, not {self.model}")
-        if not 0.0 < self.p <= 1.0:
-            raise UsageError(f"--p must lie in (0, 1], got {self.p}")
+        usage_check(check_confidence, self.p, flag="--")
         if not 0.0 <= self.merge <= 1.0:
             raise UsageError(f"--merge must lie in [0, 1], got {self.merge}")
         if self.bleed < 1:
