@@ -136,16 +136,22 @@ def test_random_bytes_as_weights_are_one_error(data, tmp_path, capsys):
     assert not (tmp_path / "never").exists()
 
 
+def folder_to_fill(root: Path, kind: str) -> bool:
+    """The kinds every folder input shares: missing, a file in its place, an empty folder
+    (made here); True where the caller is to fill the folder in."""
+    if kind == "missing":
+        return False
+    if kind == "a file":
+        root.write_text("not a folder")
+        return False
+    root.mkdir()
+    return kind != "empty folder"
+
+
 def data_folder(tmp: Path, kind: str) -> Path:
     """A data set gone wrong: missing, a file, empty, annotations that are not a data set."""
     root = tmp / "data"
-    if kind == "missing":
-        return root
-    if kind == "a file":
-        root.write_text("not a folder")
-        return root
-    root.mkdir()
-    if kind == "empty folder":
+    if not folder_to_fill(root, kind):
         return root
     (root / "annotations").mkdir()
     text = {"corrupt json": "{", "wrong shape": "[1]", "no images": json.dumps(
@@ -174,12 +180,8 @@ def test_a_bad_data_set_is_one_line_and_exit_2(command, kind, tmp_path, capsys):
 def run_folder(tmp: Path, kind: str) -> Path:
     """A run folder gone wrong."""
     root = tmp / "run"
-    if kind == "missing":
+    if not folder_to_fill(root, kind):
         return root
-    if kind == "a file":
-        root.write_text("x")
-        return root
-    root.mkdir()
     if kind == "corrupt summary":
         (root / "summary.json").write_text("{")
         (root / "records.jsonl").write_text("")
