@@ -79,7 +79,7 @@ class SceneConfig:
     # one film, or bags left joined at their perforation). One item to pick, whose seal
     # looks as the seam between two flush bags does: the same look carrying either truth,
     # so a model cannot decide it from the image and must be unsure there. This is an
-    # ambiguity knob (DESIGN, "Why the scenes must be ambiguous"), not a physical
+    # ambiguity knob (docs/PROTOCOL.md, "The tote"), not a physical
     # calibration: its value is chosen so a seam along a row is about as often a seal as a
     # gap (50.5 % of end-to-end seams at 0.6, results/seal_share.md; docs/PROTOCOL.md,
     # "What changed from 2.2 to 2.3").
