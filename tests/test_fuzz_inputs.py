@@ -57,15 +57,16 @@ def snapshot(folder: Path) -> dict[str, bytes]:
             for p in sorted(folder.rglob("*"))}
 
 
-def check_refused(argv: list[str], tmp: Path, capsys, names: str) -> None:
-    """main(argv): exit 2, one line on stderr naming `names`, nothing under tmp changed."""
+def check_refused(argv: list[str], tmp: Path, capsys, *names: str) -> None:
+    """main(argv): exit 2, one line on stderr naming one of `names`, nothing under tmp
+    changed (no output made, the input's bytes as they were)."""
     before = snapshot(tmp)
     code = main(argv)
     err = capsys.readouterr().err
     assert code == 2, (argv, err)
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("picksim: error: "), err
-    assert names in lines[0], (names, err)
+    assert any(name in lines[0] for name in names), (names, err)
     assert snapshot(tmp) == before, argv
 
 
@@ -111,16 +112,8 @@ def test_a_bad_file_is_one_line_and_exit_2(command, kind, tmp_path, capsys, good
     argv = [a.format(f=path, o=out, d=good_data) for a in template]
     before = snapshot(good_data)
     # The line names the file under test, or (where it is read after it) the data set.
-    code = main(argv)
-    err = capsys.readouterr().err
-    assert code == 2, (argv, err)
-    lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("picksim: error: "), err
-    assert str(path) in lines[0] or str(good_data) in lines[0], err
-    assert not out.exists() and not Path(f"{out}.png").exists()
+    check_refused(argv, tmp_path, capsys, str(path), str(good_data))
     assert snapshot(good_data) == before
-    if path.is_file():
-        assert path.read_bytes() == (zip_bytes(tmp_path) if kind == "zip" else BAD_BYTES[kind])
 
 
 @settings(max_examples=25, deadline=None,
