@@ -12,8 +12,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
 from picksim.bench.registry import BUILTINS, MODES, builtin_help
-from picksim.bench.runspec import RunSpec as RunSpecDefaults
-from picksim.bench.runspec import usage_check
+from picksim.bench.runspec import RunSpec, usage_check
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 
@@ -132,9 +131,8 @@ RUN_OPTIONS = {"mode": "mode", "p": "p", "samples": "samples", "merge": "merge",
                "px": "bleed", "weights": "weights"}
 
 
-def _run_spec(args: argparse.Namespace):
+def _run_spec(args: argparse.Namespace) -> RunSpec:
     """The RunSpec of `picksim run`: the options given, each checked to apply to --model."""
-    from picksim.bench.harness import RunSpec
     from picksim.bench.registry import MODE_OPTIONS, resolve
 
     given = {flag: getattr(args, flag) for flag in RUN_OPTIONS if getattr(args, flag) is not None}
@@ -423,7 +421,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="the benchmark: pick with a model, print the robot table")
     run.add_argument("--model", required=True, help=builtin_help())
-    defaults = RunSpecDefaults
+    defaults = RunSpec
     run.add_argument("--mode", choices=list(MODES),
                      help=f"latent: how its K samples become masks (default: {defaults.mode})")
     run.add_argument("--p", type=float, help="latent, --mode confidence: confidence level of "
