@@ -4,7 +4,7 @@ seams a code of one value per cell cannot tell apart, since the two look alike.
     python experiments/cell_seams.py [--data data/a23] [--split val] [--images 100]
         [--strides 16,32] [--name cell_seams]
 
-The grid truth path (`--encoder-truth-statistic grid`, segmentation.latent_truth.grid_truth)
+The grid truth path (`encoder_truth_statistic` "grid", segmentation.latent_truth.grid_truth)
 and the placed injection give the global code one value per 32 px cell; the spatial
 layout gives one per 16 px cell. Where a gap between two flush bags end to end falls only
 in cells that also hold a seal, a cell's "two bags meet here" cannot say which of the

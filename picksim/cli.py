@@ -15,6 +15,7 @@ from picksim.bench.registry import BUILTINS, MODES, builtin_help
 from picksim.bench.runspec import RunSpec, usage_check
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
+from segmentation.recipes import recipe_names
 
 if TYPE_CHECKING:
     from picksim.workers import Backend
@@ -210,118 +211,82 @@ def cmd_regress(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-SPATIAL_LATENT_DIM = 8  # per cell: 150 cells of 8 carry more than one image's 64
-
-
-def _architecture_given(args: argparse.Namespace) -> bool:
-    """Whether any of the latent architecture's flags differs from its default."""
-    return (args.layout != "global" or args.latent_dim is not None
-            or bool(args.encoder_truth_gain) or args.encoder_truth_statistic != "meeting"
-            or args.injection != "convs" or args.place_start != "random"
-            or args.tiled_z_std is not None)
-
-
-def _latent_config(args: argparse.Namespace):
-    """The latent model's config from --layout and --latent-dim (None: MaskRCNN's default)."""
-    from segmentation.latent import LatentConfig
-    from segmentation.latent_cells import grid_cells
-
-    if args.model != "latent":
-        if args.prior is not None:
-            raise UsageError("--prior applies to --model latent only")
-        if _architecture_given(args):
-            raise UsageError("--layout, --latent-dim, --injection, --place-start, "
-                             "--tiled-z-std and --encoder-truth-* apply to --model "
-                             "latent only")
-        return None
-    dim = args.latent_dim or (SPATIAL_LATENT_DIM if args.layout == "spatial"
-                              else LatentConfig.latent_dim)
-    if dim < 1:
-        raise UsageError(f"--latent-dim must be at least 1, got {dim}")
-    if args.encoder_truth_gain < 0:
-        raise UsageError(f"--encoder-truth-gain must be >= 0, got {args.encoder_truth_gain}")
-    if args.encoder_truth_statistic != "meeting" and args.layout != "global":
-        raise UsageError(f"--encoder-truth-statistic {args.encoder_truth_statistic} is one "
-                         "code per image: it needs the global layout")
-    if args.prior == "placed" and args.layout != "global":
-        raise UsageError("--prior placed keeps the maps cell by cell for one code per image: "
-                         "it needs the global layout")
-    if args.place_start != "random" and args.injection != "placed":
-        raise UsageError("--place-start is where the placed injection's map starts: it "
-                         "needs --injection placed")
-    if args.tiled_z_std is not None and (args.tiled_z_std < 0 or args.layout != "global"
-                                         or args.injection == "bias"):
-        raise UsageError(f"--tiled-z-std (got {args.tiled_z_std}) is the std, >= 0, of the "
-                         "convs or placed injection's weights on a global z")
-    if args.injection != "convs" and args.layout != "global":
-        raise UsageError(f"--injection {args.injection} acts on one code per image: it needs "
-                         "the global layout")
-    cells = grid_cells(LatentConfig.image_size)
-    if args.encoder_truth_statistic == "grid" and args.encoder_truth_gain and dim < cells:
-        raise UsageError(f"--encoder-truth-statistic grid puts each of its {cells} cells in a "
-                         f"dimension of its own: it needs --latent-dim >= {cells}, got {dim}")
-    if args.place_start == "grid" and dim < cells:
-        raise UsageError(f"--place-start grid reads each of its {cells} cells from a dimension "
-                         f"of its own: it needs --latent-dim >= {cells}, got {dim}")
-    return LatentConfig(layout=args.layout, latent_dim=dim, injection=args.injection,
-                        prior=args.prior or LatentConfig.prior,
-                        place_start=args.place_start, injection_tiled_z_std=args.tiled_z_std,
-                        encoder_truth_gain=args.encoder_truth_gain,
-                        encoder_truth_statistic=args.encoder_truth_statistic)
-
-
 def _fitted_config(config: LatentConfig, prior: str | None) -> LatentConfig:
-    """The config of a checkpoint the prior stage fits, with `prior` swapped in if given."""
+    """The config of a checkpoint a prior stage fits, with `prior` swapped in if given."""
     if prior is None:
         return config
     if config.layout != "global":
-        raise UsageError(f"--prior {prior} replaces a global code's prior; the --init model "
-                         f"is {config.layout}")
+        raise UsageError(f"a {prior} prior replaces a global code's prior; the model it "
+                         f"fits is {config.layout}")
     return dataclasses.replace(config, prior=prior)
+
+
+def _recipe(args: argparse.Namespace):
+    """The recipe `picksim train` follows: a shipped one by --model, or --recipe FILE."""
+    from segmentation.recipes import RecipeError, load_recipe, named_recipe
+
+    if (args.model is None) == (args.recipe is None):
+        raise UsageError("give --model NAME (a shipped recipe) or --recipe FILE, one of them")
+    try:
+        return load_recipe(args.recipe) if args.recipe else named_recipe(args.model)
+    except RecipeError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _finished(path: Path, iters: int) -> bool:
+    """Whether a stage's model.pt is there with all of its steps (a rerun skips it)."""
+    from segmentation.checkpoint import CheckpointError, read
+
+    try:
+        return path.is_file() and read(path)["meta"].get("iterations", 0) >= iters
+    except CheckpointError:
+        return False
 
 
 def cmd_train(args: argparse.Namespace) -> int:
     from segmentation.checkpoint import CheckpointError, load
     from segmentation.data import DataError
-    from segmentation.train import TrainConfig, train
+    from segmentation.recipes import check_stage
+    from segmentation.train import train
 
-    if args.iters < 1 or args.batch < 1:
-        raise UsageError("--iters and --batch must be at least 1")
+    recipe = _recipe(args)
     if args.threads is not None and args.threads < 1:
         raise UsageError(f"--threads must be at least 1, got {args.threads}")
-    if min(args.kl_weight, args.prior_kl_weight, args.kl_start, args.kl_ramp, args.val_every) < 0:
-        raise UsageError("--kl-weight, --prior-kl-weight, --kl-start, --kl-ramp and --val-every "
-                         "must be >= 0")
-    if not 0.0 <= args.posterior_share <= 1.0:
-        raise UsageError(f"--posterior-share must lie in [0, 1], got {args.posterior_share}")
-    if args.lr <= 0:
-        raise UsageError(f"--lr must be positive, got {args.lr}")
-    if args.prior_only and (args.model != "latent" or not args.init):
-        raise UsageError("--prior-only fits the prior of a trained latent model: it needs "
-                         "--model latent and --init")
-    if args.prior_only and _architecture_given(args):
-        raise UsageError("--prior-only keeps the --init model as it is; drop --layout, "
-                         "--latent-dim, --injection, --place-start, --tiled-z-std and "
-                         "--encoder-truth-*")
-    config = TrainConfig(iters=args.iters, batch=args.batch, threads=args.threads, lr=args.lr,
-                         seed=args.seed, kl_weight=args.kl_weight, kl_start=args.kl_start,
-                         kl_ramp=args.kl_ramp, posterior_share=args.posterior_share,
-                         prior_kl_weight=args.prior_kl_weight, prior_only=args.prior_only,
-                         val_every=args.val_every)
+    overrides = {k: getattr(args, k) for k in ("iters", "batch", "lr")
+                 if getattr(args, k) is not None}
     out = Path(args.out)
+    init = args.init or recipe.init
+    previous = Path(init) if init else None
     try:
-        # The prior stage keeps the model it fits, truth path and all, but for a prior
-        # --prior swaps in.
-        model_config = (_fitted_config(load(args.init, "latent")[1], args.prior)
-                        if args.prior_only else _latent_config(args))
-        path = train(args.model, Path(args.data), out, config,
-                     init=Path(args.init) if args.init else None, resume=args.resume,
-                     model_config=model_config)
+        for index, stage in enumerate(recipe.stages):
+            last = index == len(recipe.stages) - 1
+            folder = out if last else out / f"stage-{stage.name}"
+            config = stage.config(threads=args.threads, seed=args.seed, **overrides)
+            try:
+                check_stage(config)
+            except ValueError as exc:
+                raise UsageError(f"--iters, --batch, --lr: {exc}") from None
+            if stage.train.get("prior_only"):
+                if previous is None:
+                    raise UsageError(f"recipe {recipe.name}'s stage {stage.name} fits the prior "
+                                     "of a trained latent model: it needs --init")
+                model_config = _fitted_config(load(previous, "latent")[1], stage.prior)
+            else:
+                model_config = recipe.model_config()
+            if not last and args.resume and _finished(folder / "model.pt", config.iters):
+                previous = folder / "model.pt"
+                continue
+            if len(recipe.stages) > 1:
+                print(f"train: recipe {recipe.name} v{recipe.version}, stage {index + 1} of "
+                      f"{len(recipe.stages)}: {stage.name} ({config.iters} steps) -> {folder}",
+                      flush=True)
+            previous = train(recipe.kind, Path(args.data), folder, config, init=previous,
+                             resume=args.resume, model_config=model_config,
+                             recipe={"name": recipe.name, "version": recipe.version,
+                                     "stage": stage.name})
     except (DataError, CheckpointError) as exc:
         raise UsageError(str(exc)) from None
-    except OSError as exc:
-        raise UsageError(f"cannot write {out}: {exc.strerror}") from None
-    print(f"wrote {path} (log: {out / 'train.jsonl'})")
+    print(f"wrote {previous} (log: {out / 'train.jsonl'})")
     return 0
 
 
@@ -476,63 +441,25 @@ def build_parser() -> argparse.ArgumentParser:
     _add_backend(reg)
     reg.set_defaults(func=cmd_regress)
 
-    tr = sub.add_parser("train", help="train a segmentation model on a generated data set")
-    tr.add_argument("--model", choices=["maskrcnn", "latent"], required=True)
+    tr = sub.add_parser("train", help="train a model by its recipe on a generated data set")
+    tr.add_argument("--model", choices=recipe_names(), help="a shipped recipe "
+                    "(assets/recipes/NAME.json): the architecture and the training stages "
+                    "its shipped weights were made with (default: none; this or --recipe)")
+    tr.add_argument("--recipe", help="a recipe file of your own, in place of --model "
+                    "(default: none)")
     tr.add_argument("--data", required=True, help="data set folder from picksim generate")
-    tr.add_argument("--init", help="checkpoint to start from (default: new weights)")
-    tr.add_argument("--iters", type=int, default=2000, help="optimiser steps")
-    tr.add_argument("--batch", type=int, default=4, help="images per step")
+    tr.add_argument("--init", help="checkpoint the first stage starts from (default: the "
+                    "recipe's)")
+    tr.add_argument("--iters", type=int, help="optimiser steps of every stage (default: the "
+                    "recipe's)")
+    tr.add_argument("--batch", type=int, help="images per step (default: the recipe's)")
+    tr.add_argument("--lr", type=float, help="AdamW's learning rate (default: the recipe's)")
     tr.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
-    tr.add_argument("--lr", type=float, default=1e-3, help="AdamW's learning rate")
     tr.add_argument("--seed", type=int, default=0, help=SEED_HELP)
-    tr.add_argument("--out", help="training folder (default runs/train-MODEL)")
-    tr.add_argument("--resume", action="store_true", help="go on from OUT/last.pt")
-    latent = tr.add_argument_group("Latent-MaskRCNN")
-    latent.add_argument("--kl-weight", type=float, default=1e-5, help="final beta")
-    latent.add_argument("--kl-start", type=int, default=0, help="steps with beta = 0")
-    latent.add_argument("--kl-ramp", type=int, default=0,
-                        help="steps over which beta rises to --kl-weight (0: at once)")
-    latent.add_argument("--prior-kl-weight", type=float, default=0.0,
-                        help="KL balancing: weight on KL(sg(q) || p), which trains only the "
-                             "prior")
-    latent.add_argument("--prior-only", action="store_true",
-                        help="a stage after training: fit the prior alone to KL(sg(q) || p), "
-                             "every other weight frozen (needs --init)")
-    latent.add_argument("--posterior-share", type=float, default=0.5,
-                        help="share of images decoded from a posterior sample, not the prior mean")
-    latent.add_argument("--val-every", type=int, default=200,
-                        help="steps between sample-diversity checks on the val split (0: never)")
-    latent.add_argument("--layout", choices=["global", "spatial"], default="global",
-                        help="global: the paper's one z per image; spatial: the ablation, "
-                             "a code per 16 px cell")
-    latent.add_argument("--latent-dim", type=int, default=None,
-                        help="dimensions of z (of each cell's code when spatial; default 64, "
-                             "8 when spatial)")
-    latent.add_argument("--injection", choices=["convs", "bias", "placed"], default="convs",
-                        help="global layout: how z enters the maps, the paper's 3 x 3 convs "
-                             "over [maps, tiled z]; ablations: one per-channel shift (bias), "
-                             "the paper's plus z spread over a grid of 32 px cells by a "
-                             "learned linear map (placed)")
-    latent.add_argument("--place-start", choices=["random", "grid"], default="random",
-                        help="--injection placed: each cell of its map a random mix of z, or "
-                             "cell k read from dimension k (the grid truth path's layout)")
-    latent.add_argument("--prior", choices=["pooled", "placed"], default=None,
-                        help="global layout: the paper's prior over the image's averaged maps "
-                             "(pooled, the default), or the ablation keeping one value per "
-                             "32 px cell (placed); with --prior-only, swaps it into the "
-                             "--init model")
-    latent.add_argument("--tiled-z-std", type=float, default=None,
-                        help="std the injection's first-conv weights on the tiled global z "
-                             "start at (default 1.0, as on a placed map)")
-    latent.add_argument("--encoder-truth-gain", type=float, default=0.0,
-                        help="start the posterior mean's dimension 0 as this times the "
-                             "share of where two ground-truth bags meet: of the cell "
-                             "(spatial), of the bags' pixels (global); 0: no such path")
-    latent.add_argument("--encoder-truth-statistic", choices=["meeting", "area", "grid"],
-                        default="meeting",
-                        help="global layout: what the truth path starts from, the meeting "
-                             "share, the mean instance area (log scale) or the meeting map "
-                             "on a grid of 32 px cells, one dimension each")
+    tr.add_argument("--out", help="training folder, made if missing (default: "
+                    "runs/train-NAME; the stages before the last in OUT/stage-NAME)")
+    tr.add_argument("--resume", action="store_true", help="go on from OUT/last.pt, and skip "
+                    "the stages that are done")
     tr.set_defaults(func=cmd_train)
 
     ev = sub.add_parser("eval", help="data-set metrics: Tables II and III, double-pick plots")
@@ -576,6 +503,12 @@ FOLDER_OUTPUTS = {"generate": None, "run": "runs/{model}", "sensitivity": None,
                   "regress": None, "train": "runs/train-{model}", "eval": None}
 
 
+def _default_out(args: argparse.Namespace) -> str:
+    """A folder command's --out when not given (train by --recipe: the file's name)."""
+    model = getattr(args, "model", None) or Path(getattr(args, "recipe", None) or "").stem
+    return FOLDER_OUTPUTS[args.command].format(model=model)
+
+
 def _first_missing(folder: Path) -> Path | None:
     """The outermost folder of `folder`'s path that does not exist yet (None: all do)."""
     missing = None
@@ -600,7 +533,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     made = None
     if args.command in FOLDER_OUTPUTS:
         if args.out is None:
-            args.out = FOLDER_OUTPUTS[args.command].format(model=args.model)
+            args.out = _default_out(args)
         made = _first_missing(Path(args.out))
     try:
         return args.func(args)

@@ -149,9 +149,10 @@ def latent_check(model: torch.nn.Module, dataset: ToteDataset, config: TrainConf
 
 def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
           init: Path | None = None, resume: bool = False, progress: bool = True,
-          model_config: ModelConfig | None = None) -> Path:
+          model_config: ModelConfig | None = None, recipe: dict | None = None) -> Path:
     """Train (or go on training) a model; returns the path of model.pt. `model_config`
-    (default: the kind's defaults) must be the same when resuming."""
+    (default: the kind's defaults) must be the same when resuming; `recipe` (its name,
+    version and stage) is written into the checkpoint's metadata."""
     if kind not in KINDS:
         raise ValueError(f"unknown model kind {kind!r}")
     if config.threads:
@@ -251,5 +252,7 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
             "train_config": dataclasses.asdict(config)}
     if started_from is not None:
         meta["init"] = {"checkpoint": str(init), **started_from}
+    if recipe is not None:
+        meta["recipe"] = recipe
     save(final, kind, model_config, model, meta)
     return final

@@ -26,8 +26,9 @@ def picksim(*args: str, cwd=None) -> subprocess.CompletedProcess:
     (["sensitivity", "--merge", "0,-0.1"], "--merge values must lie in [0, 1]"),
     (["sensitivity", "--px", "2,0"], "--px values must be at least 1"),
     (["sensitivity", "--px", "two"], "--px needs comma-separated numbers"),
-    (["train", "--model", "latent", "--data", "OUT", "--prior-kl-weight", "-1"],
-     "--prior-kl-weight, --kl-start, --kl-ramp and --val-every must be >= 0"),
+    (["train", "--model", "latent", "--data", "OUT", "--lr", "-1"], "lr must be positive"),
+    (["train", "--model", "no-such-model", "--data", "OUT"], "invalid choice"),
+    (["train", "--recipe", "FILE", "--data", "OUT"], "is not a JSON file"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, args, words):
     (tmp_path / "FILE").write_text("x")

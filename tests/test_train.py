@@ -108,25 +108,17 @@ def test_train_command_errors(tmp_path, data):
     def run(*args):
         return subprocess.run([sys.executable, "-m", "picksim.cli", "train", *args],
                               capture_output=True, text=True)
-    missing = run("--model", "maskrcnn", "--data", str(tmp_path / "none"))
+    missing = run("--model", "maskrcnn", "--data", str(tmp_path / "none"),
+                  "--init", "assets/weights/maskrcnn.pt")
     assert missing.returncode == 2 and "no annotations for split 'train'" in missing.stderr
-    share = run("--model", "latent", "--data", str(tmp_path), "--posterior-share", "2")
-    assert share.returncode == 2 and "--posterior-share must lie in [0, 1]" in share.stderr
     init = run("--model", "latent", "--data", str(data), "--init", str(tmp_path / "x.pt"),
                "--out", str(tmp_path / "out"))
     assert init.returncode == 2 and "x.pt does not exist" in init.stderr
-    truth = run("--model", "latent", "--data", str(data), "--encoder-truth-gain", "-1")
-    assert truth.returncode == 2 and "--encoder-truth-gain must be >= 0" in truth.stderr
-    plain = run("--model", "maskrcnn", "--data", str(data), "--layout", "spatial")
-    assert plain.returncode == 2 and "apply to --model latent only" in plain.stderr
-    alone = run("--model", "latent", "--data", str(data), "--prior-only")
-    assert alone.returncode == 2 and "needs --model latent and --init" in alone.stderr
-    kept = run("--model", "latent", "--data", str(data), "--prior-only", "--init",
-               str(tmp_path / "x.pt"), "--latent-dim", "8")
-    assert kept.returncode == 2 and "keeps the --init model" in kept.stderr
-    area = run("--model", "latent", "--data", str(data), "--layout", "spatial",
-               "--encoder-truth-gain", "3", "--encoder-truth-statistic", "area")
-    assert area.returncode == 2 and "needs the global layout" in area.stderr
+    both = run("--model", "latent", "--recipe", "r.json", "--data", str(data))
+    assert both.returncode == 2 and "--model NAME (a shipped recipe) or --recipe" in both.stderr
+    steps = run("--model", "maskrcnn", "--data", str(data), "--iters", "0")
+    assert steps.returncode == 2 and "iters and batch must be at least 1" in steps.stderr
+    assert not (tmp_path / "out").exists()
 
 
 @pytest.mark.slow
@@ -178,50 +170,3 @@ def test_the_prior_stage_changes_the_prior_and_nothing_else(data, tmp_path):
     kept = before.state_dict()
     assert all(torch.equal(kept[n], x) for n, x in after.state_dict().items()
                if not n.startswith("prior."))
-
-
-def test_a_grid_truth_path_needs_a_dimension_per_cell(tmp_path, capsys):
-    from picksim.cli import main
-
-    args = ["train", "--model", "latent", "--data", str(tmp_path), "--encoder-truth-gain", "3",
-            "--encoder-truth-statistic", "grid"]
-    assert main([*args, "--latent-dim", "16"]) == 2
-    assert "needs --latent-dim >= 40, got 16" in capsys.readouterr().err
-    assert main([*args, "--layout", "spatial"]) == 2
-    assert "grid is one code per image: it needs the global layout" in capsys.readouterr().err
-
-
-def test_a_placed_injection_needs_a_global_code(tmp_path, capsys):
-    from picksim.cli import main
-
-    args = ["train", "--model", "latent", "--data", str(tmp_path), "--injection", "placed"]
-    assert main([*args, "--layout", "spatial"]) == 2
-    assert "placed acts on one code per image" in capsys.readouterr().err
-    assert main(["train", "--model", "maskrcnn", "--data", str(tmp_path), "--injection",
-                 "placed"]) == 2
-    assert "apply to --model latent only" in capsys.readouterr().err
-    assert main([*args[:-2], "--place-start", "grid"]) == 2
-    assert "needs --injection placed" in capsys.readouterr().err
-    assert main([*args, "--place-start", "grid", "--latent-dim", "16"]) == 2
-    assert "needs --latent-dim >= 40, got 16" in capsys.readouterr().err
-    assert main([*args, "--tiled-z-std", "-1"]) == 2
-    assert "--tiled-z-std (got -1.0) is the std, >= 0" in capsys.readouterr().err
-
-
-def test_a_placed_prior_needs_a_global_code(tmp_path, capsys):
-    from picksim.cli import main
-    from segmentation.checkpoint import save
-    from segmentation.latent import LatentConfig
-    from segmentation.latent_build import build_latent
-
-    args = ["train", "--model", "latent", "--data", str(tmp_path), "--prior", "placed"]
-    assert main([*args, "--layout", "spatial"]) == 2
-    assert "--prior placed keeps the maps cell by cell" in capsys.readouterr().err
-    assert main(["train", "--model", "maskrcnn", "--data", str(tmp_path), "--prior",
-                 "placed"]) == 2
-    assert "--prior applies to --model latent only" in capsys.readouterr().err
-    spatial = LatentConfig(image_size=(64, 96), anchor_sizes=(8, 16, 32, 64), latent_dim=8,
-                           layout="spatial")
-    save(tmp_path / "s.pt", "latent", spatial, build_latent(spatial))
-    assert main([*args, "--prior-only", "--init", str(tmp_path / "s.pt")]) == 2
-    assert "replaces a global code's prior; the --init model is spatial" in capsys.readouterr().err

@@ -1,0 +1,121 @@
+"""One recipe per model: the shipped recipes are the models and schedules their shipped
+weights were made with, bad recipes are refused with a line naming the problem, and
+`picksim train` follows a recipe's stages (and resumes past the finished ones)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from picksim.bench.registry import WEIGHTS_DIR
+from picksim.cli import main
+from segmentation.checkpoint import read
+from segmentation.recipes import (
+    STAGE_FIELDS,
+    RecipeError,
+    named_recipe,
+    parse_recipe,
+    recipe_names,
+)
+
+# recipe -> the shipped file it makes
+SHIPPED = {"maskrcnn": "maskrcnn", "maskrcnn-2200": "maskrcnn_2200", "latent": "latent",
+           "latent-placed": "latent_placed", "latent-spatial": "latent_spatial"}
+
+
+def test_every_shipped_model_has_its_recipe():
+    assert set(recipe_names()) == set(SHIPPED)
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_a_recipe_makes_the_model_its_card_describes(name):
+    recipe = named_recipe(name)
+    card = json.loads((WEIGHTS_DIR / f"{SHIPPED[name]}.json").read_text())
+    assert recipe.kind == card["kind"]
+    config = json.loads(json.dumps(vars(recipe.final_model_config())))  # tuples as lists
+    assert {k: config[k] for k in card["model_config"]} == card["model_config"]
+    last = recipe.stages[-1].config()
+    assert {k: getattr(last, k) for k in STAGE_FIELDS} == \
+        {k: card["train_config"].get(k, getattr(last, k)) for k in STAGE_FIELDS}
+    if len(recipe.stages) == 1:
+        assert Path(card["init"]["checkpoint"]).name == Path(recipe.init).name
+
+
+def good() -> dict:
+    return {"name": "r", "version": 1, "kind": "latent", "description": "",
+            "model": {}, "init": None, "stages": [{"name": "a", "iters": 2}]}
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    (lambda d: d.update(kind="yolo"), "kind must be one of maskrcnn, latent"),
+    (lambda d: d.update(extra=1), "unknown keys"),
+    (lambda d: d["model"].update(no_such_field=1), "unknown: ['no_such_field']"),
+    (lambda d: d["model"].update(layout="spatial", injection="bias"),
+     "a spatial z needs the convs injection"),
+    (lambda d: d.update(stages=[]), "needs a list of stages"),
+    (lambda d: d["stages"][0].update(threads=4), "unknown stage fields ['threads']"),
+    (lambda d: d["stages"][0].update(posterior_share=2.0), "posterior_share must lie in"),
+    (lambda d: d["stages"][0].update(prior="placed"), "prior swaps a latent model's prior"),
+    (lambda d: d.update(kind="maskrcnn", stages=[{"name": "a", "iters": 1,
+                                                  "prior_only": True}]),
+     "prior_only is for a latent model"),
+    (lambda d: d["stages"].append({"name": "a", "iters": 1}), "stage names must differ"),
+])
+def test_a_bad_recipe_is_refused_naming_the_problem(change, message):
+    doc = good()
+    parse_recipe(doc, "good.json")  # the unchanged one is fine
+    change(doc)
+    with pytest.raises(RecipeError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        parse_recipe(doc, "bad.json")
+
+
+def test_the_cli_refuses_a_bad_recipe_file_with_one_line(tmp_path, capsys):
+    path = tmp_path / "r.json"
+    doc = good()
+    doc["stages"][0]["kl_start"] = -1
+    path.write_text(json.dumps(doc))
+    assert main(["train", "--recipe", str(path), "--data", str(tmp_path),
+                 "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and str(path) in err and "must be >= 0" in err
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_train_follows_a_two_stage_recipe_and_resumes_past_a_finished_stage(tmp_path, capsys):
+    from picksim.config import SceneConfig
+    from picksim.sim.dataset import generate
+
+    data = tmp_path / "data"
+    generate(data, 4, "train=3,val=1", 0, SceneConfig(bags_min=3, bags_max=4), progress=False)
+    recipe = {"name": "two", "version": 3, "kind": "latent", "description": "a test",
+              "model": {"latent_dim": 8}, "init": None,
+              "stages": [{"name": "decoder", "iters": 1, "batch": 2, "val_every": 0},
+                         {"name": "prior", "iters": 1, "batch": 2, "val_every": 0,
+                          "prior_only": True, "prior": "placed"}]}
+    path = tmp_path / "two.json"
+    path.write_text(json.dumps(recipe))
+    out = tmp_path / "out"
+    assert main(["train", "--recipe", str(path), "--data", str(data), "--out", str(out)]) == 0
+    first = read(out / "stage-decoder" / "model.pt")
+    final = read(out / "model.pt")
+    assert first["meta"]["recipe"] == {"name": "two", "version": 3, "stage": "decoder"}
+    assert final["meta"]["recipe"]["stage"] == "prior"
+    assert final["config"]["prior"] == "placed" and final["config"]["latent_dim"] == 8
+    assert final["meta"]["init"]["checkpoint"] == str(out / "stage-decoder" / "model.pt")
+    stamp = (out / "stage-decoder" / "model.pt").stat().st_mtime_ns
+    capsys.readouterr()
+    assert main(["train", "--recipe", str(path), "--data", str(data), "--out", str(out),
+                 "--resume"]) == 0
+    assert (out / "stage-decoder" / "model.pt").stat().st_mtime_ns == stamp  # skipped
+
+
+def test_readmes_example_recipe_is_a_recipe():
+    import re
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    block = re.search(r"A recipe of your own.*?```json\n(.*?)```", text, re.DOTALL)
+    recipe = parse_recipe(json.loads(block[1]), "README")
+    assert recipe.model_config().injection == "bias" and len(recipe.stages) == 2
