@@ -67,11 +67,12 @@ class ModelEntry:
         return path
 
 
-def _load(entry_name: str, spec: RunSpec) -> Any:
+def _load(entry_name: str, spec: RunSpec, kind: str | None = None) -> Any:
+    """The model of an entry's weights (or --weights), of `kind` (default: the name)."""
     from segmentation.checkpoint import CheckpointError, load
 
     try:
-        model, _, _ = load(BUILTINS[entry_name].weights_path(spec.weights), entry_name)
+        model, _, _ = load(BUILTINS[entry_name].weights_path(spec.weights), kind or entry_name)
     except CheckpointError as exc:
         raise UsageError(f"cannot load --weights: {exc}") from None
     return model
@@ -97,16 +98,24 @@ def _maskrcnn(spec: RunSpec) -> Segmenter:
     return MaskRCNNSegmenter(_load("maskrcnn", spec))
 
 
-def _latent(spec: RunSpec) -> Segmenter:
-    from segmentation.segmenter import LatentSegmenter
+def _latent(name: str) -> Callable[[RunSpec], Segmenter]:
+    """A latent model of the registry: its shipped weights, K samples merged by --mode."""
+    def build(spec: RunSpec) -> Segmenter:
+        from segmentation.segmenter import LatentSegmenter
 
-    return LatentSegmenter(_load("latent", spec), spec.mode, spec.p, spec.samples,
-                           seed=spec.seed)
+        return LatentSegmenter(_load(name, spec, "latent"), spec.mode, spec.p, spec.samples,
+                               seed=spec.seed)
+    return build
 
 
-def _latent_label(spec: RunSpec) -> str:
-    text = f"latent {spec.mode}" + (f" p={spec.p:g}" if spec.mode == "confidence" else "")
-    return text + f" K={spec.samples}"
+def _latent_label(name: str) -> Callable[[RunSpec], str]:
+    def label(spec: RunSpec) -> str:
+        text = f"{name} {spec.mode}" + (f" p={spec.p:g}" if spec.mode == "confidence" else "")
+        return text + f" K={spec.samples}"
+    return label
+
+
+LATENT_OPTIONS = ("mode", "p", "samples", "weights")
 
 
 BUILTINS: dict[str, ModelEntry] = {e.name: e for e in (
@@ -115,8 +124,15 @@ BUILTINS: dict[str, ModelEntry] = {e.name: e for e in (
     ModelEntry("maskrcnn", "MaskRCNN, the deterministic baseline", _maskrcnn,
                weights="maskrcnn.pt", evaluates=True, options=("weights",)),
     ModelEntry("latent", "Latent-MaskRCNN; --mode and --p choose how its K samples become "
-               "masks", _latent, _latent_label, modes=MODES, weights="latent.pt",
-               evaluates=True, options=("mode", "p", "samples", "weights")),
+               "masks", _latent("latent"), _latent_label("latent"), modes=MODES,
+               weights="latent.pt", evaluates=True, options=LATENT_OPTIONS),
+    ModelEntry("latent-placed", "an extension, not the paper's model: one global z read by "
+               "place, with a prior that sees where", _latent("latent-placed"),
+               _latent_label("latent-placed"), modes=MODES, weights="latent_placed.pt",
+               options=LATENT_OPTIONS),
+    ModelEntry("latent-spatial", "an extension, not the paper's model: a z per 16 px cell",
+               _latent("latent-spatial"), _latent_label("latent-spatial"), modes=MODES,
+               weights="latent_spatial.pt", options=LATENT_OPTIONS),
     ModelEntry("oracle-merge", "ground truth with touching pairs merged (probability "
                "--merge)", _perturbed("merge"), lambda s: f"oracle-merge q={s.merge:g}",
                options=("merge",)),
