@@ -76,3 +76,18 @@ def test_importing_the_env_leaves_a_users_plotting_backend_alone():
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert result.stdout.strip() == "False"
+
+
+def test_a_vector_env_stacks_the_infos_across_an_autoreset(small_config):
+    """A reset's info has no outcome key and a step's has one, of one type: the stacked
+    infos of a vector env survive the reset that follows a truncation."""
+    envs = gym.vector.SyncVectorEnv(
+        [lambda: gym.make("picksim/TotePick-v0", scene_config=small_config,
+                          max_episode_steps=1) for _ in range(2)])
+    _, info = envs.reset(seed=[4, 5])
+    assert "outcome" not in info
+    actions = {"pose": np.zeros((2, 3), np.float32), "cups": np.ones((2, 9), np.int8)}
+    for _ in range(3):  # truncated at every step: each next step is an autoreset
+        _, _, _, truncated, info = envs.step(actions)
+    assert "counts" in info
+    envs.close()

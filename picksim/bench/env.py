@@ -130,9 +130,11 @@ class TotePickEnv(gym.Env):
         if outcome is not None:
             record = outcome.to_dict()
             del record["timings"]  # wall time is not deterministic; see last_timings
-        return {"scene_seed": self._scene_seed, "bags_left": len(self._cell.scene.bags),
-                "outcome": record,
+        info = {"scene_seed": self._scene_seed, "bags_left": len(self._cell.scene.bags),
                 "counts": {k: self._counts[k] for k in ("single", "double", "miss")}}
+        if record is not None:  # a reset's info has no outcome: a key of one type, for the
+            info["outcome"] = record  # vector envs that stack the infos of many envs
+        return info
 
     def render(self) -> np.ndarray | None:
         """The top-down colour view with the last grasp's footprint (green: sealed cup,
