@@ -14,8 +14,9 @@ from __future__ import annotations
 import ast
 import json
 import re
-import sys
 from pathlib import Path
+
+from figures import result_protocol  # experiments/ is on the path: sys.path[0], or pytest's
 
 from picksim.errors import run_script
 from picksim.protocol import PROTOCOL_VERSION
@@ -55,9 +56,6 @@ def result_owner(stem: str, scripts: set[str]) -> tuple[str, str | None]:
 
 
 def protocol_of(doc: dict) -> str | None:
-    sys.path.insert(0, str(EXPERIMENTS))
-    from figures import result_protocol
-
     try:
         return result_protocol(doc)
     except ValueError:

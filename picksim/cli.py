@@ -266,6 +266,9 @@ def cmd_train(args: argparse.Namespace) -> int:
                 check_stage(config)
             except ValueError as exc:
                 raise UsageError(f"--iters, --batch, --lr: {exc}") from None
+            if not last and args.resume and _finished(folder / "model.pt", config.iters):
+                previous = folder / "model.pt"
+                continue
             if stage.train.get("prior_only"):
                 if previous is None:
                     raise UsageError(f"recipe {recipe.name}'s stage {stage.name} fits the prior "
@@ -273,9 +276,6 @@ def cmd_train(args: argparse.Namespace) -> int:
                 model_config = _fitted_config(load(previous, "latent")[1], stage.prior)
             else:
                 model_config = recipe.model_config()
-            if not last and args.resume and _finished(folder / "model.pt", config.iters):
-                previous = folder / "model.pt"
-                continue
             if len(recipe.stages) > 1:
                 print(f"train: recipe {recipe.name} v{recipe.version}, stage {index + 1} of "
                       f"{len(recipe.stages)}: {stage.name} ({config.iters} steps) -> {folder}",
@@ -386,18 +386,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="the benchmark: pick with a model, print the robot table")
     run.add_argument("--model", required=True, help=builtin_help())
-    defaults = RunSpec
     run.add_argument("--mode", choices=list(MODES),
-                     help=f"latent: how its K samples become masks (default: {defaults.mode})")
+                     help=f"latent: how its K samples become masks (default: {RunSpec.mode})")
     run.add_argument("--p", type=float, help="latent, --mode confidence: confidence level of "
-                     f"the masks, in (0, 1] (default: {defaults.p})")
+                     f"the masks, in (0, 1] (default: {RunSpec.p})")
     run.add_argument("--samples", type=int, help="latent, --mode confidence or union: samples "
-                     f"K (default: {defaults.samples})")
+                     f"K (default: {RunSpec.samples})")
     run.add_argument("--erode", type=int, default=0, help="erode every mask by N pixels")
     run.add_argument("--merge", type=float, help="oracle-merge: probability Q that a touching "
-                     f"pair is merged (default: {defaults.merge:g}, every pair)")
+                     f"pair is merged (default: {RunSpec.merge:g}, every pair)")
     run.add_argument("--px", type=int, help=f"oracle-bleed: pixels of bleed (default: "
-                     f"{defaults.bleed})")
+                     f"{RunSpec.bleed})")
     run.add_argument("--weights", help="maskrcnn, latent: checkpoint (default: the shipped "
                      "weights in assets/weights)")
     run.add_argument("--grasps", type=int, default=200, help="at least this many attempts")
