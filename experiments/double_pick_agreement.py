@@ -161,14 +161,13 @@ def measure(folders: list[Path]) -> dict[str, Any]:
     """The starting totes' base rate and every run's double picks by seam kind. Raises
     UsageError for a folder that is no run, or runs that start from different totes."""
     settings = [load_run_settings(folder) for folder in folders]
-    starts = {(spec.seed, json.dumps(scene.to_dict(), sort_keys=True))
-              for spec, scene, _ in settings}
+    starts = {(s.spec.seed, json.dumps(s.scene.to_dict(), sort_keys=True)) for s in settings}
     if len(starts) > 1:
         raise UsageError("the runs start from different totes (seed or scene config); "
                          "compare the runs of one robot table")
-    spec, scene, _ = settings[0]
-    env = TotePickEnv(scene)
-    episodes = sorted({r["episode"] for _, _, records in settings for r in records})
+    spec = settings[0].spec
+    env = settings[0].env()
+    episodes = sorted({r["episode"] for s in settings for r in s.records})
     base: Counter[str] = Counter()
     for episode in tqdm(episodes, desc="starting totes", unit="tote"):
         env.reset(seed=episode_seed(spec.seed, episode))

@@ -18,6 +18,7 @@ from picksim.errors import UsageError
 from segmentation.recipes import recipe_names
 
 if TYPE_CHECKING:
+    from picksim.robot.cell import CellConfig
     from picksim.workers import Backend
     from segmentation.latent import LatentConfig
 
@@ -51,6 +52,12 @@ def _load_config(path: str | None) -> SceneConfig:
     return SceneConfig() if path is None else SceneConfig.load(path)
 
 
+def _load_cell(path: str | None) -> CellConfig | None:
+    from picksim.robot.cell import CellConfig
+
+    return None if path is None else CellConfig.load(path)
+
+
 def _backend(args: argparse.Namespace) -> Backend:
     from picksim.workers import Backend
 
@@ -65,6 +72,8 @@ def _add_backend(parser: argparse.ArgumentParser) -> None:
 
 
 CONFIG_HELP = "JSON file of SceneConfig overrides (default: the protocol's tote)"
+CELL_HELP = ("JSON file of CellConfig overrides, e.g. assets/cells/no_leak.json (default: the "
+             "protocol's cell)")
 SEED_HELP = "the one seed every random choice follows"
 WORKERS_HELP = "worker processes (the records do not depend on it)"
 
@@ -157,7 +166,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     spec = _run_spec(args)
     out = Path(args.out)
     summary = run(spec, out, workers=args.workers, scene_config=_load_config(args.config),
-                  backend=_backend(args), threads=args.threads)
+                  backend=_backend(args), threads=args.threads,
+                  cell_config=_load_cell(args.cell))
     print(format_table([summary]))
     print(f"records: {out / 'records.jsonl'}  summary: {out / 'summary.json'}")
     return 0
@@ -186,7 +196,8 @@ def cmd_sensitivity(args: argparse.Namespace) -> int:
         raise UsageError(f"--px values must be at least 1, got {args.px}")
     out = Path(args.out)
     doc = sensitivity(out, args.grasps, args.seed, args.workers, _load_config(args.config),
-                      merges, bleeds, backend=_backend(args), threads=args.threads)
+                      merges, bleeds, backend=_backend(args), threads=args.threads,
+                      cell_config=_load_cell(args.cell))
     print(format_sheet(doc["rows"]))
     print(f"wrote {out / 'sensitivity.json'}, {out / 'sensitivity.md'}, "
           f"{out / 'sensitivity.png'}")
@@ -199,7 +210,8 @@ def cmd_regress(args: argparse.Namespace) -> int:
     baseline = Path(args.baseline) if args.baseline else DEFAULT_BASELINE
     verdicts, _ = regress(baseline, Path(args.out), _names(args.only), args.update,
                           _names(args.models), args.workers, args.resume,
-                          backend=_backend(args), threads=args.threads)
+                          backend=_backend(args), threads=args.threads,
+                          cell=_load_cell(args.cell))
     if verdicts:
         print(format_verdicts(verdicts))
     print(f"wrote {Path(args.out) / 'regress.json'}"
@@ -404,6 +416,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--workers", type=int, default=2, help=WORKERS_HELP)
     _add_threads(run)
     run.add_argument("--config", help=CONFIG_HELP)
+    run.add_argument("--cell", help=CELL_HELP)
     run.add_argument("--out", help="run folder, made if missing (default: runs/MODEL); a rerun "
                      "resumes")
     _add_backend(run)
@@ -417,6 +430,7 @@ def build_parser() -> argparse.ArgumentParser:
     sen.add_argument("--workers", type=int, default=2, help=WORKERS_HELP)
     _add_threads(sen)
     sen.add_argument("--config", help=CONFIG_HELP)
+    sen.add_argument("--cell", help=CELL_HELP)
     sen.add_argument("--out", default="runs/sensitivity", help="sheet folder; a rerun resumes")
     _add_backend(sen)
     sen.set_defaults(func=cmd_sensitivity)
@@ -432,6 +446,8 @@ def build_parser() -> argparse.ArgumentParser:
     reg.add_argument("--models", help="with --update: the models a new baseline holds, "
                      "e.g. oracle,maskrcnn,latent-p0.9,pkg.module:factory (default: the old "
                      "baseline's, or the standard runs)")
+    reg.add_argument("--cell", help="with --update: JSON file of CellConfig overrides a new "
+                     "baseline is made on (default: the old baseline's cell, or the protocol's)")
     reg.add_argument("--workers", type=int, default=2, help=WORKERS_HELP)
     _add_threads(reg)
     reg.add_argument("--out", default="runs/regress", help="run folders and regress.json")

@@ -52,11 +52,6 @@ class SceneConfig:
     hinge_friction: float = 0.05  # N m, the damper on each hinge
     hinge_limit_deg: float = 80.0
     friction: float = 0.6  # plastic on plastic
-    # Film creases crossing a metre of line drawn across a bag (picksim.robot.creases): a
-    # cup lip across one leaks. Invisible to the cameras, so scenes and data sets are the
-    # same at any value. A leakage knob, 0 in the protocol: no crease count of a real
-    # cell's bags is known here (experiments/results/crease_sweep.md shows what it does).
-    film_crease_density: float = 0.0
 
     # Ambiguity knobs (README, "The ambiguity knobs"). The defaults are the protocol's
     # tote (docs/PROTOCOL.md, "The tote"): one product, laid flat in flush rows and whole
@@ -123,7 +118,6 @@ class SceneConfig:
     def __post_init__(self) -> None:
         checks = [
             (0 < self.bags_min <= self.bags_max, "need 0 < bags_min <= bags_max"),
-            (self.film_crease_density >= 0, "film_crease_density must be non-negative"),
             (self.pixel_size > 0, "pixel_size must be positive"),
         ]
         for name in ("same_sku_share", "rim_contrast", "fold_contrast", "fold_crease",
@@ -156,47 +150,72 @@ class SceneConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SceneConfig:
         """Build a config from (a subset of) its fields; unknown keys are an error."""
-        known = {f.name: f for f in dataclasses.fields(cls)}
-        unknown = sorted(set(data) - set(known))
-        if unknown:
-            raise UsageError(f"unknown scene config keys: {', '.join(unknown)}")
-        values = {}
-        for key, value in data.items():
-            default = getattr(cls, key)
-            if isinstance(default, tuple):
-                if not isinstance(value, list | tuple) or len(value) != len(default):
-                    raise UsageError(f"scene config key {key} needs {len(default)} numbers")
-                value = tuple(float(v) for v in value)
-            elif isinstance(default, str):
-                if not isinstance(value, str):
-                    raise UsageError(f"scene config key {key} needs a string, got {value!r}")
-            elif isinstance(default, bool) or not isinstance(value, int | float):
-                raise UsageError(f"scene config key {key} needs a number, got {value!r}")
-            elif isinstance(default, int) and not isinstance(default, bool):
-                if value != int(value):
-                    raise UsageError(f"scene config key {key} needs an integer, got {value}")
-                value = int(value)
-            else:
-                value = float(value)
-            values[key] = value
-        return cls(**values)
+        return from_overrides(cls, data, "scene config")
 
     @classmethod
     def load(cls, path: str | Path) -> SceneConfig:
         """Read a JSON file of overrides."""
-        try:
-            text = Path(path).read_text()
-        except UnicodeDecodeError:
-            raise UsageError(f"scene config {path} is not a text (JSON) file") from None
-        except OSError as exc:
-            raise UsageError(f"cannot read scene config {path}: {exc.strerror}") from None
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise UsageError(f"scene config {path} is not valid JSON: {exc.msg}") from None
-        if not isinstance(data, dict):
-            raise UsageError(f"scene config {path} must hold a JSON object")
-        try:
-            return cls.from_dict(data)
-        except UsageError as exc:  # name the file the bad key came from
-            raise UsageError(f"{path}: {exc}") from None
+        return load_overrides(cls, path, "scene config")
+
+
+def _field_default(field: dataclasses.Field) -> Any:
+    if field.default_factory is not dataclasses.MISSING:
+        return field.default_factory()
+    return field.default
+
+
+def from_overrides(cls: type, data: dict[str, Any], what: str) -> Any:
+    """A frozen config dataclass from (a subset of) its fields, typed as its defaults are;
+    a nested config takes a dict of its own overrides. Unknown keys and values of the
+    wrong kind are usage errors naming the key (`what`: e.g. "scene config")."""
+    known = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise UsageError(f"unknown {what} keys: {', '.join(unknown)}")
+    values = {}
+    for key, value in data.items():
+        default = _field_default(known[key])
+        if dataclasses.is_dataclass(default):
+            if not isinstance(value, dict):
+                raise UsageError(f"{what} key {key} needs an object of overrides")
+            value = from_overrides(type(default), value, f"{what} {key}")
+        elif isinstance(default, tuple):
+            if not isinstance(value, list | tuple) or (default and len(value) != len(default)):
+                raise UsageError(f"{what} key {key} needs {len(default)} numbers")
+            if not all(isinstance(v, int | float) and not isinstance(v, bool) for v in value):
+                raise UsageError(f"{what} key {key} needs numbers, got {value!r}")
+            value = tuple(float(v) for v in value)
+        elif isinstance(default, str):
+            if not isinstance(value, str):
+                raise UsageError(f"{what} key {key} needs a string, got {value!r}")
+        elif isinstance(default, bool) or not isinstance(value, int | float) \
+                or isinstance(value, bool):
+            raise UsageError(f"{what} key {key} needs a number, got {value!r}")
+        elif isinstance(default, int):
+            if value != int(value):
+                raise UsageError(f"{what} key {key} needs an integer, got {value}")
+            value = int(value)
+        else:
+            value = float(value)
+        values[key] = value
+    return cls(**values)
+
+
+def load_overrides(cls: type, path: str | Path, what: str) -> Any:
+    """`from_overrides` of a JSON file; every failure is one usage error naming the file."""
+    try:
+        text = Path(path).read_text()
+    except UnicodeDecodeError:
+        raise UsageError(f"{what} {path} is not a text (JSON) file") from None
+    except OSError as exc:
+        raise UsageError(f"cannot read {what} {path}: {exc.strerror}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise UsageError(f"{what} {path} is not valid JSON: {exc.msg}") from None
+    if not isinstance(data, dict):
+        raise UsageError(f"{what} {path} must hold a JSON object")
+    try:
+        return from_overrides(cls, data, what)
+    except UsageError as exc:  # name the file the bad key came from
+        raise UsageError(f"{path}: {exc}") from None

@@ -3,7 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from picksim.config import SceneConfig
+from picksim.errors import UsageError
+from picksim.robot.cell import Leaks
 from picksim.robot.creases import Creases, draw_creases, leak_probability, under_lip
 from picksim.sim.polybag import BagShape
 
@@ -35,8 +36,8 @@ def test_the_share_of_lips_on_a_crease_follows_the_kinematic_formula(density):
 def test_no_density_no_creases_and_a_negative_one_is_refused():
     assert len(draw_creases(sheet(), 0.0, np.random.default_rng(0)).starts) == 0
     assert leak_probability(0.0, 0.012) == 0.0
-    with pytest.raises(Exception, match="film_crease_density"):
-        SceneConfig(film_crease_density=-1.0)
+    with pytest.raises(UsageError, match="film_crease_density"):
+        Leaks(film_crease_density=-1.0)
 
 
 def test_creases_lie_on_the_bag():

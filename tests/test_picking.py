@@ -5,8 +5,9 @@ import pytest
 
 from picksim.config import SceneConfig
 from picksim.robot.arm import Arm
+from picksim.robot.cell import CellConfig, Leaks
 from picksim.robot.gripper import CUPS, Grasp, cup_offsets
-from picksim.robot.picking import PickConfig, classify, execute
+from picksim.robot.picking import classify, execute
 from picksim.sim.polybag import BagShape
 from picksim.sim.scene import Pose2D, joined_shape, scripted_scene
 
@@ -81,7 +82,7 @@ def test_the_cup_force_limit_decides_whether_a_heavy_bag_comes_up(sim, force, ex
     scene = scripted_scene(sim, CONFIG, [(bag, 0.8, on_floor(0.0, 0.0, bag))])
     one_cup = tuple(k == 4 for k in range(9))
     outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=one_cup),
-                      PickConfig(cup_force=force))
+                      CellConfig(cup_force=force))
     assert outcome.outcome == expected and outcome.sealed_cups == 1
 
 
@@ -104,7 +105,7 @@ def test_a_thick_soft_bag_lets_the_cups_reach_a_thinner_flush_neighbour(sim, giv
                                          (thin, 0.3, on_floor(0.126, 0.0, thin))])
     outer = tuple(k // 3 != 1 for k in range(9))  # the columns 40 mm each side of the seam
     outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=outer),
-                      PickConfig(give_share=give_share))
+                      CellConfig(give_share=give_share))
     assert outcome.outcome == expected
     reasons = {c.reason for c in outcome.cups if c.open and c.instance == 2}
     assert reasons == ({"sealed"} if expected == "double" else {"out_of_reach"})
@@ -123,20 +124,42 @@ def test_grasp_across_a_joined_pack_lifts_one_item(sim):
 def test_creased_film_under_every_lip_leaks_and_the_verdict_repeats(sim):
     """At a density where every lip lies across a crease nothing seals; the creases are
     the bag's, so a second look at the same grasp gives the same verdicts."""
-    import dataclasses
-
-    from picksim.robot.picking import _crosses_crease
-    creased = dataclasses.replace(CONFIG, film_crease_density=400.0)
+    from picksim.robot.creases import under_lip
+    from picksim.robot.gripper import CUP_RADIUS
+    from picksim.robot.picking import lip_place
+    creased = CellConfig(leaks=Leaks(film_crease_density=400.0))
     bag = flat_bag(0.30, 0.24)
-    scene = scripted_scene(sim, creased, [(bag, 0.5, on_floor(0.0, 0.0, bag))])
+    scene = scripted_scene(sim, CONFIG, [(bag, 0.5, on_floor(0.0, 0.0, bag))])
     centres = cup_offsets(0.0)
     z = scene.sim.client.getBasePositionAndOrientation(scene.bags[0].body)[0][2]
-    first = [_crosses_crease(scene, scene.bags[0], -1, np.array([*c, z])) for c in centres]
-    again = [_crosses_crease(scene, scene.bags[0], -1, np.array([*c, z])) for c in centres]
+
+    def crossed():
+        places = [lip_place(scene, scene.bags[0], -1, np.array([*c, z]), creased)
+                  for c in centres]
+        return [under_lip(p.creases, p.centre, CUP_RADIUS) for p in places]
+    first, again = crossed(), crossed()
     assert first == again and all(first)
-    outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL))
+    outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL), creased)
     assert outcome.outcome == "miss" and outcome.failure == "no_seal"
     assert {c.reason for c in outcome.cups} == {"crease"}
+
+
+def test_a_cup_leaks_at_the_edge_exactly_where_its_lip_reaches_into_the_bags_border(sim):
+    """A small bag under the whole gripper: its cups lie 8, 28 and 48 mm from the outline;
+    the bag's drawn border decides which leak ("edge"), and the rest seal as without it."""
+    from picksim.robot.gripper import CUP_RADIUS
+    from picksim.robot.outline import lip_to_outline
+    from picksim.robot.picking import borders_of
+    bag = flat_bag(0.16, 0.12)
+    grasp = Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL)
+    loose = CellConfig(leaks=Leaks(edge_leak_length=0.03))
+    scene = scripted_scene(sim, CONFIG, [(bag, 0.5, on_floor(0.0, 0.0, bag))])
+    border = borders_of(scene, scene.bags[0], 0.03)[0]
+    leaked = execute(scene, Arm(sim), grasp, loose)
+    distances = [lip_to_outline(bag, c, CUP_RADIUS)[1] for c in cup_offsets(0.0)]
+    assert [c.reason == "edge" for c in leaked.cups] == [d < border for d in distances]
+    assert 0 < sum(c.reason == "edge" for c in leaked.cups) < CUPS  # this seed's border
+    assert all(c.sealed for c in leaked.cups if c.reason != "edge")
 
 
 def test_a_world_point_maps_into_its_compartments_bag_frame(sim):

@@ -22,8 +22,9 @@ from gymnasium import spaces
 from picksim.bench.episode import PickCell
 from picksim.bench.figures import draw_footprint
 from picksim.config import SceneConfig
+from picksim.robot.cell import CellConfig
 from picksim.robot.gripper import CUPS, Grasp
-from picksim.robot.picking import PickConfig, PickOutcome, execute
+from picksim.robot.picking import PickOutcome, execute
 from picksim.sim.bullet import BulletSim
 from picksim.sim.observation import Observation
 from picksim.sim.scene import Scene
@@ -38,10 +39,10 @@ class TotePickEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 2}
 
     def __init__(self, scene_config: SceneConfig | None = None,
-                 pick_config: PickConfig | None = None, double_pick_penalty: float = -5.0,
+                 cell_config: CellConfig | None = None, double_pick_penalty: float = -5.0,
                  include_cameras: bool = False, render_mode: str | None = None) -> None:
         self.config = scene_config or SceneConfig()
-        self.pick_config = pick_config or PickConfig()
+        self.cell_config = cell_config or CellConfig()
         self.double_pick_penalty = double_pick_penalty
         self.include_cameras = include_cameras
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -89,7 +90,7 @@ class TotePickEnv(gym.Env):
         x, y, yaw = (float(v) for v in np.asarray(action["pose"], dtype=np.float64))
         cups = tuple(bool(c) for c in np.asarray(action["cups"]).reshape(CUPS))
         grasp = Grasp(x=x, y=y, yaw=yaw, cups=cups)
-        outcome = execute(self._cell.scene, self._cell.arm, grasp, self.pick_config)
+        outcome = execute(self._cell.scene, self._cell.arm, grasp, self.cell_config)
         self._counts[outcome.outcome] += 1
         self._last = (grasp, outcome)
         reward = {"single": 1.0, "double": self.double_pick_penalty, "miss": 0.0}[outcome.outcome]

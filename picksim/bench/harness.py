@@ -31,6 +31,7 @@ from picksim.bench.segmenter import Segmenter
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.outdir import claim_folder, write_atomic
+from picksim.robot.cell import CellConfig
 from picksim.robot.gripper import CUPS, Grasp
 from picksim.robot.planner import GraspPlanner, PlannerConfig
 from picksim.seeds import child_seed
@@ -114,9 +115,10 @@ def run_episode(env: TotePickEnv, policy: SegmentationPolicy, spec: RunSpec, epi
 _worker: dict[str, Any] = {}
 
 
-def _init_worker(spec: RunSpec, scene_config: SceneConfig, threads: int) -> None:
+def _init_worker(spec: RunSpec, scene_config: SceneConfig, cell_config: CellConfig,
+                 threads: int) -> None:
     _worker["spec"] = spec
-    _worker["env"] = TotePickEnv(scene_config)
+    _worker["env"] = TotePickEnv(scene_config, cell_config)
     _worker["policy"] = SegmentationPolicy(make_segmenter(spec, threads),
                                            GraspPlanner(PlannerConfig(erode_px=spec.erode)))
 
@@ -125,12 +127,13 @@ def _run_one(episode: int) -> list[dict[str, Any]]:
     return run_episode(_worker["env"], _worker["policy"], _worker["spec"], episode)
 
 
-def _episodes(start: int, spec: RunSpec, scene_config: SceneConfig, workers: int,
-              threads: int, backend: Backend) -> Iterator[list[dict[str, Any]]]:
+def _episodes(start: int, spec: RunSpec, scene_config: SceneConfig, cell_config: CellConfig,
+              workers: int, threads: int, backend: Backend
+              ) -> Iterator[list[dict[str, Any]]]:
     """Episodes start, start + 1, ... in order, computed by `workers` workers of `threads`
     torch threads each."""
     return ordered_map(_run_one, itertools.count(start), _init_worker,
-                       (spec, scene_config, threads), workers, backend)
+                       (spec, scene_config, cell_config, threads), workers, backend)
 
 
 def _without_grasps(request: dict[str, Any]) -> dict[str, Any]:
@@ -161,9 +164,10 @@ def weights_digest(spec: RunSpec) -> str | None:
 
 
 def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | None = None,
-        progress: bool = True, backend: Backend = LOCAL, threads: int | None = None
-        ) -> dict[str, Any]:
-    """Run (or finish) a benchmark run in `out`; returns its summary. Each worker runs
+        progress: bool = True, backend: Backend = LOCAL, threads: int | None = None,
+        cell_config: CellConfig | None = None) -> dict[str, Any]:
+    """Run (or finish) a benchmark run in `out` on a tote (`scene_config`) and a cell
+    (`cell_config`), the protocol's by default; returns its summary. Each worker runs
     `threads` torch threads (`picksim.threads.torch_threads`: default 1)."""
     spec.validate()
     if workers < 1:
@@ -171,8 +175,10 @@ def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | 
     threads = torch_threads(threads)
     backend.validate()
     scene_config = scene_config or SceneConfig()
+    cell_config = cell_config or CellConfig()
     make_segmenter(spec, threads)  # fail on bad weights before touching the folder
     config = {"run": dataclasses.asdict(spec), "scene": scene_config.to_dict(),
+              "cell": cell_config.to_dict(),
               "planner": dataclasses.asdict(PlannerConfig(erode_px=spec.erode)),
               "version": __version__, "weights_digest": weights_digest(spec)}
     request = json.loads(json.dumps(config))
@@ -187,8 +193,8 @@ def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | 
     if len(records) < spec.grasps:
         with open(log, "a") as handle, tqdm(total=spec.grasps, initial=len(records),
                                             unit="grasp", disable=not progress) as bar:
-            for episode in _episodes(next_episode, spec, scene_config, workers, threads,
-                                     backend):
+            for episode in _episodes(next_episode, spec, scene_config, cell_config, workers,
+                                     threads, backend):
                 handle.write("".join(json.dumps(r) + "\n" for r in episode))
                 handle.flush()
                 records.extend(episode)

@@ -35,6 +35,7 @@ from picksim.errors import UsageError
 from picksim.outdir import write_atomic
 from picksim.protocol import NAMED_RUNS, PROTOCOL_VERSION
 from picksim.provenance import ROOT, commit, machine
+from picksim.robot.cell import CellConfig, split_stored_scene
 from picksim.workers import LOCAL, Backend
 
 DEFAULT_BASELINE = ROOT / "experiments" / "baselines" / "dpr.json"
@@ -57,6 +58,7 @@ class FixedSet:
     seed: int = 2026  # apart from the seed of the robot table and the sensitivity sheet (0)
     grasps: int = 400
     scene: SceneConfig = SceneConfig()
+    cell: CellConfig = CellConfig()
 
 
 # The runs a baseline holds unless --models names others (names of protocol.NAMED_RUNS).
@@ -159,15 +161,18 @@ def _start_over(out: Path, names: list[str]) -> None:
 def regress(baseline_path: Path, out: Path, only: list[str] | None = None,
             update: bool = False, models: list[str] | None = None, workers: int = 2,
             resume: bool = False, progress: bool = True, new_set: FixedSet = FixedSet(),
-            backend: Backend = LOCAL, threads: int | None = None
-            ) -> tuple[list[Verdict], dict[str, Any]]:
+            backend: Backend = LOCAL, threads: int | None = None,
+            cell: CellConfig | None = None) -> tuple[list[Verdict], dict[str, Any]]:
     """Run the fixed set for the baseline's models (or `only` those) and judge each;
     with `update`, write the baseline anew from these runs (a new baseline file uses
-    `new_set`). Returns the verdicts (none for models new to the baseline) and the
-    regression document written to out."""
+    `new_set`; `cell`, a cell other than the baseline's). Returns the verdicts (none for
+    models new to the baseline) and the regression document written to out."""
     commit()  # the code the regression starts from (cached for its document)
     if models and not update:
         raise UsageError("--models chooses what a new baseline holds; it needs --update")
+    if cell is not None and not update:
+        raise UsageError("--cell chooses the cell a new baseline is made on; it needs "
+                         "--update (a regression runs on its baseline's cell)")
     if workers < 1:  # before _start_over removes anything
         raise UsageError(f"--workers must be at least 1, got {workers}")
     backend.validate()
@@ -178,9 +183,12 @@ def regress(baseline_path: Path, out: Path, only: list[str] | None = None,
         old = None  # --update under a new protocol: its models, on this protocol's set
     if old is not None:
         seed, grasps = old["set"]["seed"], old["set"]["grasps"]
-        scene = SceneConfig.from_dict(old["set"]["scene"])
+        scene = SceneConfig.from_dict(split_stored_scene(old["set"]["scene"])[0])
+        stored_cell = CellConfig.from_dict(old["set"].get("cell", {}))
     else:
         seed, grasps, scene = new_set.seed, new_set.grasps, new_set.scene
+        stored_cell = new_set.cell
+    cell = cell or stored_cell
     if models or not entries:
         entries = {name: NAMED_RUNS.get(name, {"model": name})
                    for name in (models or STANDARD_RUNS)}
@@ -191,6 +199,8 @@ def regress(baseline_path: Path, out: Path, only: list[str] | None = None,
             raise UsageError(f"--only {', '.join(unknown)}: not in the baseline "
                              f"(it holds {', '.join(names)})")
         names = [n for n in names if n in only]
+    if cell != stored_cell and only:
+        raise UsageError("a baseline on another cell reruns every model: drop --only")
     specs = {name: run_spec(name, entries[name], seed, grasps) for name in names}
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -203,7 +213,8 @@ def regress(baseline_path: Path, out: Path, only: list[str] | None = None,
         if progress:
             print(f"regress: {name} ({spec.label}), {grasps} attempts, seed {seed}")
         summaries[name] = run(spec, run_folder(out, name), workers=workers, scene_config=scene,
-                              progress=progress, backend=backend, threads=threads)
+                              progress=progress, backend=backend, threads=threads,
+                              cell_config=cell)
     verdicts = [judge(name, old["models"][name], summaries[name]) for name in names
                 if old is not None and name in old["models"]]
     doc = {"baseline": str(baseline_path), "protocol": PROTOCOL_VERSION, "commit": commit(),
@@ -212,12 +223,12 @@ def regress(baseline_path: Path, out: Path, only: list[str] | None = None,
            "models": [dataclasses.asdict(v) for v in verdicts]}
     write_atomic(out / "regress.json", (json.dumps(doc, indent=2) + "\n").encode())
     if update:
-        _write_baseline(baseline_path, old, seed, grasps, scene, specs, summaries)
+        _write_baseline(baseline_path, old, seed, grasps, scene, cell, specs, summaries)
     return verdicts, doc
 
 
 def _write_baseline(path: Path, old: dict[str, Any] | None, seed: int, grasps: int,
-                    scene: SceneConfig, specs: dict[str, RunSpec],
+                    scene: SceneConfig, cell: CellConfig, specs: dict[str, RunSpec],
                     summaries: dict[str, dict[str, Any]]) -> None:
     """The baseline file, rewritten whole and atomically; models not rerun are kept."""
     models = dict(old["models"]) if old is not None else {}
@@ -232,7 +243,8 @@ def _write_baseline(path: Path, old: dict[str, Any] | None, seed: int, grasps: i
                         "detectable_dpr": detectable_rate(s["dpr"], s["attempts"], ALPHA, POWER),
                         "commit": commit()}
     doc = {"protocol": PROTOCOL_VERSION, "set_version": SET_VERSION,
-           "set": {"seed": seed, "grasps": grasps, "scene": scene.to_dict()},
+           "set": {"seed": seed, "grasps": grasps, "scene": scene.to_dict(),
+                   "cell": cell.to_dict()},
            "test": f"one-sided Fisher exact test at alpha {ALPHA} on double picks; mean "
                    f"sealed cups may fall by at most {MAX_CUPS_DROP}",
            "power": f"detectable_dpr: the rate each model may rise to that the test catches "

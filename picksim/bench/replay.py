@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import cv2
 import numpy as np
@@ -20,6 +20,7 @@ from picksim.bench.harness import RunSpec, episode_seed, grasp_action, make_segm
 from picksim.bench.results import read_records
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
+from picksim.robot.cell import CellConfig, Leaks, split_stored_scene
 from picksim.robot.gripper import Grasp
 from picksim.sim.observation import Observation
 from segmentation.metrics import label_map
@@ -46,16 +47,35 @@ class Replayed:
         return not self.differences
 
 
-def load_run_settings(folder: Path) -> tuple[RunSpec, SceneConfig, list[dict[str, Any]]]:
-    """A run folder's spec, scene config and finished records."""
+class RunSettings(NamedTuple):
+    """What a run folder was made with, and its finished records."""
+
+    spec: RunSpec
+    scene: SceneConfig
+    cell: CellConfig
+    records: list[dict[str, Any]]
+
+    def env(self) -> TotePickEnv:
+        """An env on the run's tote and cell."""
+        return TotePickEnv(self.scene, self.cell)
+
+
+def load_run_settings(folder: Path) -> RunSettings:
+    """A run folder's spec, scene and cell configs, and finished records. A run made before
+    the cell was stored (protocol 2.3 and older) ran the cell of then: the protocol's
+    limits, no leaks but the creases its scene config named."""
     try:
         config = json.loads((Path(folder) / "run.json").read_text())
         spec = RunSpec(**config["run"])
-        scene = SceneConfig.from_dict(config["scene"])
-    except (OSError, json.JSONDecodeError, KeyError, TypeError):
+        scene_dict, moved = split_stored_scene(config["scene"])
+        scene = SceneConfig.from_dict(scene_dict)
+        cell = (CellConfig.from_dict(config["cell"]) if "cell" in config
+                else CellConfig(leaks=Leaks(film_crease_density=moved.get(
+                    "film_crease_density", 0.0), edge_leak_length=0.0)))
+    except (OSError, json.JSONDecodeError, KeyError, TypeError, AttributeError):
         raise UsageError(f"{folder} has no readable run.json; is it a picksim run?") from None
     records, _ = read_records(Path(folder) / "records.jsonl")
-    return spec, scene, records
+    return RunSettings(spec, scene, cell, records)
 
 
 def _grasp(record: dict[str, Any]) -> Grasp | None:
@@ -65,13 +85,14 @@ def _grasp(record: dict[str, Any]) -> Grasp | None:
 
 def replay(folder: Path, index: int, env: TotePickEnv | None = None) -> Replayed:
     """Re-simulate attempt `index` (0-based, in record order) of a run."""
-    spec, scene, records = load_run_settings(folder)
+    settings = load_run_settings(folder)
+    spec, records = settings.spec, settings.records
     if not 0 <= index < len(records):
         raise UsageError(f"--attempt must lie in 0..{len(records) - 1}, got {index}")
     record = records[index]
     earlier = sorted((r for r in records if r["episode"] == record["episode"]
                       and r["step"] < record["step"]), key=lambda r: r["step"])
-    env = env or TotePickEnv(scene)
+    env = env or settings.env()
     env.reset(seed=episode_seed(spec.seed, record["episode"]))
     for r in earlier:
         env.step(grasp_action(_grasp(r)))

@@ -17,7 +17,6 @@ import cv2
 import numpy as np
 from tqdm import tqdm
 
-from picksim.bench.env import TotePickEnv
 from picksim.bench.replay import attempt_picture, load_run_settings, replay
 from picksim.bench.results import cups_text, load_run, rate_text
 from picksim.outdir import write_atomic
@@ -91,15 +90,16 @@ def build_report(folders: list[Path], out: Path, sample: int = 6, progress: bool
     entries = 0
     jobs = []
     for folder, _ in summaries:
-        spec, scene, records = load_run_settings(folder)
-        jobs.append((folder, scene, records, gallery_indices(records, sample)))
-    total = sum(len(j[3]) for j in jobs)
+        settings = load_run_settings(folder)
+        jobs.append((folder, settings, gallery_indices(settings.records, sample)))
+    total = sum(len(j[2]) for j in jobs)
     with tqdm(total=total, unit="attempt", disable=not progress, desc="replaying") as bar:
-        for folder, scene, records, indices in jobs:
+        for folder, settings, indices in jobs:
+            records = settings.records
             doubles = sum(r["outcome"] == "double" for r in records)
             parts.append(f"<h2>{html.escape(str(folder))}</h2><p>{doubles} double picks "
                          f"(all shown), and a sample of misses and single picks.</p>")
-            env = TotePickEnv(scene)
+            env = settings.env()
             for index in indices:
                 replayed = replay(folder, index, env)
                 r = replayed.record

@@ -22,6 +22,7 @@ from picksim.bench.harness import RunSpec, run
 from picksim.config import SceneConfig
 from picksim.outdir import write_atomic
 from picksim.protocol import PROTOCOL_VERSION
+from picksim.robot.cell import CellConfig
 from picksim.workers import LOCAL, Backend
 
 MERGE_GRID = (0.0, 0.1, 0.25, 0.5, 1.0)
@@ -69,18 +70,21 @@ def row(cell: Cell, summary: dict[str, Any]) -> dict[str, Any]:
 def sensitivity(out: Path, grasps: int = 500, seed: int = 0, workers: int = 2,
                 scene_config: SceneConfig | None = None, merges: tuple[float, ...] = MERGE_GRID,
                 bleeds: tuple[int, ...] = BLEED_GRID, progress: bool = True,
-                backend: Backend = LOCAL, threads: int | None = None) -> dict[str, Any]:
-    """Run (or finish) every cell under `out`, then write the sheet's JSON, table, plot."""
+                backend: Backend = LOCAL, threads: int | None = None,
+                cell_config: CellConfig | None = None) -> dict[str, Any]:
+    """Run (or finish) every cell of the sheet under `out` on a tote and a robot cell (the
+    protocol's by default), then write the sheet's JSON, table, plot."""
     scene_config = scene_config or SceneConfig()
+    cell_config = cell_config or CellConfig()
     rows = []
     for cell in cells(merges, bleeds):
         if progress:
             print(f"sensitivity: {cell.folder}", flush=True)
         summary = run(cell.spec(grasps, seed), out / cell.folder, workers, scene_config,
-                      progress, backend, threads)
+                      progress, backend, threads, cell_config)
         rows.append(row(cell, summary))
     doc = {"protocol": PROTOCOL_VERSION, "grasps": grasps, "seed": seed,
-           "scene": scene_config.to_dict(), "rows": rows}
+           "scene": scene_config.to_dict(), "cell": cell_config.to_dict(), "rows": rows}
     write_atomic(out / "sensitivity.json", (json.dumps(doc, indent=2) + "\n").encode())
     write_atomic(out / "sensitivity.md", (format_sheet(rows) + "\n").encode())
     plot_sheet(rows, out / "sensitivity.png")

@@ -11,42 +11,25 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
 
 from picksim.robot.arm import Arm
-from picksim.robot.creases import Creases, draw_creases, under_lip
+from picksim.robot.cell import CellConfig
+from picksim.robot.creases import Creases, draw_creases
 from picksim.robot.gripper import BELLOWS_COMPLIANCE, CUP_RADIUS, CUPS, Grasp, cup_offsets
-from picksim.robot.seal import SealLimits, cup_ray_pattern, seal_test
+from picksim.robot.outline import draw_borders
+from picksim.robot.seal import LipPlace, cup_ray_pattern, cup_verdict
 from picksim.seeds import child_rng
 from picksim.sim.scene import Bag, Scene, settle
 
+NO_CREASES = Creases(starts=np.zeros((0, 2)), ends=np.zeros((0, 2)))
 RAY_TOP = 1.0  # metres: rays start above anything in the tote
 RAY_BOTTOM = -0.05
 CREASE_STREAM = 2  # a tote's creases: [tote seed, attempt, 2, instance] (picksim.seeds)
-
-
-@dataclass(frozen=True)
-class PickConfig:
-    lift_height: float = 0.30
-    lift_speed: float = 0.5  # m/s
-    lifted_rise: float = 0.10  # docs/PROTOCOL.md, "Lift": lifted if it rose this much
-    # Per sealed cup: a 12 mm cup at about 55 kPa of vacuum holds pi r^2 dP = 25 N.
-    cup_force: float = 25.0
-    # Share of its thickness a bagged garment gives under the pressing tool, beyond the
-    # bellows' 8 mm: the tool stops when the highest open cup has pressed its bellows and
-    # the bag under it this far. Folded garments are layers of fabric with air between
-    # them; textile compression tests (Kawabata KES-FB3, at about 5 kPa, the pressure of a
-    # suction plate pushed in with a few tens of newtons) find knits compressible by
-    # 30-60 %, and a folded stack sits at the upper end. A fixed give left the low cups of
-    # tilted top bags 1-3 mm short (docs/PROTOCOL.md, "What changed from 1.0").
-    give_share: float = 0.5
-    hold_steps: int = 12  # steps at the top before counting, so loose passengers can drop
-    resettle_steps: int = 360  # cap on letting the tote settle after a pick
-    descent_checks: tuple[float, ...] = (0.0, 0.08, 0.2)  # metres above the grasp: arm checks
-    seal: SealLimits = field(default_factory=SealLimits)
+BORDER_STREAM = 3  # its bags' loose borders: [tote seed, attempt, 3, instance]
 
 
 @dataclass(frozen=True)
@@ -111,10 +94,16 @@ def _com_frame(scene: Scene, body: int, link: int) -> tuple[np.ndarray, np.ndarr
     return np.array(pos), np.array(orn)
 
 
-def creases_of(scene: Scene, bag: Bag) -> Creases:
+def creases_of(scene: Scene, bag: Bag, density: float) -> Creases:
     """A bag's film creases (picksim.robot.creases), the same at every grasp on it."""
     rng = child_rng(scene.seed, scene.attempt, CREASE_STREAM, bag.instance)
-    return draw_creases(bag.plan.shape, scene.config.film_crease_density, rng)
+    return draw_creases(bag.plan.shape, density, rng)
+
+
+def borders_of(scene: Scene, bag: Bag, length: float) -> np.ndarray:
+    """A bag's loose film borders (picksim.robot.outline), the same at every grasp on it."""
+    rng = child_rng(scene.seed, scene.attempt, BORDER_STREAM, bag.instance)
+    return draw_borders(bag.plan.shape, length, rng)
 
 
 def _in_link_frame(scene: Scene, body: int, link: int, point: np.ndarray) -> tuple:
@@ -133,13 +122,17 @@ def _bag_frame_xy(scene: Scene, bag: Bag, link: int, point: np.ndarray) -> np.nd
     return np.array([local[0] + (lo + hi) / 2, local[1]])
 
 
-def _crosses_crease(scene: Scene, bag: Bag, link: int, centre: np.ndarray) -> bool:
-    """Whether the lip of a cup centred at `centre` (world, on the bag's surface) lies
-    across one of the bag's film creases."""
-    if scene.config.film_crease_density <= 0:
-        return False
-    return under_lip(creases_of(scene, bag), _bag_frame_xy(scene, bag, link, centre),
-                     CUP_RADIUS)
+def lip_place(scene: Scene, bag: Bag, link: int, centre: np.ndarray, cell: CellConfig
+              ) -> LipPlace:
+    """Where the lip of a cup centred at `centre` (world, on the bag's surface) lies on the
+    bag, with the bag's creases and borders (drawn only where the cell has them)."""
+    leaks = cell.leaks
+    shape = bag.plan.shape
+    creases = (creases_of(scene, bag, leaks.film_crease_density)
+               if leaks.film_crease_density > 0 else NO_CREASES)
+    borders = (borders_of(scene, bag, leaks.edge_leak_length) if leaks.edge_leak_length > 0
+               else np.zeros(len(shape.compartment_bounds)))
+    return LipPlace(_bag_frame_xy(scene, bag, link, centre), shape, creases, borders)
 
 
 def _main_link(links: np.ndarray) -> int:
@@ -156,9 +149,11 @@ def _part_heights(scene: Scene, body: int) -> np.ndarray:
     return np.array(heights)
 
 
-def execute(scene: Scene, arm: Arm, grasp: Grasp, config: PickConfig = PickConfig()
+def execute(scene: Scene, arm: Arm, grasp: Grasp, config: CellConfig | None = None
             ) -> PickOutcome:
-    """Run one grasp attempt on the scene; picked bags leave it."""
+    """Run one grasp attempt on the scene in a cell (the protocol's by default); picked bags
+    leave it."""
+    config = config or CellConfig()
     c = scene.sim.client
     timings: dict[str, float] = {}
     start = time.perf_counter()
@@ -182,15 +177,14 @@ def execute(scene: Scene, arm: Arm, grasp: Grasp, config: PickConfig = PickConfi
         if not open_cups[k]:
             results.append(CupResult(k, False, False, 0, "closed"))
             continue
-        seal = seal_test(points[k, :n_rim], bodies[k, :n_rim], points[k, n_rim:], lip,
-                         config.seal)
-        on_bag = seal.body in instance_of
-        sealed = seal.sealed and on_bag
-        reason = seal.reason if (on_bag or not seal.sealed) else "on_tote"
-        if sealed and _crosses_crease(scene, bags[seal.body], _main_link(links[k, :n_rim]),
-                                      contacts[k]):
-            sealed, reason = False, "crease"
-        results.append(CupResult(k, True, sealed, instance_of.get(seal.body, 0), reason))
+        link = _main_link(links[k, :n_rim])
+        seal = cup_verdict(
+            points[k, :n_rim], bodies[k, :n_rim], points[k, n_rim:], lip, CUP_RADIUS,
+            config.seal, config.leaks,
+            lambda body, link=link, k=k: (lip_place(scene, bags[body], link, contacts[k], config)
+                                          if body in bags else None))
+        results.append(CupResult(k, True, seal.sealed, instance_of.get(seal.body, 0),
+                                 seal.reason))
     timings["seal"] = time.perf_counter() - start
 
     t = time.perf_counter()

@@ -1,5 +1,6 @@
-"""Does a suction cup seal? The per-cup test of docs/PROTOCOL.md ("Terms": sealed cup), on
-ray-cast surface points.
+"""Does a suction cup seal? The per-cup verdict of docs/PROTOCOL.md ("Terms": sealed cup):
+the geometry of ray-cast surface points, then what the geometry cannot see (the tote is no
+bag; the film's creases and loose border leak), decided in one place, `cup_verdict`.
 
 Points are given in a frame whose z axis points back along the approach (for the
 top-down grasps of this benchmark: world z). Anchors: Dex-Net 3.0's ring of springs
@@ -10,9 +11,18 @@ MetaGraspNet's compensable height (the bellows' 8 mm).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+from picksim.robot.creases import Creases, under_lip
+from picksim.robot.outline import in_border
+from picksim.sim.polybag import BagShape
+
+if TYPE_CHECKING:
+    from picksim.robot.cell import Leaks
 
 RIM_RAYS = 16  # rays around a cup's rim
 INTERIOR_RAYS = 9  # the centre and a ring at half the radius
@@ -81,3 +91,35 @@ def seal_test(rim: np.ndarray, rim_bodies: np.ndarray, interior: np.ndarray,
     if above.size and above.max() > limits.bump:
         return SealResult(False, body, "bump")
     return SealResult(True, body, "sealed")
+
+
+@dataclass(frozen=True)
+class LipPlace:
+    """Where a lip lies on a bag, in the bag's own frame, with the film facts of that bag
+    (picksim.robot.creases, picksim.robot.outline)."""
+
+    centre: np.ndarray  # (2,) bag-frame xy of the lip's centre
+    shape: BagShape
+    creases: Creases
+    borders: np.ndarray  # loose border width of each compartment
+
+
+def cup_verdict(rim: np.ndarray, rim_bodies: np.ndarray, interior: np.ndarray,
+                lip_height: float, radius: float, limits: SealLimits, leaks: Leaks,
+                place_of: Callable[[int], LipPlace | None]) -> SealResult:
+    """The one verdict on a cup: the geometry (`seal_test`), then a rim on something that is
+    no bag ("on_tote"), across a crease ("crease"), or into the loose border ("edge").
+    `place_of(body)` says where the lip lies on that body, None for anything but a bag; it
+    is asked only of a geometric seal."""
+    geometry = seal_test(rim, rim_bodies, interior, lip_height, limits)
+    if not geometry.sealed:
+        return geometry
+    place = place_of(geometry.body)
+    if place is None:
+        return SealResult(False, geometry.body, "on_tote")
+    if leaks.film_crease_density > 0 and under_lip(place.creases, place.centre, radius):
+        return SealResult(False, geometry.body, "crease")
+    if leaks.edge_leak_length > 0 and in_border(place.shape, place.borders, place.centre,
+                                                radius):
+        return SealResult(False, geometry.body, "edge")
+    return geometry
