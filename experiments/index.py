@@ -40,9 +40,19 @@ def usage(script: Path) -> str:
     return " ".join(lines) if lines else f"python experiments/{script.name}"
 
 
-def result_owner(stem: str, scripts: set[str]) -> tuple[str, str | None]:
-    """(script name, protocol) of result `stem`: from its JSON's command and protocol."""
-    path = RESULTS / f"{stem}.json"
+HISTORY = RESULTS / "history"  # result files of older protocols
+
+
+def result_files() -> list[Path]:
+    """Every result file: the current ones, then the history folder's."""
+    return [p for folder in (RESULTS, HISTORY) for p in sorted(folder.iterdir())
+            if p.is_file() and p.name != "README.md"]
+
+
+def result_owner(path: Path, scripts: set[str]) -> tuple[str, str | None]:
+    """(script name, protocol) of a result file: from the command and protocol of the JSON
+    of its name (a Markdown or picture file goes with it)."""
+    path = path.parent / f"{path.name.split('.')[0]}.json"
     doc: dict = {}
     if path.is_file():
         try:
@@ -62,23 +72,23 @@ def protocol_of(doc: dict) -> str | None:
         return "several"
 
 
+def names_of_scripts() -> set[str]:
+    return {p.stem for p in EXPERIMENTS.glob("*.py")}
+
+
 def index_text() -> str:
     scripts = sorted(p for p in EXPERIMENTS.glob("*.py"))
-    names = {p.stem for p in scripts}
+    names = names_of_scripts()
     files: dict[str, list[tuple[str, str | None]]] = {}
-    stems = sorted({p.name.split(".")[0] for p in RESULTS.iterdir()
-                    if p.is_file() and p.name != "README.md"})
-    owners = {stem: result_owner(stem, names) for stem in stems}
-    for path in sorted(RESULTS.iterdir()):
-        if not path.is_file() or path.name == "README.md":
-            continue
-        owner, protocol = owners[path.name.split(".")[0]]
-        files.setdefault(owner, []).append((path.name, protocol))
+    for path in result_files():
+        owner, protocol = result_owner(path, names)
+        files.setdefault(owner, []).append((path.relative_to(RESULTS).as_posix(), protocol))
     lines = ["# The lab: experiments and their results", "",
              "Made by `python experiments/index.py` (a test checks it is current). Each "
              "script answers one question; run it from the repository's root. A result "
-             f"file is **current** when made under protocol {PROTOCOL_VERSION}, else "
-             "history (its protocol named; what changed is in docs/HISTORY.md). The "
+             f"file is **current** when made under protocol {PROTOCOL_VERSION}; files of "
+             "older protocols are history and live in `results/history/` (their protocol "
+             "named; what changed is in docs/HISTORY.md). The "
              "figures README quotes are made by `python experiments/figures.py`; the "
              "narrative of the results is experiments/results/README.md. Lab-only code the "
              "scripts share is in `experiments/lab/`.", ""]

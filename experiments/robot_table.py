@@ -1,7 +1,7 @@
 """The paper's robot table on the protocol's scenes, written down.
 
     python experiments/robot_table.py [--grasps 500] [--workers 2] [--out runs/robot]
-        [--runs maskrcnn latent-p0.9 ...] [--config FILE] [--latent-weights FILE]
+        [--runs maskrcnn latent-p0.9 ...] [--config FILE] [--cell FILE] [--latent-weights FILE]
         [--maskrcnn-weights FILE] [--name robot_table]
 
 Runs (or resumes) each run through `picksim run`'s code on the shipped weights (the
@@ -23,6 +23,7 @@ from picksim.config import SceneConfig
 from picksim.errors import run_script
 from picksim.protocol import NAMED_RUNS
 from picksim.provenance import provenance, write_result
+from picksim.robot.cell import CellConfig
 
 
 def main() -> None:
@@ -35,6 +36,7 @@ def main() -> None:
     parser.add_argument("--runs", nargs="+", default=["maskrcnn", "latent-p0.9"],
                         choices=sorted(NAMED_RUNS))
     parser.add_argument("--config", help="JSON file of SceneConfig overrides (a named tote)")
+    parser.add_argument("--cell", help="JSON file of CellConfig overrides (a named cell)")
     parser.add_argument("--latent-weights", help="checkpoint for the latent runs "
                         "(default: the shipped latent)")
     parser.add_argument("--maskrcnn-weights", help="checkpoint for the MaskRCNN runs "
@@ -42,6 +44,7 @@ def main() -> None:
     parser.add_argument("--name", default="robot_table")
     args = parser.parse_args()
     scene = SceneConfig.load(args.config) if args.config else SceneConfig()
+    cell = CellConfig.load(args.cell) if args.cell else CellConfig()
     folders, rows = [], []
     for name in args.runs:
         folder = Path(args.out) / name
@@ -49,7 +52,7 @@ def main() -> None:
         weights = {"latent": args.latent_weights,
                    "maskrcnn": args.maskrcnn_weights}.get(spec["model"])
         summary = run(RunSpec(grasps=args.grasps, seed=args.seed, weights=weights, **spec), folder,
-                      workers=args.workers, scene_config=scene)
+                      workers=args.workers, scene_config=scene, cell_config=cell)
         folders.append(folder)
         rows.append({"run": name, **{k: v for k, v in summary.items() if k != "config"}})
     table = compare(folders)
@@ -68,6 +71,7 @@ def main() -> None:
     md = [f"# Robot table, protocol {rows[0]['protocol']}", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); "
           f"{'`SceneConfig` with ' + args.config if args.config else 'default `SceneConfig`'}, "
+          f"{'`CellConfig` with ' + args.cell if args.cell else 'default `CellConfig`'}, "
           f"seed {args.seed}; {weights_note}.", "", table, "",
           "How the double picks came about:", "", *how]
     write_result(args.name, result, "\n".join(md))

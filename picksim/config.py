@@ -37,7 +37,7 @@ class SceneConfig:
     # merged mask straddles the seam (docs/PROTOCOL.md, "What changed from 2.1 to 2.2").
     # The paper's cell sealed 4.76 of 9 cups; the oracle seals 8.96 on 2.1's 0.18-0.36 x
     # 0.12-0.26 m (assets/totes/large_bags.json), 8.47 on 0.12-0.36 x 0.08-0.26, 7.87 here,
-    # 5.38 on 0.10-0.18 x 0.07-0.12 (results/cups_by_bag_size.md): the cell's items hold
+    # 5.38 on 0.10-0.18 x 0.07-0.12 (results/history/cups_by_bag_size.md): the cell's items hold
     # about half the footprint. The range is fitted toward that one measurement only as far
     # as bags stay apparel-sized; the rest of the gap is seal loss this seal model lacks
     # (film wrinkles under a lip).

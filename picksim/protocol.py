@@ -13,7 +13,10 @@ NAMED_RUNS: dict[str, dict[str, Any]] = {
     "oracle": {"model": "oracle"},
     "oracle-merge": {"model": "oracle-merge", "merge": 1.0},  # every touching pair merged
     "maskrcnn": {"model": "maskrcnn"},
+    "maskrcnn-erode2": {"model": "maskrcnn", "erode": 2},
     "maskrcnn-erode3": {"model": "maskrcnn", "erode": 3},
     "latent-p0.9": {"model": "latent", "mode": "confidence", "p": 0.9},
     "latent-mean": {"model": "latent", "mode": "mean"},
+    "latent-placed-p0.9": {"model": "latent-placed", "mode": "confidence", "p": 0.9},
+    "latent-spatial-p0.9": {"model": "latent-spatial", "mode": "confidence", "p": 0.9},
 }

@@ -91,3 +91,25 @@ def test_a_vector_env_stacks_the_infos_across_an_autoreset(small_config):
         _, _, _, truncated, info = envs.step(actions)
     assert "counts" in info
     envs.close()
+
+
+def test_a_leaky_cell_changes_what_holds_never_what_the_cameras_see(small_config):
+    """The same tote under the tightest and the leakiest cell: the same observation, the
+    same bags; the leaky cell seals fewer cups on the same grasp (its leaks are drawn on
+    their own streams, after the seal geometry)."""
+    from picksim.robot.cell import EDGE_LEAK_MAX, CellConfig, Leaks
+    tight = gym.make("picksim/TotePick-v0", scene_config=small_config,
+                     cell_config=CellConfig.load("assets/cells/no_leak.json"))
+    leaky = gym.make("picksim/TotePick-v0", scene_config=small_config, cell_config=CellConfig(
+        leaks=Leaks(film_crease_density=20.0, edge_leak_length=EDGE_LEAK_MAX)))
+    seen = [env.reset(seed=3) for env in (tight, leaky)]
+    for key in ("color", "height"):
+        np.testing.assert_array_equal(seen[0][0][key], seen[1][0][key])
+    assert seen[0][1] == seen[1][1]
+    plans = [[b.plan for b in env.unwrapped.scene.bags] for env in (tight, leaky)]
+    assert plans[0] == plans[1]
+    steps = [env.step(CENTRE_ALL)[4]["outcome"] for env in (tight, leaky)]
+    assert steps[1]["sealed_cups"] < steps[0]["sealed_cups"]
+    assert {"crease", "edge"} & {c["reason"] for c in steps[1]["cups"]}
+    for env in (tight, leaky):
+        env.close()

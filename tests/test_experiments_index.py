@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.util
 
+from picksim.protocol import PROTOCOL_VERSION
 from picksim.provenance import RESULTS, ROOT
 
 spec = importlib.util.spec_from_file_location("index", ROOT / "experiments" / "index.py")
@@ -19,7 +20,18 @@ def test_the_index_is_current():
 
 
 def test_every_result_file_and_script_is_named():
-    results = {p.name for p in RESULTS.iterdir() if p.is_file() and p.name != "README.md"}
+    results = {p.relative_to(RESULTS).as_posix() for p in index.result_files()}
+    assert len(results) > 100 and any(n.startswith("history/") for n in results)
     assert {n for n in results if f"`results/{n}`" not in TEXT} == set()
     scripts = {p.name for p in (ROOT / "experiments").glob("*.py")}
     assert {s for s in scripts if f"## {s}\n" not in TEXT} == set()
+
+
+def test_current_results_are_of_this_protocol_and_history_of_older_ones():
+    """A file made under an older protocol lives in results/history, a current one beside
+    this README: a protocol change moves the files it outdates."""
+    names = index.names_of_scripts()
+    for path in index.result_files():
+        _, protocol = index.result_owner(path, names)
+        in_history = path.parent == index.HISTORY
+        assert in_history == (protocol != PROTOCOL_VERSION), (path.name, protocol)

@@ -89,6 +89,12 @@ FILE_COMMANDS = {
     "scene config (sensitivity)": (["sensitivity", "--grasps", "1", "--config", "{f}",
                                     "--out", "{o}"], "tote.json"),
     "baseline": (["regress", "--baseline", "{f}", "--out", "{o}"], "dpr.json"),
+    "cell config (run)": (["run", "--model", "oracle", "--cell", "{f}", "--grasps", "1",
+                           "--out", "{o}"], "cell.json"),
+    "cell config (sensitivity)": (["sensitivity", "--grasps", "1", "--cell", "{f}",
+                                   "--out", "{o}"], "cell.json"),
+    "cell config (regress)": (["regress", "--update", "--baseline", "{o}.json", "--cell",
+                               "{f}", "--out", "{o}"], "cell.json"),
 }
 # Where the command accepts some of the bad contents as valid (an empty JSON object is no
 # override at all, so no such case is listed): none of those above do.
@@ -114,6 +120,22 @@ def test_a_bad_file_is_one_line_and_exit_2(command, kind, tmp_path, capsys, good
     # The line names the file under test, or (where it is read after it) the data set.
     check_refused(argv, tmp_path, capsys, str(path), str(good_data))
     assert snapshot(good_data) == before
+
+
+@pytest.mark.parametrize("content, words", [
+    ('{"leaks": {"film_crease_density": -1}}', "film_crease_density"),
+    ('{"leaks": {"edge_leak_length": 0.2}}', "edge_leak_length"),
+    ('{"leaks": {"edge_leak_length": "wide"}}', "edge_leak_length"),
+    ('{"leak": {}}', "leak"),
+    ('{"leaks": 3}', "leaks"),
+    ('{"cup_force": -25}', "cup_force"),
+    ('{"seal": {"rim_spread": null}}', "rim_spread"),
+])
+def test_a_bad_cell_value_is_one_line_naming_it(content, words, tmp_path, capsys):
+    path = tmp_path / "cell.json"
+    path.write_text(content)
+    check_refused(["run", "--model", "oracle", "--cell", str(path), "--grasps", "1", "--out",
+                   str(tmp_path / "out")], tmp_path, capsys, words)
 
 
 @settings(max_examples=25, deadline=None,
