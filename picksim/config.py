@@ -32,15 +32,10 @@ class SceneConfig:
     bags_min: int = 6
     bags_max: int = 20
     # One product per tote, its size drawn from these ranges: apparel that ships in bags
-    # up to about 9 x 12 in (underwear, socks, kids' wear, folded tops). The size of a bag
-    # against the 10.4 cm footprint decides how many cups seal and whether a grasp on a
-    # merged mask straddles the seam (docs/PROTOCOL.md, "What changed from 2.1 to 2.2").
-    # The paper's cell sealed 4.76 of 9 cups; the oracle seals 8.96 on 2.1's 0.18-0.36 x
-    # 0.12-0.26 m (assets/totes/large_bags.json), 8.47 on 0.12-0.36 x 0.08-0.26, 7.87 here,
-    # 5.38 on 0.10-0.18 x 0.07-0.12 (results/history/cups_by_bag_size.md): the cell's items hold
-    # about half the footprint. The range is fitted toward that one measurement only as far
-    # as bags stay apparel-sized; the rest of the gap is seal loss this seal model lacks
-    # (film wrinkles under a lip).
+    # up to about 9 x 12 in (underwear, socks, kids' wear, folded tops). A bag's size
+    # against the 10.4 cm footprint decides how many cups can land on it and whether a
+    # grasp on a merged mask straddles the seam (docs/PROTOCOL.md, "What changed from 2.1
+    # to 2.2"); the cell's film leaks are the cell's (picksim.robot.cell).
     bag_length_range: tuple[float, float] = (0.12, 0.24)
     bag_width_range: tuple[float, float] = (0.08, 0.17)
     bag_thickness_range: tuple[float, float] = (0.015, 0.050)
@@ -66,29 +61,24 @@ class SceneConfig:
     packing_tightness: float = 1.0  # 0: random drop; 1: aligned rows laid flush
     # Share of totes filled with whole layers of the main product (the count moved to the
     # nearest whole layers within bags_min..bags_max): a tote filled from a case pack holds
-    # complete layers, so picking starts on a full flush top layer. Without it 17 % of the
-    # touching pairs near the top are flush, with it 37 % (results/flush_pairs*.md).
+    # complete layers, so picking starts on a full flush top layer (docs/PROTOCOL.md, "The
+    # tote").
     whole_layers: float = 1.0
     # Chance that a bag of the main product in a packed row is joined to its neighbour
     # along its length: two bags welded at a shared seal and hinged there (a two-pack in
     # one film, or bags left joined at their perforation). One item to pick, whose seal
     # looks as the seam between two flush bags does: the same look carrying either truth,
-    # so a model cannot decide it from the image and must be unsure there. This is an
-    # ambiguity knob (docs/PROTOCOL.md, "The tote"), not a physical
-    # calibration: its value is chosen so a seam along a row is about as often a seal as a
-    # gap (50.5 % of end-to-end seams at 0.6, results/seal_share.md; docs/PROTOCOL.md,
-    # "What changed from 2.2 to 2.3").
+    # so a model cannot decide it from the image and must be unsure there. An ambiguity
+    # knob, not a physical calibration: chosen so a seam along a row is about as often a
+    # seal as a gap (docs/PROTOCOL.md, "What changed from 2.2 to 2.3").
     joined_pair_share: float = 0.6
     # Where the join is decided. "pair" (the protocol): every end-to-end pair on its own, so
     # seals and gaps are mixed in one tote and which seam is which is a coin flip per seam.
     # "tote": one draw per tote, with chance `joined_pair_share`, decides whether the main
     # product comes as two-packs (a product property: a SKU is sold as a two-pack or not);
-    # then every packed bag is joined to its free neighbour along its length (a two-pack
-    # tote's packs still have gaps between them: 75 % of its end-to-end seams are seals,
-    # so a share of 0.7 makes 52.7 % of them seals, as 0.6 per pair makes 50.5 %:
-    # results/seal_share*.md). The ambiguity is then one question per tote, the kind one
-    # image-wide z can carry (the paper's model); per seam it cannot
-    # (experiments/results/README.md, "One z per tote").
+    # then every packed bag is joined to its free neighbour along its length. The
+    # ambiguity is then one question per tote, the kind one image-wide z can carry (the
+    # paper's model; assets/totes/two_pack_totes.json, docs/HISTORY.md "One z per tote").
     joined_pair_scope: str = "pair"
     label_probability: float = 0.3  # share of products with a printed label
     color_noise: float = 3.0  # std of colour noise, 0-255 units, per camera pixel

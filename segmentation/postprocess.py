@@ -18,7 +18,7 @@ from segmentation.modes import check_confidence
 from segmentation.prediction import Prediction, SampleSet
 
 POOL = 8  # one packed byte is 8 pixels of a row; a cell is 8 such bytes stacked
-EVALUATED = 4  # candidates checked at full resolution per step, best pooled estimate first
+EVALUATED = 4  # candidates checked exactly per step before a pooled bound may stop the search
 
 
 def packed(masks: np.ndarray) -> np.ndarray:

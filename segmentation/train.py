@@ -62,7 +62,7 @@ class TrainConfig:
     posterior_share: float = 0.5  # images decoded from a posterior sample, not the prior mean
     # KL balancing: a weight on KL(sg(q) || p), which trains only the prior, on top of beta's
     # KL(q || p), which also pulls the posterior toward the prior and so empties z at a weight
-    # the prior would need (1e-3 collapsed it: experiments/results/README.md). 0: the
+    # the prior would need (1e-3 collapsed it: docs/HISTORY.md). 0: the
     # reference recipe.
     prior_kl_weight: float = 0.0
     prior_only: bool = False  # train the prior alone on KL(sg(q) || p), the rest frozen

@@ -5,7 +5,13 @@ import pytest
 
 from picksim.robot.cell import EDGE_LEAK_MAX, CellConfig, Leaks
 from picksim.robot.creases import Creases
-from picksim.robot.outline import draw_borders, edge_leak_probability, in_border, lip_to_outline
+from picksim.robot.outline import (
+    BORDER_PIECE,
+    draw_borders,
+    edge_leak_probability,
+    in_border,
+    nearest_side,
+)
 from picksim.robot.seal import LipPlace, cup_verdict
 from picksim.sim.polybag import BagShape
 from picksim.sim.scene import joined_shape
@@ -18,16 +24,36 @@ def bag(length=0.20, width=0.12):
                     rim_thickness=0.002, folds=(), crease=0.0, segments=1, wrinkles=())
 
 
-def test_the_lip_is_measured_to_the_nearest_edge_of_its_compartment():
-    shape = bag()
-    assert lip_to_outline(shape, np.array([0.0, 0.0]), RADIUS) == (0, pytest.approx(0.048))
-    assert lip_to_outline(shape, np.array([0.08, 0.0]), RADIUS) == (0, pytest.approx(0.008))
-    assert lip_to_outline(shape, np.array([0.0, 0.055]), RADIUS) == (0, 0.0)  # over the edge
+def test_the_lip_is_measured_to_the_nearest_side_of_its_compartment():
+    shape = bag()  # x in [-0.1, 0.1], y in [-0.06, 0.06]
+    assert nearest_side(shape, np.array([0.0, 0.0]), RADIUS)[3] == pytest.approx(0.048)
+    index, side, along, distance = nearest_side(shape, np.array([0.08, 0.01]), RADIUS)
+    assert (index, side) == (0, 3) and along == pytest.approx(0.07)
+    assert distance == pytest.approx(0.008)
+    index, side, along, distance = nearest_side(shape, np.array([-0.03, -0.05]), RADIUS)
+    assert (index, side) == (0, 0) and along == pytest.approx(0.07) and distance == 0.0
     pack = joined_shape(bag(0.10), bag(0.10), 0.002)
     (lo, hi), _ = pack.compartment_bounds
-    index, distance = lip_to_outline(pack, np.array([hi - 0.02, 0.0]), RADIUS)
-    assert index == 0 and distance == pytest.approx(0.008)  # the seam is an outline too
-    assert lip_to_outline(pack, np.array([hi + 0.001, 0.0]), RADIUS) == (-1, 0.0)
+    index, side, _, distance = nearest_side(pack, np.array([hi - 0.02, 0.0]), RADIUS)
+    assert (index, side) == (0, 3) and distance == pytest.approx(0.008)  # the seam
+    assert nearest_side(pack, np.array([hi + 0.001, 0.0]), RADIUS)[0] == -1
+
+
+def test_the_border_varies_along_the_outline_piece_by_piece():
+    shape = bag()
+    borders = draw_borders(shape, 0.01, np.random.default_rng(0))
+    assert [len(side) for side in borders[0]] == [7, 7, 4, 4]  # 20 cm and 12 cm sides
+    checked = 0
+    for piece, width in enumerate(borders[0][0]):  # side 0: y = -6 cm, along x
+        x = -0.1 + (piece + 0.5) * BORDER_PIECE
+        inside = np.array([x, -0.06 + RADIUS + width * 0.9])
+        outside = np.array([x, -0.06 + RADIUS + width * 1.1])
+        if any(nearest_side(shape, p, RADIUS)[1] != 0 for p in (inside, outside)):
+            continue  # nearer another side
+        assert in_border(shape, borders, inside, RADIUS)
+        assert not in_border(shape, borders, outside, RADIUS)
+        checked += 1
+    assert checked >= 3
 
 
 @pytest.mark.parametrize("distance", [0.0, 0.005, 0.02])
@@ -49,9 +75,11 @@ def flat_rim(z=0.1):
     return rim, np.full(16, 5), np.array([[0.0, 0.0, z]])
 
 
-def place(centre, creases=None, border=0.0, shape=None):
+def place(centre, creases=None, border=0.0):
+    """A lip on `bag()`, whose border is `border` wide all round."""
     none = Creases(np.zeros((0, 2)), np.zeros((0, 2)))
-    return LipPlace(np.array(centre), shape or bag(), creases or none, np.array([border]))
+    borders = [[np.full(8, border) for _ in range(4)]]
+    return LipPlace(np.array(centre), bag(), creases or none, borders)
 
 
 def verdict(leaks, where):

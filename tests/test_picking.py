@@ -148,17 +148,21 @@ def test_a_cup_leaks_at_the_edge_exactly_where_its_lip_reaches_into_the_bags_bor
     """A small bag under the whole gripper: its cups lie 8, 28 and 48 mm from the outline;
     the bag's drawn border decides which leak ("edge"), and the rest seal as without it."""
     from picksim.robot.gripper import CUP_RADIUS
-    from picksim.robot.outline import lip_to_outline
-    from picksim.robot.picking import borders_of
+    from picksim.robot.outline import in_border
+    from picksim.robot.picking import lip_place
     bag = flat_bag(0.16, 0.12)
     grasp = Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL)
-    loose = CellConfig(leaks=Leaks(edge_leak_length=0.03))
+    loose = CellConfig(leaks=Leaks(edge_leak_length=0.02))
     scene = scripted_scene(sim, CONFIG, [(bag, 0.5, on_floor(0.0, 0.0, bag))])
-    border = borders_of(scene, scene.bags[0], 0.03)[0]
+    z = scene.sim.client.getBasePositionAndOrientation(scene.bags[0].body)[0][2]
+    places = [lip_place(scene, scene.bags[0], -1, np.array([*c, z]), loose)
+              for c in cup_offsets(0.0)]
+    assert all(np.abs(p.centre - c).max() < 0.002 for p, c in zip(places, cup_offsets(0.0),
+                                                                  strict=True))
+    expected = [in_border(bag, p.borders, p.centre, CUP_RADIUS) for p in places]
     leaked = execute(scene, Arm(sim), grasp, loose)
-    distances = [lip_to_outline(bag, c, CUP_RADIUS)[1] for c in cup_offsets(0.0)]
-    assert [c.reason == "edge" for c in leaked.cups] == [d < border for d in distances]
-    assert 0 < sum(c.reason == "edge" for c in leaked.cups) < CUPS  # this seed's border
+    assert [c.reason == "edge" for c in leaked.cups] == expected
+    assert 0 < sum(expected) < CUPS  # this seed's border
     assert all(c.sealed for c in leaked.cups if c.reason != "edge")
 
 

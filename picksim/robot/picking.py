@@ -20,7 +20,7 @@ from picksim.robot.arm import Arm
 from picksim.robot.cell import CellConfig
 from picksim.robot.creases import Creases, draw_creases
 from picksim.robot.gripper import BELLOWS_COMPLIANCE, CUP_RADIUS, CUPS, Grasp, cup_offsets
-from picksim.robot.outline import draw_borders
+from picksim.robot.outline import Borders, draw_borders
 from picksim.robot.seal import LipPlace, cup_ray_pattern, cup_verdict
 from picksim.seeds import child_rng
 from picksim.sim.scene import Bag, Scene, settle
@@ -100,7 +100,7 @@ def creases_of(scene: Scene, bag: Bag, density: float) -> Creases:
     return draw_creases(bag.plan.shape, density, rng)
 
 
-def borders_of(scene: Scene, bag: Bag, length: float) -> np.ndarray:
+def borders_of(scene: Scene, bag: Bag, length: float) -> Borders:
     """A bag's loose film borders (picksim.robot.outline), the same at every grasp on it."""
     rng = child_rng(scene.seed, scene.attempt, BORDER_STREAM, bag.instance)
     return draw_borders(bag.plan.shape, length, rng)
@@ -131,7 +131,7 @@ def lip_place(scene: Scene, bag: Bag, link: int, centre: np.ndarray, cell: CellC
     creases = (creases_of(scene, bag, leaks.film_crease_density)
                if leaks.film_crease_density > 0 else NO_CREASES)
     borders = (borders_of(scene, bag, leaks.edge_leak_length) if leaks.edge_leak_length > 0
-               else np.zeros(len(shape.compartment_bounds)))
+               else [])
     return LipPlace(_bag_frame_xy(scene, bag, link, centre), shape, creases, borders)
 
 

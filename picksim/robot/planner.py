@@ -37,8 +37,7 @@ class PlannerConfig:
     height_tolerance: float = 0.03  # metres: masks this close to the highest count as top-most
     # Metres above the tote floor that a mask's median surface must rise to be an item: the
     # cell knows its floor, and the thinnest bag (15 mm) lies at least 8 mm high; depth noise
-    # is 1 mm. Without it MaskRCNN planned 67 of 1005 grasps on masks of bare floor (all
-    # cups `on_tote`), which a thin bag within `height_tolerance` let count as top-most.
+    # is 1 mm. Without it a mask of bare floor near a thin bag counts as top-most.
     min_item_height: float = 0.005
     wall_clearance: float = 0.005  # metres between the cup plate and the tote's inner walls
     # Metres below the highest open cup's top (the highest surface under its disc, in the
@@ -46,8 +45,8 @@ class PlannerConfig:
     # every cup inside the mask. A real planner reads depth: the highest cup touches first and
     # stops the plate, and a cup whose surface lies further down than the cell reaches
     # cannot seal. 18 mm is that reach for a thin bag: the bellows' 8 mm plus the 10 mm a
-    # 20 mm bag gives (PickConfig.give_share); the planner cannot see a bag's thickness.
-    # Oracle misses with a 10 mm band 12 of 150, with 18 mm 5 of 163 (docs/PROTOCOL.md).
+    # 20 mm bag gives (CellConfig.give_share); the planner cannot see a bag's thickness
+    # (docs/PROTOCOL.md).
     height_band: float | None = 0.018
 
 

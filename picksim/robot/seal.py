@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from picksim.robot.creases import Creases, under_lip
-from picksim.robot.outline import in_border
+from picksim.robot.outline import Borders, in_border
 from picksim.sim.polybag import BagShape
 
 if TYPE_CHECKING:
@@ -101,7 +101,7 @@ class LipPlace:
     centre: np.ndarray  # (2,) bag-frame xy of the lip's centre
     shape: BagShape
     creases: Creases
-    borders: np.ndarray  # loose border width of each compartment
+    borders: Borders  # loose border widths along each compartment's sides
 
 
 def cup_verdict(rim: np.ndarray, rim_bodies: np.ndarray, interior: np.ndarray,
