@@ -298,7 +298,31 @@ def baseline_table() -> tuple[str, set[str]]:
     return "\n".join(lines), {BASELINE}
 
 
+def cell_fit_table() -> tuple[str, set[str]]:
+    """Each leak's fit to the real cell's cups, and the cell it gives at its adopted value."""
+    from picksim.bench.results import cups_text, rate_text
+
+    lines = ["| leak | fitted (95 %) | adopted | MaskRCNN: double picks, sealed cups | oracle: "
+             "double picks, misses | every touching pair merged |", "|---|---|---|---|---|---|"]
+    sources = set()
+    for mechanism, unit, scale in (("crease", "per m", 1.0), ("edge", "mm", 1000.0)):
+        doc = result(f"cell_fit_{mechanism}")
+        sources.add(results_file(f"cell_fit_{mechanism}"))
+        at = {r["run"]: r for r in doc["at_adopted"]}
+        lo, hi = doc["fit"]["ci95"]
+        oracle = at["oracle"]
+        lines.append(
+            f"| `{doc['field']}` | {scale * doc['fit']['value']:.3g} [{scale * lo:.3g}, "
+            f"{scale * hi:.3g}] {unit} | {scale * doc['adopted']:g} {unit} | "
+            f"{rate_text(at['maskrcnn'])}, {cups_text(at['maskrcnn'])} | "
+            f"{oracle['double_picks']} of {oracle['attempts']}, "
+            f"{100 * oracle['misses'] / oracle['attempts']:.1f} % | "
+            f"{rate_text(at['oracle-merge'])} |")
+    return "\n".join(lines), sources
+
+
 TABLES: dict[str, Callable[[], tuple[str, set[str]]]] = {
+    "cell_fit": cell_fit_table,
     "robot_table": robot_table,
     "tradeoff": tradeoff_table("tradeoff", "latent"),
     "tradeoff_spatial": tradeoff_table("tradeoff_spatial", "spatial latent"),

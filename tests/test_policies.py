@@ -46,3 +46,14 @@ def test_the_score_counts_outcomes_and_rewards():
     assert row["miss_rate"] == 0.25 and row["mean_reward"] == pytest.approx(-0.75)
     assert row["mean_sealed_cups"] == pytest.approx(6.0)
     assert row["dpr_ci95"][0] < 0.25 < row["dpr_ci95"][1]
+
+
+def test_readmes_policy_example_runs(capsys):
+    """README's "adding yours" example, as written but for its length."""
+    from picksim.provenance import ROOT
+    text = (ROOT / "README.md").read_text()
+    start = text.index("from picksim.bench.policies import Rules, play, score")
+    code = text[start:text.index("```", start)]
+    assert "play(CentrePolicy, 100," in code
+    exec(code.replace("play(CentrePolicy, 100,", "play(CentrePolicy, 2,"), {})
+    assert "'attempts'" in capsys.readouterr().out
