@@ -10,16 +10,33 @@ import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, Self
 
 from picksim.errors import UsageError
 
 JOINED_PAIR_SCOPES = ("pair", "tote")  # where a joined pack is decided (SceneConfig)
 
 
+class Overridable:
+    """A config dataclass read from (a subset of) its fields, or a JSON file of them, as a
+    named tote or cell is; unknown keys are an error naming `KIND` ("scene config")."""
+
+    KIND: ClassVar[str]
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Self:
+        return from_overrides(cls, data, cls.KIND)
+
+    @classmethod
+    def load(cls, path: str | Path) -> Self:
+        return load_overrides(cls, path, cls.KIND)
+
+
 @dataclass(frozen=True)
-class SceneConfig:
+class SceneConfig(Overridable):
     """Everything a tote scene follows from, besides the seed."""
+
+    KIND: ClassVar[str] = "scene config"
 
     # Tote (inner dimensions, metres). The tote frame has its origin at the centre of
     # the inner floor, x along the long side, y along the short side, z up.
@@ -137,15 +154,6 @@ class SceneConfig:
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> SceneConfig:
-        """Build a config from (a subset of) its fields; unknown keys are an error."""
-        return from_overrides(cls, data, "scene config")
-
-    @classmethod
-    def load(cls, path: str | Path) -> SceneConfig:
-        """Read a JSON file of overrides."""
-        return load_overrides(cls, path, "scene config")
 
 
 def _field_default(field: dataclasses.Field) -> Any:

@@ -8,10 +8,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
-from picksim.config import from_overrides, load_overrides
+from picksim.config import Overridable
 from picksim.errors import UsageError
 from picksim.robot.seal import SealLimits
 
@@ -40,8 +39,10 @@ class Leaks:
 
 
 @dataclass(frozen=True)
-class CellConfig:
+class CellConfig(Overridable):
     """Everything that decides whether a planned grasp holds, besides the scene."""
+
+    KIND: ClassVar[str] = "cell config"
 
     lift_height: float = 0.30
     lift_speed: float = 0.5  # m/s
@@ -71,15 +72,6 @@ class CellConfig:
     def to_dict(self) -> dict[str, Any]:
         return json_ready(asdict(self))
 
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> CellConfig:
-        """A cell from (a subset of) its fields; unknown keys are an error."""
-        return from_overrides(cls, data, "cell config")
-
-    @classmethod
-    def load(cls, path: str | Path) -> CellConfig:
-        """Read a named cell: a JSON file of overrides."""
-        return load_overrides(cls, path, "cell config")
 
 
 def json_ready(value: Any) -> Any:
