@@ -213,3 +213,15 @@ def test_refusals_count_as_attempts_but_not_as_grasps_that_opened_a_cup():
     row = summarize(records, "m", seed=0, config={})
     assert row["attempts"] == 11 and row["dpr"] == pytest.approx(1 / 11)
     assert row["grasps_with_open_cups"] == 7 and row["dpr_per_open_grasp"] == pytest.approx(1 / 7)
+
+
+@pytest.mark.slow
+def test_a_leaky_cells_records_do_not_depend_on_the_worker_count(tmp_path, small_config):
+    from picksim.robot.cell import CellConfig, Leaks
+    leaky = CellConfig(leaks=Leaks(film_crease_density=9.0, edge_leak_length=0.0135))
+    for workers in (1, 2):
+        run(RunSpec(model="oracle", grasps=8, seed=4), tmp_path / str(workers), workers=workers,
+            scene_config=small_config, progress=False, cell_config=leaky)
+    one, two = records_of(tmp_path / "1"), records_of(tmp_path / "2")
+    assert strip(one) == strip(two)
+    assert {c["reason"] for r in one for c in r["cups"]} & {"crease", "edge"}

@@ -106,3 +106,28 @@ def test_a_latent_attempt_picture_shows_its_samples(small_run):
     picture = attempt_picture(latent)
     assert picture.shape == (2 * plain.shape[0], plain.shape[1], 3)
     assert np.array_equal(picture[: plain.shape[0]], plain)
+
+
+def test_a_run_on_a_leaky_cell_replays_on_that_cell_and_not_on_another(tmp_path, small_config):
+    """The cell is stored with the run: its attempts replay to the recorded verdicts, leaks
+    included; a 2.3 run folder (no cell stored, creases in its scene) replays on the cell of
+    then."""
+    import json
+
+    from picksim.robot.cell import CellConfig, Leaks
+    leaky = CellConfig(leaks=Leaks(film_crease_density=9.0, edge_leak_length=0.0135))
+    run(RunSpec(grasps=6, seed=2), tmp_path, workers=1, scene_config=small_config,
+        progress=False, cell_config=leaky)
+    records = [json.loads(line) for line in (tmp_path / "records.jsonl").read_text().split("\n")
+               if line]
+    reasons = {c["reason"] for r in records for c in r["cups"]}
+    assert reasons & {"crease", "edge"}  # the leaks took part
+    edged = [i for i, r in enumerate(records) if any(c["reason"] == "edge" for c in r["cups"])]
+    assert edged
+    for index in {0, edged[0], len(records) - 1}:
+        assert replay(tmp_path, index).matches
+    stored = json.loads((tmp_path / "run.json").read_text())
+    old = {k: v for k, v in stored.items() if k != "cell"}
+    old["scene"] = {**stored["scene"], "film_crease_density": 9.0}  # how 2.3 stored it
+    (tmp_path / "run.json").write_text(json.dumps(old))
+    assert not replay(tmp_path, edged[0]).matches  # 2.3's cell had no border to leak at
