@@ -3,7 +3,9 @@ injection, the paper's or an extension's, each chosen and checked here once.
 
 The paper's model is `prior="pooled"`, `encoder_truth_gain=0`, `layout="global"` with the
 injection "bias" (its public implementation's 1 x 1 conv over [features, z]) or "convs"
-(its text's "a few convolutional layers"). Extensions: the placed injection and prior
+(its text's "a few convolutional layers"). A control: "bias-coords", the reference's
+injection with two coordinate channels (`segmentation.latent_coords`). Extensions: the
+placed injection and prior
 (`segmentation.latent_placed`), the truth path (`segmentation.latent_truth`), a spatial z
 (`segmentation.latent_spatial`). The parts are made in the order the checkpoints were
 trained in (MaskRCNN's, then prior, encoder, injection), so a seeded build gives the same
@@ -22,12 +24,14 @@ from segmentation.latent import (
     LatentMaskRCNN,
     LatentPrior,
 )
+from segmentation.latent_coords import CoordInjection
 from segmentation.latent_placed import PlacedInjection, PlacedPrior
 from segmentation.latent_spatial import SpatialEncoder, SpatialPrior
 from segmentation.latent_truth import TRUTH_STATISTICS, TruthPathEncoder
 from segmentation.maskrcnn import maskrcnn_parts
 
-INJECTIONS = {"convs": ConvInjection, "bias": BiasInjection, "placed": PlacedInjection}
+INJECTIONS = {"convs": ConvInjection, "bias": BiasInjection, "placed": PlacedInjection,
+              "bias-coords": CoordInjection}
 LAYOUTS = ("global", "spatial")
 PRIORS = ("pooled", "placed")
 

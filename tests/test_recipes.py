@@ -119,3 +119,17 @@ def test_readmes_example_recipe_is_a_recipe():
     block = re.search(r"A recipe of your own.*?```json\n(.*?)```", text, re.DOTALL)
     recipe = parse_recipe(json.loads(block[1]), "README")
     assert recipe.model_config().injection == "bias" and len(recipe.stages) == 2
+
+
+@pytest.mark.parametrize("path", sorted((Path(__file__).parents[1] / "experiments" / "recipes")
+                                        .glob("*.json")), ids=lambda p: p.stem)
+def test_every_lab_recipe_parses_and_builds_its_model(path):
+    from segmentation.latent_build import build_latent, check_config
+    from segmentation.recipes import load_recipe
+    recipe = load_recipe(path)
+    assert recipe.name == path.stem and recipe.stages
+    config = recipe.final_model_config()
+    check_config(config)
+    build_latent(config)
+    for stage in recipe.stages:
+        stage.config()
