@@ -175,7 +175,8 @@ def measure(folders: list[Path]) -> dict[str, Any]:
     result: dict[str, Any] = {"starting_totes": {
         "episodes": len(episodes), "touching_pairs": {k: base[k] for k in KINDS[:-1]}},
         "runs": {}}
-    for folder, (run_spec, _, records) in zip(folders, settings, strict=True):
+    for folder, setting in zip(folders, settings, strict=True):
+        run_spec, records = setting.spec, setting.records
         wanted = [i for i, r in enumerate(records) if r["outcome"] == "double"]
         doubles = [double_pick(folder, i, env)
                    for i in tqdm(wanted, desc=f"double picks of {folder.name}", unit="pick")]
