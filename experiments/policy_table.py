@@ -2,11 +2,14 @@
 mean reward, single-pick, double-pick (Wilson) and miss rates.
 
     python experiments/policy_table.py [--steps 500] [--seed 0] [--workers 2]
-        [--cell FILE] [--policies random oracle maskrcnn latent-p0.9]
+        [--cell FILE] [--policies random oracle maskrcnn latent-p0.9 learned]
 
-`random`: a uniform pose over the action space, every cup open; the others the
-benchmark's planner on a segmenter's masks (`picksim.bench.policies.PlannerPolicy`; the
-oracle's masks are the ground truth, the best a mask-based policy does). Each plays whole
+`random`: a uniform pose over the action space, every cup open; `learned`: the shipped
+grasp-quality net (`picksim.bench.learned_policy`, trained by
+experiments/train_grasp_policy.py on seed 101's totes, so seed 0's are held out), which
+never sees a mask; the others the benchmark's planner on a segmenter's masks
+(`picksim.bench.policies.PlannerPolicy`; the oracle's masks are the ground truth, the best
+a mask-based policy does). Each plays whole
 episodes under `picksim run`'s rules (30 attempts at most, three misses in a row end a
 tote) through the env's own step, so its reward is the env's (+1 a single pick, -5 a
 double, 0 a miss). Writes experiments/results/policy_table.{json,md}.
@@ -17,6 +20,7 @@ from __future__ import annotations
 import argparse
 import functools
 
+from picksim.bench.learned_policy import LearnedGraspPolicy
 from picksim.bench.policies import PlannerPolicy, RandomPolicy, Rules, play, score
 from picksim.bench.results import rate_text
 from picksim.bench.runspec import RunSpec
@@ -29,6 +33,8 @@ from picksim.robot.cell import CellConfig
 def factory(name: str, seed: int):
     if name == "random":
         return functools.partial(RandomPolicy, seed)
+    if name == "learned":
+        return LearnedGraspPolicy
     return functools.partial(PlannerPolicy, RunSpec(seed=seed, **NAMED_RUNS[name]))
 
 
@@ -40,8 +46,8 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--cell", help="JSON file of CellConfig overrides (a named cell)")
     parser.add_argument("--policies", nargs="+",
-                        default=["random", "oracle", "maskrcnn", "latent-p0.9"],
-                        choices=["random", *sorted(NAMED_RUNS)])
+                        default=["random", "oracle", "maskrcnn", "latent-p0.9", "learned"],
+                        choices=["random", "learned", *sorted(NAMED_RUNS)])
     args = parser.parse_args()
     cell = CellConfig.load(args.cell) if args.cell else CellConfig()
     rows = []

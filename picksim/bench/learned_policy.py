@@ -1,0 +1,109 @@
+"""The learned grasp policy: `GraspQualityNet` scores every placement from colour and height,
+and the policy takes the placement with the most cups expected to open, never a mask.
+
+The expected cups of a placement are the sum of its nine cup probabilities; the plate must
+keep off the walls (the planner's own rule, geometry only). Cups above one half open, then
+the planner's depth rule trims them: the highest open cup touches first, and a cup whose
+surface lies more than `height_band` below it cannot reach (`PlannerConfig.height_band`).
+After a miss the tote is unchanged, so placements within one cup pitch of the grasps that
+failed since the last pick are skipped, as the planner skips their masks.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import torch
+
+from picksim.bench.env import TotePickEnv
+from picksim.bench.grasp_labels import PLANNER, STRIDE, placement_yaws, plate_masks
+from picksim.bench.grasp_net import GraspQualityNet, image_tensor
+from picksim.errors import UsageError
+from picksim.robot.gripper import CUP_PITCH, CUP_RADIUS, CUPS
+from picksim.robot.planner import PlannerConfig, pixel_offsets
+from picksim.sim.fusion import TopDownGrid
+from picksim.threads import set_torch_threads
+
+SHIPPED = Path(__file__).resolve().parents[2] / "assets" / "weights" / "grasp_fcn.pt"
+MIN_EXPECTED_CUPS = 1.0  # below this no placement is worth a try: the policy refuses
+
+
+def load_net(path: str | Path) -> GraspQualityNet:
+    """A trained net from a checkpoint written by experiments/train_grasp_policy.py."""
+    path = Path(path)
+    if not path.is_file():
+        raise UsageError(f"grasp policy weights not found: {path}")
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=True)
+        net = GraspQualityNet(**state["config"])
+        net.load_state_dict(state["model"])
+    except Exception as error:  # a torn or foreign file: name it, never a traceback
+        raise UsageError(f"grasp policy weights unreadable: {path} ({error})") from None
+    return net.eval()
+
+
+def depth_trim(height: np.ndarray, row: int, col: int, yaw: float, cups: np.ndarray,
+               grid: TopDownGrid, band: float) -> np.ndarray:
+    """The open cups whose surface reaches within `band` below the highest open cup's."""
+    radius = int(round(CUP_RADIUS / grid.pixel_size))
+    smooth = cv2.medianBlur(np.ascontiguousarray(height, np.float32), 3)
+    tops, lows = np.full(CUPS, -np.inf), np.full(CUPS, -np.inf)
+    for i, (dr, dc) in enumerate(pixel_offsets(yaw, grid.pixel_size)):
+        r, c = row + dr, col + dc
+        patch = smooth[max(r - radius, 0):r + radius + 1, max(c - radius, 0):c + radius + 1]
+        if patch.size:
+            tops[i], lows[i] = patch.max(), patch.min()
+    if not cups.any():
+        return cups
+    anchor = tops[cups].max()
+    return cups & (lows >= anchor - band)
+
+
+class LearnedGraspPolicy:
+    """A `picksim.bench.policies.Policy` that reads only the colour and height arrays."""
+
+    def __init__(self, weights: str | Path = SHIPPED, threads: int | None = None,
+                 config: PlannerConfig = PLANNER) -> None:
+        set_torch_threads(threads)
+        self.net, self.config = load_net(weights), config
+        self.failed: list[tuple[float, float]] = []
+        self._plates: np.ndarray | None = None
+
+    def reset(self, tote_seed: int) -> None:
+        self.failed = []
+
+    def scores(self, color: np.ndarray, height: np.ndarray) -> np.ndarray:
+        """(yaws, cups, rows / 2, cols / 2) cup probabilities of every placement."""
+        with torch.no_grad():
+            logits = self.net(image_tensor(color, height)[None])[0]
+        return torch.sigmoid(logits).numpy()
+
+    def act(self, observation: dict[str, np.ndarray], env: TotePickEnv) -> dict[str, np.ndarray]:
+        grid = TopDownGrid.from_config(env.config)
+        if self._plates is None:
+            self._plates = plate_masks(grid, self.config)
+        probs = self.scores(observation["color"], observation["height"])
+        expected = np.where(self._plates, probs.sum(axis=1), -np.inf)
+        rows, cols = np.mgrid[0:expected.shape[1], 0:expected.shape[2]] * STRIDE
+        x, y = grid.pixel_to_tote(rows, cols)
+        for fx, fy in self.failed:
+            expected[:, np.hypot(x - fx, y - fy) < CUP_PITCH] = -np.inf
+        k, r, c = np.unravel_index(int(np.argmax(expected)), expected.shape)
+        if expected[k, r, c] < MIN_EXPECTED_CUPS:
+            return {"pose": np.zeros(3, np.float32), "cups": np.zeros(CUPS, np.int8)}
+        yaw = float(placement_yaws(self.config.yaws)[k])
+        cups = probs[k, :, r, c] > 0.5
+        if self.config.height_band is not None:
+            cups = depth_trim(observation["height"], int(r * STRIDE), int(c * STRIDE), yaw,
+                              cups, grid, self.config.height_band)
+        return {"pose": np.array([x[r, c], y[r, c], yaw], np.float32),
+                "cups": cups.astype(np.int8)}
+
+    def observe(self, action: dict[str, np.ndarray], outcome: dict[str, Any]) -> None:
+        if outcome["outcome"] != "miss":
+            self.failed.clear()
+        elif action["cups"].any():
+            self.failed.append((float(action["pose"][0]), float(action["pose"][1])))

@@ -1,0 +1,100 @@
+"""The learned grasp policy: the net's shapes, the choice of placement and cups from its
+scores, the depth rule, the skip after a miss, and clear errors for bad weights. The
+policy reads only the colour and height arrays: the env it is handed here has no masks."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import torch
+
+from picksim.bench.grasp_labels import STRIDE, coarse_shape, plate_masks
+from picksim.bench.grasp_net import GraspQualityNet, image_tensor
+from picksim.bench.learned_policy import LearnedGraspPolicy, depth_trim, load_net
+from picksim.config import SceneConfig
+from picksim.errors import UsageError
+from picksim.sim.fusion import TopDownGrid
+
+CONFIG = SceneConfig()
+GRID = TopDownGrid.from_config(CONFIG)
+ENV = SimpleNamespace(config=CONFIG)  # no observation, no scene: nothing to read masks from
+
+
+def weights(tmp_path, width=8):
+    path = tmp_path / "net.pt"
+    net = GraspQualityNet(width=width)
+    torch.save({"model": net.state_dict(), "config": {"yaws": 12, "cups": 9, "width": width}},
+               path)
+    return path
+
+
+def observation():
+    return {"color": np.zeros((GRID.rows, GRID.cols, 3), np.uint8),
+            "height": np.full((GRID.rows, GRID.cols), 0.03, np.float32)}
+
+
+def test_the_net_scores_every_placement_on_the_coarse_grid():
+    net = GraspQualityNet(width=8).eval()
+    image = image_tensor(observation()["color"], observation()["height"])
+    assert image.shape == (4, GRID.rows, GRID.cols) and float(image[3].max()) == pytest.approx(0.1)
+    with torch.no_grad():
+        assert net(image[None]).shape == (1, 12, 9, *coarse_shape(GRID))
+        assert net(torch.zeros(2, 4, 7, 9)).shape == (2, 12, 9, 4, 5)
+
+
+def test_the_policy_takes_the_placement_with_most_expected_cups(tmp_path, monkeypatch):
+    policy = LearnedGraspPolicy(weights(tmp_path), threads=1)
+    probs = np.full((12, 9, *coarse_shape(GRID)), 0.05, np.float32)
+    probs[3, :, 40, 60] = 0.9  # nine cups likely at yaw 3, placement (40, 60)
+    probs[3, 4, 40, 60] = 0.2  # but not the middle one
+    probs[0, :, 30, 50] = 0.8  # a close second
+    monkeypatch.setattr(policy, "scores", lambda color, height: probs)
+    action = policy.act(observation(), ENV)
+    x, y = GRID.pixel_to_tote(np.array(40 * STRIDE), np.array(60 * STRIDE))
+    assert action["pose"].tolist() == pytest.approx([float(x), float(y), 3 * np.pi / 24])
+    assert action["cups"].tolist() == [1, 1, 1, 1, 0, 1, 1, 1, 1]
+    # after that grasp misses, placements within a cup pitch of it are skipped
+    policy.observe(action, {"outcome": "miss"})
+    again = policy.act(observation(), ENV)
+    x2, y2 = GRID.pixel_to_tote(np.array(30 * STRIDE), np.array(50 * STRIDE))
+    assert again["pose"][:2].tolist() == pytest.approx([float(x2), float(y2)])
+    policy.observe(again, {"outcome": "single"})
+    assert policy.failed == []
+
+
+def test_the_policy_refuses_where_no_placement_expects_a_cup(tmp_path, monkeypatch):
+    policy = LearnedGraspPolicy(weights(tmp_path), threads=1)
+    monkeypatch.setattr(policy, "scores", lambda color, height: np.full(
+        (12, 9, *coarse_shape(GRID)), 0.1, np.float32))
+    assert not policy.act(observation(), ENV)["cups"].any()
+
+
+def test_a_real_forward_pass_gives_an_action_with_the_plate_inside(tmp_path):
+    policy = LearnedGraspPolicy(weights(tmp_path), threads=1)
+    torch.manual_seed(0)
+    probs = policy.scores(observation()["color"], observation()["height"])
+    assert probs.sum(axis=1).max() >= 1.0  # an untrained net's cups are near one half
+    action = policy.act(observation(), ENV)
+    assert action["pose"].shape == (3,) and action["cups"].shape == (9,)
+    row, col = GRID.tote_to_pixel(action["pose"][0], action["pose"][1])
+    k = int(round(action["pose"][2] / (np.pi / 24)))
+    assert plate_masks(GRID)[k, int(row) // STRIDE, int(col) // STRIDE]
+
+
+def test_depth_trim_closes_cups_over_a_deep_step():
+    height = np.full((GRID.rows, GRID.cols), 0.05, np.float32)
+    height[:, :120] = 0.01  # the left half 40 mm lower
+    cups = np.ones(9, bool)
+    kept = depth_trim(height, 80, 130, 0.0, cups, GRID, 0.018)
+    # yaw 0: cups 0-2 sit one pitch (16 px) to the left of col 130, over the low half
+    assert kept.tolist() == [False] * 3 + [True] * 6
+    assert depth_trim(np.full_like(height, 0.05), 80, 130, 0.0, cups, GRID, 0.018).all()
+
+
+def test_missing_or_torn_weights_are_usage_errors(tmp_path):
+    with pytest.raises(UsageError, match="not found"):
+        load_net(tmp_path / "nope.pt")
+    torn = tmp_path / "torn.pt"
+    torn.write_bytes(b"not a checkpoint")
+    with pytest.raises(UsageError, match="unreadable"):
+        load_net(torn)
