@@ -13,7 +13,8 @@ Three stages, each resumable (a rerun skips what is on disk):
    the 115,200 placements of a step, where an outcome labels the one grasp tried, and
    the oracle's choices never double-pick.
 2. Training: binary cross-entropy on every cup of every placement whose plate keeps off
-   the walls, AdamW, the last 10 % of the episodes held out for validation; a checkpoint
+   the walls, AdamW at a constant rate, falling linearly to nothing over the last quarter
+   of the steps; the last 10 % of the episodes held out for validation; a checkpoint
    (OUT/last.pt) every 200 steps and at the end.
 3. `--ship`: the net and its card to assets/weights/grasp_fcn.{pt,json}.
 The validation metric is the placement regret: the cups the oracle planner would open at
@@ -37,19 +38,20 @@ from picksim.bench.env import TotePickEnv
 from picksim.bench.grasp_labels import cup_labels, plate_masks
 from picksim.bench.grasp_net import GraspQualityNet, image_tensor
 from picksim.bench.harness import episode_seed
+from picksim.bench.learned_policy import SHIPPED
 from picksim.bench.policies import PlannerPolicy, Rules, play_episode
 from picksim.bench.runspec import RunSpec
 from picksim.config import SceneConfig
 from picksim.errors import UsageError, run_script
 from picksim.protocol import PROTOCOL_VERSION
-from picksim.provenance import ROOT, provenance, repository_path
+from picksim.provenance import provenance, repository_path
 from picksim.sim.fusion import TopDownGrid
 from picksim.threads import set_torch_threads
 from picksim.workers import ordered_map
 
 CHECKPOINT_EVERY = 200
 VAL_SHARE = 0.1
-SHIPPED = ROOT / "assets" / "weights" / "grasp_fcn.pt"
+DECAY_FROM = 0.75
 
 
 class Recorder:
@@ -169,6 +171,15 @@ def regret(net: GraspQualityNet, steps: dict[str, Any], index: np.ndarray,
             "cups_opened_off_label": float(np.mean(off_label))}
 
 
+def lr_share(step: int, iters: int) -> float:
+    """The learning rate's share at a step: whole for the first DECAY_FROM of the steps, then
+    falling linearly to nothing, so the last weights are not one noisy step's (batches of
+    four move BatchNorm's statistics). A resumed run given more --iters is the longer run
+    as long as it had not reached DECAY_FROM of its old steps."""
+    start = DECAY_FROM * iters
+    return 1.0 if step < start else max(iters - step, 0) / (iters - start)
+
+
 def train(steps: dict[str, Any], out: Path, episodes: int, iters: int, batch_size: int,
           lr: float, seed: int) -> dict[str, Any]:
     """Stage 2, resumable from OUT/last.pt: the net and its validation history."""
@@ -194,6 +205,8 @@ def train(steps: dict[str, Any], out: Path, episodes: int, iters: int, batch_siz
             rng = np.random.default_rng([seed, state["step"]])  # a batch per step: resumable
             images, labels = batch(steps, rng.choice(train_index, batch_size), shape)
             loss = masked_bce(net(images), labels, steps["plates"])
+            for group in optimiser.param_groups:
+                group["lr"] = lr * lr_share(state["step"], iters)
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
@@ -218,6 +231,7 @@ def ship(trained: dict[str, Any], args: argparse.Namespace) -> None:
                 "config": {"yaws": net.yaws, "cups": net.cups, "width": net.width}}, SHIPPED)
     state = trained["state"]
     card = {"kind": "grasp_fcn", "file": repository_path(SHIPPED), "protocol": PROTOCOL_VERSION,
+            "model_config": {"yaws": net.yaws, "cups": net.cups, "width": net.width},
             "data_set": {"source": "env rollouts of the planner on the oracle's masks",
                          "seed": args.seed, "episodes": args.episodes,
                          "train_steps": trained["train_steps"],

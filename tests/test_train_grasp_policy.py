@@ -87,3 +87,11 @@ def test_a_rollout_shard_holds_the_observations_and_their_labels(tmp_path):
     truth = env.observation
     expected = cup_labels(truth.instances, truth.height, truth.grid)
     assert np.array_equal(labels.reshape(expected.shape), expected)
+
+
+def test_the_learning_rate_holds_then_falls_to_nothing():
+    from train_grasp_policy import lr_share
+
+    assert [lr_share(s, 8) for s in (0, 5, 6, 7, 8)] == [1.0, 1.0, 1.0, 0.5, 0.0]
+    # a run extended from 3000 to 4000 steps had the longer run's rate all along
+    assert all(lr_share(s, 3000) == lr_share(s, 4000) == 1.0 for s in range(0, 2250, 50))

@@ -21,13 +21,14 @@ import torch
 from picksim.bench.env import TotePickEnv
 from picksim.bench.grasp_labels import PLANNER, STRIDE, placement_yaws, plate_masks
 from picksim.bench.grasp_net import GraspQualityNet, image_tensor
+from picksim.bench.registry import WEIGHTS_DIR
 from picksim.errors import UsageError
 from picksim.robot.gripper import CUP_PITCH, CUP_RADIUS, CUPS
 from picksim.robot.planner import PlannerConfig, pixel_offsets
 from picksim.sim.fusion import TopDownGrid
 from picksim.threads import set_torch_threads
 
-SHIPPED = Path(__file__).resolve().parents[2] / "assets" / "weights" / "grasp_fcn.pt"
+SHIPPED = WEIGHTS_DIR / "grasp_fcn.pt"
 MIN_EXPECTED_CUPS = 1.0  # below this no placement is worth a try: the policy refuses
 
 
