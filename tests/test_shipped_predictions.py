@@ -44,7 +44,9 @@ def predictions() -> dict[str, dict]:
     set_torch_threads(1)
     obs = observation()
     out = {}
-    for path in sorted(WEIGHTS_DIR.glob("*.pt")):
+    from picksim.bench.learned_policy import SHIPPED as GRASP_NET
+
+    for path in sorted(p for p in WEIGHTS_DIR.glob("*.pt") if p != GRASP_NET):
         kind = read(path)["kind"]
         model = load(path, kind)[0]
         if kind == "maskrcnn":

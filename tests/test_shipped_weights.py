@@ -1,20 +1,32 @@
 """Every file in assets/weights loads as the model its card names, within the size limit,
 and the ablations are the models their cards describe (a spatial z with the truth path; a
-global z read by place with a prior that sees where)."""
+global z read by place with a prior that sees where); the learned grasp policy's net
+loads as its card says."""
 
 import json
 
 import pytest
 
+from picksim.bench.learned_policy import SHIPPED as GRASP_NET
+from picksim.bench.learned_policy import load_net
 from picksim.bench.registry import WEIGHTS_DIR
 from segmentation.checkpoint import load
 
 LIMIT_BYTES = 25 * 10**6
-SHIPPED = sorted(WEIGHTS_DIR.glob("*.pt"))
+SHIPPED = sorted(p for p in WEIGHTS_DIR.glob("*.pt") if p != GRASP_NET)
 
 
 def test_the_expected_files_are_shipped():
     assert {p.stem for p in SHIPPED} >= {"maskrcnn", "latent", "latent_spatial", "latent_placed"}
+    assert GRASP_NET.is_file()
+
+
+def test_the_grasp_policy_net_loads_as_its_card_says():
+    card = json.loads(GRASP_NET.with_suffix(".json").read_text())
+    assert GRASP_NET.stat().st_size <= LIMIT_BYTES and card["bytes"] == GRASP_NET.stat().st_size
+    assert card["file"] == f"assets/weights/{GRASP_NET.name}" and card["kind"] == "grasp_fcn"
+    net = load_net(GRASP_NET)
+    assert {"yaws": net.yaws, "cups": net.cups, "width": net.width} == card["model_config"]
 
 
 @pytest.mark.parametrize("weights", SHIPPED, ids=lambda p: p.stem)
