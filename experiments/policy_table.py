@@ -38,6 +38,19 @@ def factory(name: str, seed: int):
     return functools.partial(PlannerPolicy, RunSpec(seed=seed, **NAMED_RUNS[name]))
 
 
+def table(rows: list[dict]) -> str:
+    """The policies' rows as Markdown (README quotes it through figures.py)."""
+    lines = ["| policy | attempts | mean reward (95 % CI) | single picks | double picks (95 % "
+             "CI) | misses | sealed cups per lift |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lo, hi = r["reward_ci95"]
+        cups = "-" if r["mean_sealed_cups"] is None else f"{r['mean_sealed_cups']:.2f}"
+        lines.append(f"| {r['policy']} | {r['attempts']} | {r['mean_reward']:.3f} [{lo:.3f}, "
+                     f"{hi:.3f}] | {100 * r['single_rate']:.1f} % | {r['double_picks']} = "
+                     f"{rate_text(r)} | {100 * r['miss_rate']:.1f} % | {cups} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -63,15 +76,7 @@ def main() -> None:
     md = ["# Baseline policies in the env", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); the "
           f"protocol's tote, {result['cell']} cell, seed {args.seed}, shipped weights; "
-          "reward +1 a single pick, -5 a double, 0 a miss.", "",
-          "| policy | attempts | mean reward (95 % CI) | single picks | double picks (95 % CI) "
-          "| misses | sealed cups per lift |", "|---|---|---|---|---|---|---|"]
-    for r in rows:
-        lo, hi = r["reward_ci95"]
-        cups = "-" if r["mean_sealed_cups"] is None else f"{r['mean_sealed_cups']:.2f}"
-        md.append(f"| {r['policy']} | {r['attempts']} | {r['mean_reward']:.3f} [{lo:.3f}, "
-                  f"{hi:.3f}] | {100 * r['single_rate']:.1f} % | {r['double_picks']} = "
-                  f"{rate_text(r)} | {100 * r['miss_rate']:.1f} % | {cups} |")
+          "reward +1 a single pick, -5 a double, 0 a miss.", "", table(rows)]
     write_result("policy_table", result, "\n".join(md))
 
 
