@@ -116,6 +116,17 @@ def _beats_erosion(latent: Run, eroded: Run) -> tuple[bool, str]:
     return p < ALPHA and more_cups, f"p = {p:.3g}, cups {_mean(latent) - _mean(eroded):+.2f}"
 
 
+def verdict_table(judged: list[dict[str, Any]], names: list[str]) -> str:
+    """Each claim's verdict and evidence per cell, as Markdown (README quotes it)."""
+    lines = ["| claim | " + " | ".join(f"`{n}`" for n in names) + " | in every cell |",
+             "|---|" + "---|" * len(names) + "---|"]
+    for j in judged:
+        marks = " | ".join(("yes" if j["cells"][n]["holds"] else "**no**")
+                           + f" ({j['cells'][n]['evidence']})" for n in names)
+        lines.append(f"| {j['claim']} | {marks} | {'yes' if j['holds_in_all'] else '**no**'} |")
+    return "\n".join(lines)
+
+
 def run_cell(cell_path: str, grasps: int, seed: int, workers: int, out: Path
              ) -> dict[str, Run]:
     cell = CellConfig.load(cell_path)
@@ -167,12 +178,7 @@ def main() -> None:
                                 f"{rate_text(cells[n][name].summary)} | "
                                 f"{cups_text(cells[n][name].summary)}" for n in names)
         md.append(f"| {cells[names[0]][name].summary['model']} | {cells_text} |")
-    md += ["", "| claim | " + " | ".join(names) + " | in every cell |",
-           "|---|" + "---|" * len(names) + "---|"]
-    for j in judged:
-        marks = " | ".join(("yes" if j["cells"][n]["holds"] else "**no**")
-                           + f" ({j['cells'][n]['evidence']})" for n in names)
-        md.append(f"| {j['claim']} | {marks} | {'yes' if j['holds_in_all'] else '**no**'} |")
+    md += ["", verdict_table(judged, names)]
     md += ["", f"Tests one-sided at {ALPHA}: Fisher's exact test on double picks, Welch's t "
                "test on sealed cups per lift."]
     write_result("claims", result, "\n".join(md))

@@ -321,8 +321,25 @@ def cell_fit_table() -> tuple[str, set[str]]:
     return "\n".join(lines), sources
 
 
+def claims_table() -> tuple[str, set[str]]:
+    """Each headline conclusion judged in every named cell (experiments/claims.py)."""
+    from claims import verdict_table
+
+    doc = result("claims")
+    return verdict_table(doc["claims"], list(doc["cells"])), {results_file("claims")}
+
+
+def policies_table() -> tuple[str, set[str]]:
+    """The env's policies on fixed seeds (experiments/policy_table.py)."""
+    from policy_table import table
+
+    return table(result("policy_table")["rows"]), {results_file("policy_table")}
+
+
 TABLES: dict[str, Callable[[], tuple[str, set[str]]]] = {
     "cell_fit": cell_fit_table,
+    "claims": claims_table,
+    "policy_table": policies_table,
     "robot_table": robot_table,
     "tradeoff": tradeoff_table("tradeoff", "latent"),
     "tradeoff_spatial": tradeoff_table("tradeoff_spatial", "spatial latent"),

@@ -20,6 +20,8 @@ from __future__ import annotations
 import argparse
 import functools
 
+from tqdm import tqdm
+
 from picksim.bench.learned_policy import LearnedGraspPolicy
 from picksim.bench.policies import PlannerPolicy, RandomPolicy, Rules, play, score
 from picksim.bench.results import rate_text
@@ -65,10 +67,12 @@ def main() -> None:
     cell = CellConfig.load(args.cell) if args.cell else CellConfig()
     rows = []
     for name in args.policies:
-        print(f"policy_table: {name}", flush=True)
-        records = [r for episode in play(factory(name, args.seed), args.steps,
-                                         Rules(seed=args.seed), cell=cell,
-                                         workers=args.workers) for r in episode]
+        records = []
+        with tqdm(total=args.steps, unit="attempt", desc=name) as bar:
+            for episode in play(factory(name, args.seed), args.steps, Rules(seed=args.seed),
+                                cell=cell, workers=args.workers):
+                records += episode
+                bar.update(len(episode))
         rows.append({"policy": name, **score(records)})
     result = {**provenance(), "protocol": PROTOCOL_VERSION, "seed": args.seed,
               "cell": repository_path(args.cell) if args.cell else "the protocol's",
