@@ -98,3 +98,34 @@ def test_missing_or_torn_weights_are_usage_errors(tmp_path):
     torn.write_bytes(b"not a checkpoint")
     with pytest.raises(UsageError, match="unreadable"):
         load_net(torn)
+
+
+def test_picksim_run_plays_the_learned_policy_as_the_env_does(tmp_path, small_config):
+    import functools
+    import json
+
+    from picksim.bench.harness import run
+    from picksim.bench.policies import Rules, play
+    from picksim.bench.runspec import RunSpec
+
+    spec = RunSpec(model="grasp-fcn", grasps=6, seed=2)
+    run(spec, tmp_path, workers=1, scene_config=small_config, progress=False)
+    recorded = [json.loads(line) for line in (tmp_path / "records.jsonl").read_text().splitlines()]
+    played = [r for tote in play(functools.partial(LearnedGraspPolicy, threads=1), 6,
+                                 Rules(seed=2), scene=small_config) for r in tote]
+    keys = ("episode", "step", "outcome", "sealed_cups", "failure", "reward")
+    assert [{k: r[k] for k in keys} for r in played] == [{k: r[k] for k in keys}
+                                                        for r in recorded]
+    assert all(r["truth"] == {} and (r["grasp"] is None or r["grasp"]["mask"] == -1)
+               for r in recorded)
+    from picksim.bench.replay import replay
+
+    with pytest.raises(UsageError, match="plans without masks"):
+        replay(tmp_path, 0)
+
+
+def test_erosion_is_refused_for_a_policy_without_masks():
+    from picksim.bench.runspec import RunSpec
+
+    with pytest.raises(UsageError, match="--erode applies to masks"):
+        RunSpec(model="grasp-fcn", erode=2).validate()

@@ -64,6 +64,17 @@ class SegmentationPolicy:
         return grasp, timings, attempt_truth(observation, prediction, grasp)
 
 
+def grasp_policy(spec: RunSpec, threads: int | None = None
+                 ) -> Callable[[Observation, tuple[tuple[float, float], ...]],
+                               tuple[Grasp | None, dict[str, float], dict[str, Any]]]:
+    """What picks a run's grasps: the planner on the model's masks, or a model that plans
+    itself (`ModelEntry.plans`)."""
+    built = make_segmenter(spec, threads)
+    if resolve(spec.model).plans:
+        return built
+    return SegmentationPolicy(built, GraspPlanner(PlannerConfig(erode_px=spec.erode)))
+
+
 def episode_seed(seed: int, episode: int) -> int:
     """The tote seed of an episode (data sets draw theirs from another stream)."""
     return child_seed(seed, episode)
@@ -77,7 +88,7 @@ def grasp_action(grasp: Grasp | None) -> dict[str, np.ndarray]:
             "cups": np.array(grasp.cups, np.int8)}
 
 
-def run_episode(env: TotePickEnv, policy: SegmentationPolicy, spec: RunSpec, episode: int
+def run_episode(env: TotePickEnv, policy: Callable, spec: RunSpec, episode: int
                 ) -> list[dict[str, Any]]:
     """All attempts of one episode: until the tote is empty, max_picks, or the misses rule.
 
@@ -119,8 +130,7 @@ def _init_worker(spec: RunSpec, scene_config: SceneConfig, cell_config: CellConf
                  threads: int) -> None:
     _worker["spec"] = spec
     _worker["env"] = TotePickEnv(scene_config, cell_config)
-    _worker["policy"] = SegmentationPolicy(make_segmenter(spec, threads),
-                                           GraspPlanner(PlannerConfig(erode_px=spec.erode)))
+    _worker["policy"] = grasp_policy(spec, threads)
 
 
 def _run_one(episode: int) -> list[dict[str, Any]]:

@@ -11,6 +11,7 @@ failed since the last pick are skipped, as the planner skips their masks.
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 from typing import Any
 
@@ -18,14 +19,16 @@ import cv2
 import numpy as np
 import torch
 
-from picksim.bench.env import TotePickEnv
+from picksim.bench.env import MAX_HEIGHT, TotePickEnv
 from picksim.bench.grasp_labels import PLANNER, STRIDE, placement_yaws, plate_masks
 from picksim.bench.grasp_net import GraspQualityNet, image_tensor
+from picksim.bench.harness import grasp_action
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.errors import UsageError
-from picksim.robot.gripper import CUP_PITCH, CUP_RADIUS, CUPS
+from picksim.robot.gripper import CUP_PITCH, CUP_RADIUS, CUPS, Grasp
 from picksim.robot.planner import PlannerConfig, pixel_offsets
 from picksim.sim.fusion import TopDownGrid
+from picksim.sim.observation import Observation
 from picksim.threads import set_torch_threads
 
 SHIPPED = WEIGHTS_DIR / "grasp_fcn.pt"
@@ -82,26 +85,42 @@ class LearnedGraspPolicy:
             logits = self.net(image_tensor(color, height)[None])[0]
         return torch.sigmoid(logits).numpy()
 
-    def act(self, observation: dict[str, np.ndarray], env: TotePickEnv) -> dict[str, np.ndarray]:
-        grid = TopDownGrid.from_config(env.config)
+    def plan(self, color: np.ndarray, height: np.ndarray, grid: TopDownGrid,
+             avoid: list[tuple[float, float]] | tuple[tuple[float, float], ...] = ()
+             ) -> Grasp | None:
+        """The grasp to try on these images, None when no placement expects a cup."""
         if self._plates is None:
             self._plates = plate_masks(grid, self.config)
-        probs = self.scores(observation["color"], observation["height"])
+        probs = self.scores(color, height)
         expected = np.where(self._plates, probs.sum(axis=1), -np.inf)
         rows, cols = np.mgrid[0:expected.shape[1], 0:expected.shape[2]] * STRIDE
         x, y = grid.pixel_to_tote(rows, cols)
-        for fx, fy in self.failed:
+        for fx, fy in avoid:
             expected[:, np.hypot(x - fx, y - fy) < CUP_PITCH] = -np.inf
         k, r, c = np.unravel_index(int(np.argmax(expected)), expected.shape)
         if expected[k, r, c] < MIN_EXPECTED_CUPS:
-            return {"pose": np.zeros(3, np.float32), "cups": np.zeros(CUPS, np.int8)}
+            return None
         yaw = float(placement_yaws(self.config.yaws)[k])
         cups = probs[k, :, r, c] > 0.5
         if self.config.height_band is not None:
-            cups = depth_trim(observation["height"], int(r * STRIDE), int(c * STRIDE), yaw,
-                              cups, grid, self.config.height_band)
-        return {"pose": np.array([x[r, c], y[r, c], yaw], np.float32),
-                "cups": cups.astype(np.int8)}
+            cups = depth_trim(height, int(r * STRIDE), int(c * STRIDE), yaw, cups, grid,
+                              self.config.height_band)
+        return Grasp(x=float(x[r, c]), y=float(y[r, c]), yaw=yaw,
+                     cups=tuple(bool(v) for v in cups))
+
+    def act(self, observation: dict[str, np.ndarray], env: TotePickEnv) -> dict[str, np.ndarray]:
+        grasp = self.plan(observation["color"], observation["height"],
+                          TopDownGrid.from_config(env.config), self.failed)
+        return grasp_action(grasp)
+
+    def __call__(self, observation: Observation, avoid: tuple[tuple[float, float], ...]
+                 ) -> tuple[Grasp | None, dict[str, float], dict[str, Any]]:
+        """`picksim run`'s policy interface (as `harness.SegmentationPolicy`): the grasp,
+        the time it took, and no mask diagnostics (there are no masks)."""
+        start = time.perf_counter()
+        grasp = self.plan(observation.color, np.clip(observation.height, 0.0, MAX_HEIGHT),
+                          observation.grid, avoid)
+        return grasp, {"segment": 0.0, "plan": time.perf_counter() - start}, {}
 
     def observe(self, action: dict[str, np.ndarray], outcome: dict[str, Any]) -> None:
         if outcome["outcome"] != "miss":

@@ -25,14 +25,13 @@ from typing import Any, Protocol
 import numpy as np
 
 from picksim.bench.env import TotePickEnv
-from picksim.bench.harness import SegmentationPolicy, episode_seed, grasp_action, make_segmenter
+from picksim.bench.harness import episode_seed, grasp_action, grasp_policy
 from picksim.bench.runspec import RunSpec
 from picksim.bench.stats import mean_interval, wilson_interval
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.robot.cell import CellConfig
 from picksim.robot.gripper import CUPS
-from picksim.robot.planner import GraspPlanner, PlannerConfig
 from picksim.seeds import child_rng
 from picksim.workers import LOCAL, Backend, ordered_map
 
@@ -72,8 +71,7 @@ class PlannerPolicy:
     pick are avoided."""
 
     def __init__(self, spec: RunSpec, threads: int | None = None) -> None:
-        self.inner = SegmentationPolicy(make_segmenter(spec, threads),
-                                        GraspPlanner(PlannerConfig(erode_px=spec.erode)))
+        self.inner = grasp_policy(spec, threads)
         self.failed: list[tuple[float, float]] = []
 
     def reset(self, tote_seed: int) -> None:

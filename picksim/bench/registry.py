@@ -1,6 +1,7 @@
 """Every model a run may name: the built-ins, and a user's own, by import path or plug-in.
 
-One entry says how to build the segmenter, its label in tables, which shipped weights it
+One entry says how to build the segmenter (or, for a model that picks its grasps itself
+from the images, that policy: `plans`), its label in tables, which shipped weights it
 loads when no --weights is given, and whether `picksim eval` has rows for it. The CLI,
 `picksim run`, `picksim eval`, `picksim regress` and replay all read this registry, so a
 new built-in model is one entry here. A user's model enters without editing picksim:
@@ -57,6 +58,9 @@ class ModelEntry:
     options: tuple[str, ...] = ()
     weights: str | None = None  # file in assets/weights loaded when no --weights is given
     evaluates: bool = False  # `picksim eval` has rows (Tables II and III) for it
+    # The model picks its grasps itself, from the images (no masks, no planner): `build`
+    # gives a policy called as `harness.SegmentationPolicy` is.
+    plans: bool = False
 
     def weights_path(self, given: str | None) -> Path:
         """The checkpoint a run of this model loads; a usage error when it is missing."""
@@ -98,6 +102,15 @@ def _maskrcnn(spec: RunSpec) -> Segmenter:
     return MaskRCNNSegmenter(_load("maskrcnn", spec))
 
 
+def _grasp_fcn(spec: RunSpec) -> Any:
+    import torch
+
+    from picksim.bench.learned_policy import LearnedGraspPolicy
+
+    return LearnedGraspPolicy(BUILTINS["grasp-fcn"].weights_path(spec.weights),
+                              threads=torch.get_num_threads())  # as make_segmenter set them
+
+
 def _latent(name: str) -> Callable[[RunSpec], Segmenter]:
     """A latent model of the registry: its shipped weights, K samples merged by --mode."""
     def build(spec: RunSpec) -> Segmenter:
@@ -133,6 +146,9 @@ BUILTINS: dict[str, ModelEntry] = {e.name: e for e in (
     ModelEntry("latent-spatial", "an extension, not the paper's model: a z per 16 px cell",
                _latent("latent-spatial"), _latent_label("latent-spatial"), modes=MODES,
                weights="latent_spatial.pt", options=LATENT_OPTIONS),
+    ModelEntry("grasp-fcn", "not a segmenter: the learned grasp policy, a grasp-quality "
+               "net on colour and height that picks the grasp itself", _grasp_fcn,
+               weights="grasp_fcn.pt", options=("weights",), plans=True),
     ModelEntry("oracle-merge", "ground truth with touching pairs merged (probability "
                "--merge)", _perturbed("merge"), lambda s: f"oracle-merge q={s.merge:g}",
                options=("merge",)),

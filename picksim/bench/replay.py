@@ -17,6 +17,7 @@ import numpy as np
 from picksim.bench.env import TotePickEnv
 from picksim.bench.figures import draw_footprint, overlay_instances
 from picksim.bench.harness import RunSpec, episode_seed, grasp_action, make_segmenter
+from picksim.bench.registry import resolve
 from picksim.bench.results import read_records
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
@@ -87,6 +88,9 @@ def replay(folder: Path, index: int, env: TotePickEnv | None = None) -> Replayed
     """Re-simulate attempt `index` (0-based, in record order) of a run."""
     settings = load_run_settings(folder)
     spec, records = settings.spec, settings.records
+    if resolve(spec.model).plans:
+        raise UsageError(f"replay draws the masks a grasp was planned on, and --model "
+                         f"{spec.model} plans without masks")
     if not 0 <= index < len(records):
         raise UsageError(f"--attempt must lie in 0..{len(records) - 1}, got {index}")
     record = records[index]

@@ -49,6 +49,9 @@ class RunSpec:
         for name in ("samples", "grasps", "max_picks", "max_misses_in_a_row"):
             if getattr(self, name) < 1:
                 raise UsageError(f"--{name} must be at least 1, got {getattr(self, name)}")
+        if self.erode and entry.plans:
+            raise UsageError(f"--erode applies to masks, and --model {self.model} plans "
+                             "without masks")
         for name in ("erode", "seed"):
             if getattr(self, name) < 0:
                 raise UsageError(f"--{name} must be non-negative, got {getattr(self, name)}")
