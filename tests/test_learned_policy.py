@@ -129,3 +129,26 @@ def test_erosion_is_refused_for_a_policy_without_masks():
 
     with pytest.raises(UsageError, match="--erode applies to masks"):
         RunSpec(model="grasp-fcn", erode=2).validate()
+
+
+@pytest.mark.slow
+def test_learned_records_do_not_depend_on_the_worker_count(small_config):
+    from picksim.bench.policies import Rules, play
+
+    one = [r for tote in play(LearnedGraspPolicy, 10, Rules(seed=4), scene=small_config)
+           for r in tote]
+    two = [r for tote in play(LearnedGraspPolicy, 10, Rules(seed=4), scene=small_config,
+                              workers=2) for r in tote]
+    assert one == two and len(one) >= 10
+
+
+@pytest.mark.slow
+def test_the_examples_entry_runs(monkeypatch, capsys):
+    import sys
+
+    from examples import learned_grasps
+
+    monkeypatch.setattr(sys, "argv", ["learned_grasps", "--steps", "1", "--workers", "1"])
+    learned_grasps.main()
+    out = capsys.readouterr().out
+    assert out.startswith("learned: ") and "maskrcnn + planner: " in out
