@@ -67,6 +67,10 @@ def test_the_policy_refuses_where_no_placement_expects_a_cup(tmp_path, monkeypat
     monkeypatch.setattr(policy, "scores", lambda color, height: np.full(
         (12, 9, *coarse_shape(GRID)), 0.1, np.float32))
     assert not policy.act(observation(), ENV)["cups"].any()
+    unsure = np.full((12, 9, *coarse_shape(GRID)), 0.3, np.float32)  # 2.7 cups, none > 0.5
+    monkeypatch.setattr(policy, "scores", lambda color, height: unsure)
+    assert policy.plan(observation()["color"], observation()["height"], GRID) is None
+    assert not policy.act(observation(), ENV)["cups"].any()
 
 
 def test_a_real_forward_pass_gives_an_action_with_the_plate_inside(tmp_path):

@@ -88,7 +88,10 @@ class LearnedGraspPolicy:
     def plan(self, color: np.ndarray, height: np.ndarray, grid: TopDownGrid,
              avoid: list[tuple[float, float]] | tuple[tuple[float, float], ...] = ()
              ) -> Grasp | None:
-        """The grasp to try on these images, None when no placement expects a cup."""
+        """The grasp to try on these images; None (a refusal) when no placement expects a
+        cup or the best one opens none. A grasp always opens a cup, so `picksim run`,
+        which avoids the places of failed grasps, and the env, which avoids those of failed
+        grasps with open cups, play it alike."""
         if self._plates is None:
             self._plates = plate_masks(grid, self.config)
         probs = self.scores(color, height)
@@ -105,6 +108,8 @@ class LearnedGraspPolicy:
         if self.config.height_band is not None:
             cups = depth_trim(height, int(r * STRIDE), int(c * STRIDE), yaw, cups, grid,
                               self.config.height_band)
+        if not cups.any():  # no cup sure enough, or none reaches: a refusal, as no grasp
+            return None
         return Grasp(x=float(x[r, c]), y=float(y[r, c]), yaw=yaw,
                      cups=tuple(bool(v) for v in cups))
 
