@@ -23,6 +23,7 @@ from picksim.bench.env import MAX_HEIGHT, TotePickEnv
 from picksim.bench.grasp_labels import PLANNER, STRIDE, placement_yaws, plate_masks
 from picksim.bench.grasp_net import GraspQualityNet, image_tensor
 from picksim.bench.harness import grasp_action
+from picksim.bench.policies import SkipsFailedPlaces
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.errors import UsageError
 from picksim.robot.gripper import CUP_PITCH, CUP_RADIUS, CUPS, Grasp
@@ -66,18 +67,15 @@ def depth_trim(height: np.ndarray, row: int, col: int, yaw: float, cups: np.ndar
     return cups & (lows >= anchor - band)
 
 
-class LearnedGraspPolicy:
+class LearnedGraspPolicy(SkipsFailedPlaces):
     """A `picksim.bench.policies.Policy` that reads only the colour and height arrays."""
 
     def __init__(self, weights: str | Path = SHIPPED, threads: int | None = None,
                  config: PlannerConfig = PLANNER) -> None:
         set_torch_threads(threads)
         self.net, self.config = load_net(weights), config
-        self.failed: list[tuple[float, float]] = []
-        self._plates: np.ndarray | None = None
-
-    def reset(self, tote_seed: int) -> None:
         self.failed = []
+        self._plates: np.ndarray | None = None
 
     def scores(self, color: np.ndarray, height: np.ndarray) -> np.ndarray:
         """(yaws, cups, rows / 2, cols / 2) cup probabilities of every placement."""
@@ -126,9 +124,3 @@ class LearnedGraspPolicy:
         grasp = self.plan(observation.color, np.clip(observation.height, 0.0, MAX_HEIGHT),
                           observation.grid, avoid)
         return grasp, {"segment": 0.0, "plan": time.perf_counter() - start}, {}
-
-    def observe(self, action: dict[str, np.ndarray], outcome: dict[str, Any]) -> None:
-        if outcome["outcome"] != "miss":
-            self.failed.clear()
-        elif action["cups"].any():
-            self.failed.append((float(action["pose"][0]), float(action["pose"][1])))

@@ -65,27 +65,33 @@ class RandomPolicy:
         pass
 
 
-class PlannerPolicy:
-    """The benchmark's planner on a segmenter's masks, as `picksim run` plays it: after a
-    miss the tote is unchanged, so the places of the grasps that failed since the last
-    pick are avoided."""
+class SkipsFailedPlaces:
+    """What `picksim run` does after a miss, for a policy to inherit: the tote is
+    unchanged, so the places of the grasps that failed since the last pick are kept in
+    `failed`, for the policy to avoid."""
 
-    def __init__(self, spec: RunSpec, threads: int | None = None) -> None:
-        self.inner = grasp_policy(spec, threads)
-        self.failed: list[tuple[float, float]] = []
+    failed: list[tuple[float, float]]
 
     def reset(self, tote_seed: int) -> None:
         self.failed = []
-
-    def act(self, observation: dict[str, np.ndarray], env: TotePickEnv) -> Action:
-        grasp, _, _ = self.inner(env.observation, tuple(self.failed))
-        return grasp_action(grasp)
 
     def observe(self, action: Action, outcome: dict[str, Any]) -> None:
         if outcome["outcome"] != "miss":
             self.failed.clear()
         elif action["cups"].any():  # a planned grasp that failed (not a refusal)
             self.failed.append((float(action["pose"][0]), float(action["pose"][1])))
+
+
+class PlannerPolicy(SkipsFailedPlaces):
+    """The benchmark's planner on a segmenter's masks, as `picksim run` plays it."""
+
+    def __init__(self, spec: RunSpec, threads: int | None = None) -> None:
+        self.inner = grasp_policy(spec, threads)
+        self.failed = []
+
+    def act(self, observation: dict[str, np.ndarray], env: TotePickEnv) -> Action:
+        grasp, _, _ = self.inner(env.observation, tuple(self.failed))
+        return grasp_action(grasp)
 
 
 @dataclasses.dataclass(frozen=True)
