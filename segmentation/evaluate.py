@@ -26,7 +26,15 @@ from tqdm import tqdm
 
 from segmentation.checkpoint import load, weights_key
 from segmentation.data import ToteDataset
-from segmentation.inference import detect, draw_samples, prepare, sample_generator
+from segmentation.inference import (
+    TEXT_RULE,
+    SampleRule,
+    combine,
+    detect,
+    draw_samples,
+    prepare,
+    sample_generator,
+)
 from segmentation.jsonl import read_jsonl
 from segmentation.maskrcnn import image_tensor
 from segmentation.metrics import (
@@ -42,7 +50,6 @@ from segmentation.metrics import (
     sample_diversity,
     summarize,
 )
-from segmentation.postprocess import confidence_masks, union_nms
 from segmentation.prediction import SampleSet
 
 CIRCLES_PER_IMAGE = 2000
@@ -87,14 +94,16 @@ def read_cache(path: Path, shape: tuple[int, int]) -> dict[int, Cached]:
 
 
 def predict_split(dataset: ToteDataset, model: str, weights: Path | None, samples: int,
-                  seed: int, cache: Path, progress: bool = True) -> list[Cached]:
+                  seed: int, cache: Path, progress: bool = True, floor: float | None = None
+                  ) -> list[Cached]:
     """Every image's outputs, from the cache where present, else from the model (its
-    samples seeded as the robot's segmenter seeds them, segmentation.inference)."""
+    samples seeded as the robot's segmenter seeds them, segmentation.inference, and kept
+    down to score `floor`, default MIN_SCORE)."""
     shape = (dataset.images[0]["height"], dataset.images[0]["width"])
     done = read_cache(cache, shape)
     todo = [i for i, info in enumerate(dataset.images) if info["id"] not in done]
     if todo and model != "oracle":
-        network = prepare(load(weights, model)[0])
+        network = prepare(load(weights, model)[0], floor)
     cache.parent.mkdir(parents=True, exist_ok=True)
     with open(cache, "a") as out:
         for index in tqdm(todo, desc=f"{model} on {len(todo)} images", unit="img",
@@ -111,7 +120,7 @@ def predict_split(dataset: ToteDataset, model: str, weights: Path | None, sample
                 found = detect(network, image)
                 if model == "latent":
                     draws = draw_samples(network, image, samples,
-                                         sample_generator(seed, color, height))
+                                         sample_generator(seed, color, height), floor=floor)
             seconds = time.perf_counter() - start
             out.write(json.dumps({"image_id": image_id, "detections": _encode(found),
                                   "samples": [_encode(s) for s in draws],
@@ -176,18 +185,22 @@ def _timed(work: Callable[[], Any]) -> tuple[Any, float]:
 
 def evaluate(data: Path, split: str, model: str, out: Path, weights: Path | None = None,
              modes: tuple[str, ...] = ("confidence", "union", "mean"), p: float = 0.9,
-             samples: int = 16, seed: int = 0, progress: bool = True, *, cup_radius_m: float
-             ) -> dict[str, Any]:
+             samples: int = 16, seed: int = 0, progress: bool = True, *, cup_radius_m: float,
+             rule: SampleRule = TEXT_RULE) -> dict[str, Any]:
     """Run (or reuse) the model on the split, add its rows to OUT/metrics.json, write
     predictions, tables and plots; returns the updated metrics document. `cup_radius_m`:
-    the robot's suction cup (picksim.robot.gripper), the circle of the circle double-pick rate."""
+    the robot's suction cup (picksim.robot.gripper), the circle of the circle double-pick
+    rate; `rule`: how a latent model's samples are merged."""
     dataset = ToteDataset(data, split)
     coco = COCO(str(Path(data) / "annotations" / f"{split}.json"))
     key = model if model == "oracle" else f"{model}-{weights_key(weights)}"
     if model == "latent":  # "content": samples seeded by the image's bytes (not its id)
         key += f"-K{samples}-seed{seed}-content"
+        floor = min(rule.floor("confidence"), rule.floor("union"))
+        key += "" if floor == TEXT_RULE.floor("confidence") else f"-floor{floor:g}"
     cached = predict_split(dataset, model, weights, samples, seed,
-                           out / "cache" / f"{key}.jsonl", progress)
+                           out / "cache" / f"{key}.jsonl", progress,
+                           floor if model == "latent" else None)
     truths = [dataset.truth_masks(i).astype(bool) for i in range(len(dataset))]
     ids = [c.image_id for c in cached]
     rows: dict[str, dict[str, Any]] = {}
@@ -213,14 +226,14 @@ def evaluate(data: Path, split: str, model: str, out: Path, weights: Path | None
         if "mean" in modes:
             rows["Latent Prior Mean"] = score("prior mean", [c.detections for c in cached])
         if "union" in modes:
-            merged, seconds = _timed(lambda: [union_nms(d)[0] for d in draws])
+            merged, seconds = _timed(lambda: [combine(d, "union", p, rule) for d in draws])
             post += seconds
             rows["Latent Union NMS"] = score("Union-NMS", [SampleSet(m.masks, m.scores)
                                                            for m in merged])
         if "confidence" in modes:
             for level in sorted({*P_SWEEP, p}):
-                merged, seconds = _timed(lambda level=level: [confidence_masks(d, level)
-                                                              for d in draws])
+                merged, seconds = _timed(lambda level=level: [combine(d, "confidence", level,
+                                                                      rule) for d in draws])
                 post += seconds
                 found = [SampleSet(m.masks, m.scores) for m in merged]
                 row = score(f"confidence p={level:g}", found, full=level == p)

@@ -80,24 +80,28 @@ class ConfidenceMasks:
         return Prediction(masks=self.masks, scores=self.scores, samples=samples)
 
 
-def confidence_masks(samples: list[SampleSet], p: float, min_score: float = 0.1
-                     ) -> ConfidenceMasks:
+def confidence_masks(samples: list[SampleSet], p: float, min_score: float = 0.1,
+                     need: int | None = None) -> ConfidenceMasks:
     """Greedy p-confidence masks over k samples.
 
     A candidate starts from one sample mask m_h; from each other sample it takes the mask
-    that overlaps m_h most outside the masks chosen so far, keeps the ceil(k p) - 1 best
-    of those samples, and intersects them with m_h minus the chosen masks. Its score is
-    the mean over those masks m_j of s_j IoU(candidate, m_j). The best candidate joins
-    the output while its score exceeds `min_score`; outputs are disjoint and each lies
-    inside every mask it was intersected from, which come from ceil(k p) samples.
+    that overlaps m_h most outside the masks chosen so far, keeps the need - 1 best of
+    those samples (need: ceil(k p) by default; the reference implementation takes
+    int(k p)), and intersects them with m_h minus the chosen masks. Its score is the mean
+    over those masks m_j of s_j IoU(candidate, m_j). The best candidate joins the output
+    while its score exceeds `min_score`; outputs are disjoint and each lies inside every
+    mask it was intersected from, which come from `need` samples.
     """
     check_confidence(p)
     k = len(samples)
+    need = math.ceil(k * p - 1e-9) if need is None else need
+    if not 1 <= need <= max(k, 1):
+        raise ValueError(f"a confidence mask needs 1 to {k} samples, got {need}")
     shape = _shape(samples)
     if not any(len(s.masks) for s in samples):
         return ConfidenceMasks(np.zeros((0, *shape), bool), np.zeros(0), ())
     bits, scores, owner = _stack(samples, pack=True)
-    n, need = len(bits), math.ceil(k * p - 1e-9)
+    n = len(bits)
     small = pooled(bits)
     areas = small.sum(axis=1, dtype=np.float64) * (POOL * POOL)  # exact: counts / 64 in float32
     # Entry n stands for "no mask" (a padded slot below): score 0, area 1.
@@ -188,12 +192,14 @@ def confidence_masks(samples: list[SampleSet], p: float, min_score: float = 0.1
     return ConfidenceMasks(out, np.array(chosen_scores), tuple(chosen_members))
 
 
-def union_nms(samples: list[SampleSet], iou: float = 0.3, threshold: float = 0.1
+def union_nms(samples: list[SampleSet], iou: float = 0.3, threshold: float = 0.1,
+              keep_top: bool = True, area_share: float = 0.0
               ) -> tuple[Prediction, tuple[tuple[int, ...], ...]]:
     """Union-NMS over all sample masks: greedy NMS by score at mask IoU >= iou; each kept
     mask gathers what it suppressed, and the cluster's mask is the pixels covered by more
-    than `threshold` of its members plus the top member itself, scored as the
-    top member.
+    than `threshold` of its members (with `keep_top`, plus the top member itself), scored
+    as the top member. A cluster whose mask is smaller than `area_share` of its members'
+    mean area is dropped (the reference implementation: 0.1, without `keep_top`).
 
     Returns the prediction and each cluster's members (indices into the stacked masks,
     top member first).
@@ -229,5 +235,10 @@ def union_nms(samples: list[SampleSet], iou: float = 0.3, threshold: float = 0.1
         columns = cells % cells_per_row
         c0, c1 = columns.min() * POOL, (columns.max() + 1) * POOL
         window = masks[list(members), r0:r1, c0:c1]
-        out[c, r0:r1, c0:c1] = (window.sum(axis=0) > threshold * len(members)) | window[0]
+        covered = window.sum(axis=0) > threshold * len(members)
+        out[c, r0:r1, c0:c1] = covered | window[0] if keep_top else covered
+    if area_share > 0:
+        member_area = np.array([masks[list(m)].sum() / len(m) for m in clusters])
+        kept = out.sum(axis=(1, 2)) >= area_share * member_area
+        out, clusters = out[kept], [c for c, k in zip(clusters, kept, strict=True) if k]
     return Prediction(out, scores[[c[0] for c in clusters]]), tuple(clusters)

@@ -7,7 +7,7 @@ from typing import Any
 
 import torch
 
-from segmentation.inference import predict, prepare, sample_generator
+from segmentation.inference import TEXT_RULE, SampleRule, predict, prepare, sample_generator
 from segmentation.maskrcnn import image_tensor
 from segmentation.modes import check_confidence, check_mode
 from segmentation.prediction import Prediction
@@ -34,19 +34,20 @@ class MaskRCNNSegmenter:
 
 class LatentSegmenter:
     """Latent-MaskRCNN as a segmenter: the prior mean, or K prior samples merged into
-    p-confidence masks (high precision) or by Union-NMS (high recall), drawn as
-    segmentation.inference seeds them (run seed, the observation's bytes)."""
+    p-confidence masks (high precision) or by Union-NMS (high recall) as `rule` says,
+    drawn as segmentation.inference seeds them (run seed, the observation's bytes)."""
 
     name = "latent"
 
     def __init__(self, model: torch.nn.Module, mode: str = "confidence", p: float = 0.9,
-                 samples: int = 16, seed: int = 0) -> None:
+                 samples: int = 16, seed: int = 0, rule: SampleRule = TEXT_RULE) -> None:
         check_mode(mode)
         check_confidence(p)
-        self.model, self.mode, self.p, self.k, self.seed = prepare(model), mode, p, samples, seed
+        self.model, self.mode, self.p, self.k = prepare(model, rule.floor(mode)), mode, p, samples
+        self.seed, self.rule = seed, rule
 
     def predict(self, observation: Any) -> Prediction:
         device = next(self.model.parameters()).device
         generator = sample_generator(self.seed, observation.color, observation.height, device)
         return predict(self.model, observation_tensor(observation, self.model), self.mode,
-                       self.p, self.k, generator)
+                       self.p, self.k, generator, self.rule)

@@ -2,7 +2,14 @@ import numpy as np
 import pytest
 import torch
 
-from segmentation.inference import combine, detection_set, image_seed, predict
+from segmentation.inference import (
+    REFERENCE_RULE,
+    SampleRule,
+    combine,
+    detection_set,
+    image_seed,
+    predict,
+)
 from segmentation.prediction import SampleSet
 
 
@@ -37,3 +44,23 @@ def test_combine_rejects_a_mode_that_draws_no_samples_and_predict_needs_a_genera
         predict(torch.nn.Identity(), torch.zeros(4, 4, 4), "union")
     with pytest.raises(ValueError, match="unknown mode"):
         predict(torch.nn.Identity(), torch.zeros(4, 4, 4), "vote")
+
+
+def test_sample_rules_count_samples_as_written():
+    text, reference = SampleRule(), REFERENCE_RULE
+    assert [text.needed(16, p) for p in (0.9, 0.5, 1.0, 0.01)] == [15, 8, 16, 1]
+    assert [reference.needed(16, p) for p in (0.9, 0.5, 1.0, 0.01)] == [14, 8, 16, 1]
+    assert reference.floor("confidence") == 0.1 and reference.floor("union") == 0.01
+    assert reference.floor("mean") == text.floor("confidence") == 0.5
+    with pytest.raises(ValueError, match="count must be"):
+        SampleRule(count="round")
+
+
+def test_the_reference_rule_lets_low_scoring_detections_into_the_merge():
+    """Two samples agree on one bag scored 0.3: below the text's floor, above the
+    reference's."""
+    samples = (SampleSet(np.ones((1, 8, 8), bool), np.array([0.3])),) * 2  # whole 8 x 8 cells
+    assert len(combine(samples, "confidence", 0.9).masks) == 0
+    assert len(combine(samples, "confidence", 0.9, REFERENCE_RULE).masks) == 1
+    assert len(combine(samples, "union", 0.9).masks) == 0
+    assert len(combine(samples, "union", 0.9, REFERENCE_RULE).masks) == 1

@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from segmentation.inference import SampleRule
 from segmentation.postprocess import confidence_masks, union_nms
 from segmentation.prediction import SampleSet
 
@@ -155,26 +156,28 @@ def cell_sample_sets(draw):
 TIE = 1e-9  # relative: candidates this close score the same (float rounding decides)
 
 
-@given(samples=cell_sample_sets(), p=st.sampled_from([0.25, 0.5, 0.75, 0.9, 1.0]))
+@given(samples=cell_sample_sets(), p=st.sampled_from([0.25, 0.5, 0.75, 0.9, 1.0]),
+       rounding=st.sampled_from(["ceil", "floor"]))
 @settings(max_examples=200, deadline=None)
-def test_confidence_masks_are_the_literal_algorithm_1(samples, p):
+def test_confidence_masks_are_the_literal_algorithm_1(samples, p, rounding):
     """On masks of whole 8 x 8 cells the pooled matching is exact: at every step the fast
     greedy must choose a best candidate of the literal algorithm (one of them where
     several score the same), with its score, and stop where no candidate scores above
-    the floor."""
+    the floor; with ceil(k p) samples to a mask (the text) or int(k p) (the reference)."""
     from literal_confidence import candidates
 
-    fast = confidence_masks(samples, p)
+    need = SampleRule(count=rounding).needed(len(samples), p)
+    fast = confidence_masks(samples, p, need=need)
     taken = np.zeros((H, W), bool)
     for mask, score in zip(fast.masks, fast.scores, strict=True):
-        found = candidates(samples, p, taken)
+        found = candidates(samples, p, taken, need)
         best = max(c[0] for c in found)
         assert best > 0.1 * (1 - TIE)
         tied = [m for s, m in found if s >= best * (1 - TIE)]
         assert any(np.array_equal(mask, m) for m in tied), "not a best candidate"
         assert score == pytest.approx(best, rel=TIE)
         taken |= mask
-    left = candidates(samples, p, taken)
+    left = candidates(samples, p, taken, need)
     assert all(s <= 0.1 * (1 + TIE) for s, _ in left), "stopped while a candidate scored"
 
 
@@ -190,3 +193,27 @@ def test_the_literal_algorithm_on_a_hand_made_case():
     assert strict[0][1] == pytest.approx((0.8 + 0.4) / 2)
     loose = literal_confidence_masks(samples, 0.5)
     assert [round(s, 6) for _, s in loose] == [0.8, 0.6]
+
+
+def test_a_mask_in_14_of_16_samples_passes_the_references_count_not_the_texts():
+    """p = 0.9 of 16 samples: the text's ceil(14.4) = 15 samples, the reference's
+    int(14.4) = 14."""
+    a = box(0, 16, 0, 16)
+    samples = [sample(a) for _ in range(14)] + [sample() for _ in range(2)]
+    assert len(confidence_masks(samples, 0.9).masks) == 0
+    kept = confidence_masks(samples, 0.9, need=SampleRule(count="floor").needed(16, 0.9))
+    assert len(kept.masks) == 1 and np.array_equal(kept.masks[0], a)
+    with pytest.raises(ValueError, match="needs 1 to 16 samples"):
+        confidence_masks(samples, 0.9, need=17)
+
+
+def test_union_nms_drops_a_cluster_below_its_area_share_without_the_top_member():
+    """Two masks of 256 px overlapping in 128 (pooled IoU 1/3, one cluster): pixels in more
+    than 90 % of the members are the 128 shared, half the members' mean area."""
+    samples = [sample(box(0, 16, 0, 16), scores=[0.9]), sample(box(0, 16, 8, 24), scores=[0.8])]
+    whole, _ = union_nms(samples, threshold=0.9)
+    assert whole.masks[0].sum() == 256  # the top member is kept whole
+    shared, _ = union_nms(samples, threshold=0.9, keep_top=False, area_share=0.5)
+    assert shared.masks[0].sum() == 128 and shared.scores.tolist() == [0.9]
+    dropped, clusters = union_nms(samples, threshold=0.9, keep_top=False, area_share=0.6)
+    assert len(dropped.masks) == 0 and clusters == ()
