@@ -6,7 +6,7 @@ own and every touching pair's union), decoded beside the prior mean and the post
 mean; per kind of seam between touching bags, the share of pairs one mask joins.
 
     python experiments/best_code.py [--data data/a23] [--split val] [--images 60]
-        [--steps 40] [--lr 0.1] [--latent assets/weights/latent.pt] [--name best_code]
+        [--steps 40] [--lr 0.1] [--latent assets/weights/latent_conv.pt] [--name best_code]
 
 Why: decoded from its posterior mean, the paper's global model still joins 63 % of the
 flush end-to-end gaps (spread_where_ambiguous_probe.md), so z does not carry which of a
@@ -195,7 +195,7 @@ def main() -> None:
     parser.add_argument("--images", type=int, default=60)
     parser.add_argument("--steps", type=int, default=40)
     parser.add_argument("--lr", type=float, default=0.1)
-    parser.add_argument("--latent", default=str(WEIGHTS_DIR / "latent.pt"))
+    parser.add_argument("--latent", default=str(WEIGHTS_DIR / "latent_conv.pt"))
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     parser.add_argument("--name", default="best_code")
     args = parser.parse_args()

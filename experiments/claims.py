@@ -36,7 +36,7 @@ from picksim.robot.cell import CellConfig
 CELLS = ("assets/cells/no_leak.json", "assets/cells/creases.json",
          "assets/cells/edge_leak.json")
 MASKRCNN = ("maskrcnn", "maskrcnn-erode2", "maskrcnn-erode3")
-LATENTS = ("latent-p0.9", "latent-placed-p0.9", "latent-spatial-p0.9")
+LATENTS = ("latent-p0.9", "latent-conv-p0.9", "latent-placed-p0.9", "latent-spatial-p0.9")
 ALPHA = 0.05
 CUPS_MARGIN = 0.1  # the reproduction target: the latent's cups at least MaskRCNN's - 0.1
 REAL_DPR = (0.02, 0.08)  # the cell's MaskRCNN band (issue targets; the paper: 4.40 %)

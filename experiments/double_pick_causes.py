@@ -102,7 +102,7 @@ def main() -> None:
     parser.add_argument("--data", default=DATA_SET)
     parser.add_argument("--images", type=int, default=60)
     parser.add_argument("--maskrcnn", default=str(WEIGHTS_DIR / "maskrcnn.pt"))
-    parser.add_argument("--latent", default=str(WEIGHTS_DIR / "latent.pt"))
+    parser.add_argument("--latent", default=str(WEIGHTS_DIR / "latent_conv.pt"))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     parser.add_argument("--json", default="experiments/results/double_pick_causes.json")

@@ -3,7 +3,8 @@
     python experiments/eval_models.py [--data data/a23] [--split val] [--out runs/eval]
         [--samples 16] [--threads T] [--name eval_val]
 
-Runs `picksim eval` for the oracle, MaskRCNN and Latent-MaskRCNN (all three modes and the
+Runs `picksim eval` for the oracle, MaskRCNN and Latent-MaskRCNN (`--model latent`, the
+reference form, its samples merged by the reference's constants; all three modes and the
 p sweep) into one folder (cached model outputs are reused), then writes
 experiments/results/<name>.json (metrics.json with the command, commit and machine) and
 <name>.md (the tables), and copies the plots beside them, experiments/results/<name>_*.png
@@ -19,7 +20,7 @@ from pathlib import Path
 import torch
 from lab.inputs import DATA_SET, open_data_set
 
-from picksim.bench.registry import WEIGHTS_DIR
+from picksim.bench.registry import WEIGHTS_DIR, latent_rule
 from picksim.errors import run_script
 from picksim.provenance import RESULTS, provenance, write_result
 from picksim.robot.gripper import CUP_RADIUS
@@ -45,7 +46,7 @@ def main() -> None:
     evaluate(data, args.split, "maskrcnn", out, WEIGHTS_DIR / "maskrcnn.pt",
              cup_radius_m=CUP_RADIUS)
     doc = evaluate(data, args.split, "latent", out, WEIGHTS_DIR / "latent.pt",
-                   samples=args.samples, cup_radius_m=CUP_RADIUS)
+                   samples=args.samples, cup_radius_m=CUP_RADIUS, rule=latent_rule("latent"))
     text, figures = write_report(doc, out)
     info = provenance()
     name = args.name or f"eval_{args.split}"

@@ -122,7 +122,7 @@ def main() -> None:
     parser.add_argument("--temperatures", type=floats, default=[1.0, 2.0, 4.0, 8.0])
     parser.add_argument("--p", type=floats, default=[0.5, 0.7, 0.8, 0.9, 1.0])
     parser.add_argument("--maskrcnn", default=str(WEIGHTS_DIR / "maskrcnn.pt"))
-    parser.add_argument("--latent", default=str(WEIGHTS_DIR / "latent.pt"))
+    parser.add_argument("--latent", default=str(WEIGHTS_DIR / "latent_conv.pt"))
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     parser.add_argument("--json", default="experiments/results/latent_temperature.json")

@@ -3,7 +3,7 @@ decodes the image's own posterior mean, another image's posterior mean, or the p
 for a spatial z also how well the prior predicts the posterior per dimension, at seam
 cells and elsewhere (`prior_fit`: can inference give the code the decoder reads?).
 
-    python experiments/latent_usage.py [--weights assets/weights/latent.pt] [--data data/a23]
+    python experiments/latent_usage.py [--weights assets/weights/latent_conv.pt] [--data data/a23]
         [--images 32] [--json experiments/results/latent_usage.json]
 
 The measurement itself is segmentation/usage.py (the trainer logs it at every latent
@@ -28,7 +28,7 @@ from segmentation.usage import posterior_usage, prior_fit
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--weights", default=str(WEIGHTS_DIR / "latent.pt"))
+    parser.add_argument("--weights", default=str(WEIGHTS_DIR / "latent_conv.pt"))
     parser.add_argument("--data", default=DATA_SET)
     parser.add_argument("--images", type=int, default=32)
     parser.add_argument("--json", default="experiments/results/latent_usage.json")

@@ -38,6 +38,20 @@ def training_seconds(log: Path) -> float:
     return total + last
 
 
+def stage_times(train: Path) -> list[dict[str, float | str]]:
+    """Each stage of a recipe's training (the earlier ones in train/stage-NAME, the last in
+    train itself): its name, steps and wall time, in the order they ran."""
+    folders = sorted(train.glob("stage-*/train.jsonl"), key=lambda f: f.stat().st_mtime)
+    stages = []
+    for log in [*folders, train / "train.jsonl"]:
+        model = log.parent / "model.pt"
+        meta = read(model)["meta"] if model.is_file() else {}
+        stages.append({"stage": (meta.get("recipe") or {}).get("stage", log.parent.name),
+                       "iterations": meta.get("iterations"),
+                       "wall_s": round(training_seconds(log), 1)})
+    return stages
+
+
 def add_metrics(kind: str, name: str, folder: Path) -> None:
     """Put the evaluation rows of the shipped file (matched by its content hash) in its card."""
     weights = WEIGHTS_DIR / f"{name}.pt"
@@ -85,7 +99,8 @@ def main() -> None:
                          "splits": generated["splits"], "scene_config": generated["scene_config"]},
             "iterations": meta["iterations"], "batch": meta["train_config"]["batch"],
             "train_config": meta["train_config"], "init": meta.get("init"),
-            "train_wall_s": round(training_seconds(train / "train.jsonl"), 1),
+            "recipe": meta.get("recipe"), "stages": stage_times(train),
+            "train_wall_s": round(sum(s["wall_s"] for s in stage_times(train)), 1),
             "final_loss": last["loss"],
             "latent_checks": [r for r in log if "val" in r][-3:],
             "model_config": json.loads(json.dumps(config.__dict__)),

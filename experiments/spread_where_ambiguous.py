@@ -303,7 +303,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--temperature", type=float, default=1.0,
                         help="the prior's sigma times this (1: the model's own prior)")
-    parser.add_argument("--latent", default=str(WEIGHTS_DIR / "latent.pt"))
+    parser.add_argument("--latent", default=str(WEIGHTS_DIR / "latent_conv.pt"))
     parser.add_argument("--maskrcnn", default=str(WEIGHTS_DIR / "maskrcnn.pt"))
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
     parser.add_argument("--name", default="spread_where_ambiguous")

@@ -3,7 +3,7 @@ product is a two-pack or not, decided once per tote (`assets/totes/two_pack_tote
 how well a global latent's posterior mean and prior mean tell the two kinds apart, and
 whether the prior's spread covers the gap where the image cannot tell.
 
-    python experiments/tote_bit.py [--weights assets/weights/latent.pt] [--data data/a23t]
+    python experiments/tote_bit.py [--weights assets/weights/latent_conv.pt] [--data data/a23t]
         [--images 100] [--name tote_bit]
 
 Each validation tote is rebuilt from its seed to find its packs (a two-pack tote: some
@@ -123,7 +123,7 @@ def maskrcnn_instances(weights: str, dataset, indices: np.ndarray) -> np.ndarray
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--weights", default=str(WEIGHTS_DIR / "latent.pt"))
+    parser.add_argument("--weights", default=str(WEIGHTS_DIR / "latent_conv.pt"))
     parser.add_argument("--data", default=TWO_PACK_DATA_SET)
     parser.add_argument("--images", type=int, default=100)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())

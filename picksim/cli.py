@@ -11,7 +11,14 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
-from picksim.bench.registry import BUILTINS, MODES, builtin_help
+from picksim.bench.registry import (
+    BUILTINS,
+    LATENT_FORMS,
+    MODES,
+    builtin_help,
+    check_form,
+    latent_rule,
+)
 from picksim.bench.runspec import RunSpec, usage_check
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
@@ -306,7 +313,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     import torch
 
     from picksim.robot.gripper import CUP_RADIUS
-    from segmentation.checkpoint import CheckpointError
+    from segmentation.checkpoint import CheckpointError, load
     from segmentation.data import DataError
     from segmentation.eval_figures import write_report
     from segmentation.evaluate import evaluate
@@ -323,14 +330,22 @@ def cmd_eval(args: argparse.Namespace) -> int:
         torch.set_num_threads(args.threads)
     entry = BUILTINS[args.model]
     weights = entry.weights_path(args.weights) if entry.weights else None
+    kind, rule = args.model, None
+    if args.model in LATENT_FORMS:  # every latent name is one kind of checkpoint
+        kind, rule = "latent", latent_rule(args.model)
+        try:
+            check_form(args.model, load(weights, "latent")[1])
+        except CheckpointError as exc:
+            raise UsageError(str(exc)) from None
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)
         if not os.access(out, os.W_OK):
             raise UsageError(f"cannot write to {out}")
         modes = (args.mode,) if args.mode else ("confidence", "union", "mean")
-        doc = evaluate(Path(args.data), args.split, args.model, out, weights, modes, args.p,
-                       args.samples, args.seed, cup_radius_m=CUP_RADIUS)
+        doc = evaluate(Path(args.data), args.split, kind, out, weights, modes, args.p,
+                       args.samples, args.seed, cup_radius_m=CUP_RADIUS,
+                       **({"rule": rule} if rule else {}))
     except (DataError, CheckpointError, ValueError) as exc:
         raise UsageError(str(exc)) from None
     except OSError as exc:
@@ -409,8 +424,8 @@ def build_parser() -> argparse.ArgumentParser:
                      f"pair is merged (default: {RunSpec.merge:g}, every pair)")
     run.add_argument("--px", type=int, help=f"oracle-bleed: pixels of bleed (default: "
                      f"{RunSpec.bleed})")
-    run.add_argument("--weights", help="maskrcnn, latent: checkpoint (default: the shipped "
-                     "weights in assets/weights)")
+    run.add_argument("--weights", help="maskrcnn, the latent models: a checkpoint of the "
+                     "model's form (default: the shipped weights in assets/weights)")
     run.add_argument("--grasps", type=int, default=200, help="at least this many attempts")
     run.add_argument("--seed", type=int, default=0, help=SEED_HELP)
     run.add_argument("--workers", type=int, default=2, help=WORKERS_HELP)

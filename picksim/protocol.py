@@ -17,6 +17,9 @@ NAMED_RUNS: dict[str, dict[str, Any]] = {
     "maskrcnn-erode3": {"model": "maskrcnn", "erode": 3},
     "latent-p0.9": {"model": "latent", "mode": "confidence", "p": 0.9},
     "latent-mean": {"model": "latent", "mode": "mean"},
+    "latent-conv-p0.9": {"model": "latent-conv", "mode": "confidence", "p": 0.9},
+    "latent-conv-zero-p0.9": {"model": "latent-conv-zero", "mode": "confidence", "p": 0.9},
+    "latent-coords-p0.9": {"model": "latent-coords", "mode": "confidence", "p": 0.9},
     "latent-placed-p0.9": {"model": "latent-placed", "mode": "confidence", "p": 0.9},
     "latent-spatial-p0.9": {"model": "latent-spatial", "mode": "confidence", "p": 0.9},
 }

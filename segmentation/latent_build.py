@@ -104,3 +104,20 @@ def build_latent(config: LatentConfig | None = None) -> LatentMaskRCNN:
     parts = maskrcnn_parts(config)  # first: the order the shipped models were made in
     prior, encoder, injection = latent_parts(config)
     return LatentMaskRCNN(prior, encoder, injection, config.latent_dim, **parts)
+
+
+FORMS = {"bias": "reference", "convs": "text", "bias-coords": "coords"}
+
+
+def form_of(config: LatentConfig) -> str:
+    """Which latent model a config builds: "reference" (the authors' implementation),
+    "text" (the paper's words), the control "coords", or an extension ("placed",
+    "spatial", "truth"). The registry checks that a checkpoint is the model its name
+    promises by this."""
+    if config.layout == "spatial":
+        return "spatial"
+    if config.injection == "placed" or config.prior == "placed":
+        return "placed"
+    if config.encoder_truth_gain > 0:
+        return "truth"
+    return FORMS[config.injection]

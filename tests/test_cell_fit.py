@@ -57,8 +57,8 @@ def test_each_claim_is_judged_on_its_own_runs():
     cups = [5, 4, 6, 5] * 60
     runs = {"maskrcnn": run(20, 500, cups), "maskrcnn-erode2": run(8, 500, [c - 1 for c in cups]),
             "maskrcnn-erode3": run(4, 500, [c - 2 for c in cups])}
-    runs |= {n: run(21, 500, cups) for n in ("latent-p0.9", "latent-placed-p0.9",
-                                             "latent-spatial-p0.9")}
+    runs |= {n: run(21, 500, cups) for n in ("latent-p0.9", "latent-conv-p0.9",
+                                             "latent-placed-p0.9", "latent-spatial-p0.9")}
     verdicts = {c.text: c.judge(runs)[0] for c in claims()}
     assert verdicts["MaskRCNN double-picks within the real cell's band (2-8 %)"]
     assert verdicts["MaskRCNN seals 4-6 cups per lift (the real cell: 4.76)"]

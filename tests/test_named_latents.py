@@ -1,5 +1,6 @@
 """Every shipped latent model by name: `picksim run --model latent-placed` needs no
---weights and picks as the same file given by --weights does."""
+--weights and picks as the same file given by --weights does; each name's file is the form
+the name promises, and a checkpoint of another form is refused with one line."""
 
 from __future__ import annotations
 
@@ -7,16 +8,40 @@ import json
 
 import pytest
 
-from picksim.bench.registry import BUILTINS, WEIGHTS_DIR
+from picksim.bench.registry import BUILTINS, LATENT_FORMS, WEIGHTS_DIR, latent_rule
 from picksim.cli import main
+from segmentation.checkpoint import load
+from segmentation.inference import REFERENCE_RULE, TEXT_RULE
+from segmentation.latent_build import form_of
+
+NAMED = {"latent": ("latent.pt", "reference"), "latent-conv": ("latent_conv.pt", "text"),
+         "latent-placed": ("latent_placed.pt", "placed"),
+         "latent-spatial": ("latent_spatial.pt", "spatial"),
+         "latent-conv-zero": ("latent_conv_zero.pt", "text"),
+         "latent-coords": ("latent_coords.pt", "coords")}
 
 
-def test_each_named_latent_loads_its_own_shipped_file():
-    for name, file in (("latent", "latent.pt"), ("latent-placed", "latent_placed.pt"),
-                       ("latent-spatial", "latent_spatial.pt")):
+def test_each_named_latent_loads_its_own_shipped_file_of_its_form():
+    assert set(LATENT_FORMS) == set(NAMED)
+    for name, (file, form) in NAMED.items():
         entry = BUILTINS[name]
         assert entry.weights_path(None) == WEIGHTS_DIR / file
         assert set(entry.modes) == {"confidence", "mean", "union"}
+        assert form_of(load(WEIGHTS_DIR / file, "latent")[1]) == form, name
+
+
+def test_the_reference_forms_merge_samples_by_the_reference_constants():
+    assert latent_rule("latent") == REFERENCE_RULE == latent_rule("latent-coords")
+    assert latent_rule("latent-conv") == TEXT_RULE == latent_rule("latent-placed")
+    assert REFERENCE_RULE.needed(16, 0.9) == 14 and TEXT_RULE.needed(16, 0.9) == 15
+
+
+def test_a_checkpoint_of_another_form_is_refused_naming_its_model(tmp_path, capsys):
+    assert main(["run", "--model", "latent", "--weights", str(WEIGHTS_DIR / "latent_conv.pt"),
+                 "--grasps", "1", "--out", str(tmp_path / "run")]) == 2
+    err = capsys.readouterr().err
+    assert "text form" in err and "--model latent-conv" in err and len(err.splitlines()) == 1
+    assert not (tmp_path / "run").exists()
 
 
 def test_an_unknown_name_lists_the_known_ones(capsys):
@@ -31,8 +56,9 @@ def test_a_named_latent_picks_as_its_file_given_by_weights(tmp_path, capsys):
               "--config", "tests/tiny_tote.json"]
     assert main(["run", "--model", "latent-placed", *common, "--out",
                  str(tmp_path / "named")]) == 0
-    assert main(["run", "--model", "latent", "--weights",
-                 str(WEIGHTS_DIR / "latent_placed.pt"), *common, "--out",
+    copy = tmp_path / "placed_copy.pt"
+    copy.write_bytes((WEIGHTS_DIR / "latent_placed.pt").read_bytes())
+    assert main(["run", "--model", "latent-placed", "--weights", str(copy), *common, "--out",
                  str(tmp_path / "file")]) == 0
 
     def records(folder):
@@ -43,3 +69,11 @@ def test_a_named_latent_picks_as_its_file_given_by_weights(tmp_path, capsys):
     assert named == records(tmp_path / "file") and len(named) >= 1
     first = json.loads((tmp_path / "named" / "records.jsonl").read_text().splitlines()[0])
     assert first["model"] == "latent-placed confidence p=0.9 K=2"
+
+
+def test_eval_refuses_a_checkpoint_of_another_form_too(tmp_path, capsys):
+    assert main(["eval", "--model", "latent-conv", "--weights",
+                 str(WEIGHTS_DIR / "latent_placed.pt"), "--data", str(tmp_path),
+                 "--out", str(tmp_path / "eval")]) == 2
+    err = capsys.readouterr().err
+    assert "placed form" in err and "--model latent-placed" in err and len(err.splitlines()) == 1

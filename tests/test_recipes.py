@@ -22,7 +22,9 @@ from segmentation.recipes import (
 
 # recipe -> the shipped file it makes
 SHIPPED = {"maskrcnn": "maskrcnn", "maskrcnn-2200": "maskrcnn_2200", "latent": "latent",
-           "latent-placed": "latent_placed", "latent-spatial": "latent_spatial"}
+           "latent-conv": "latent_conv", "latent-conv-zero": "latent_conv_zero",
+           "latent-coords": "latent_coords", "latent-placed": "latent_placed",
+           "latent-spatial": "latent_spatial"}
 
 
 def test_every_shipped_model_has_its_recipe():

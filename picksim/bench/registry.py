@@ -73,13 +73,19 @@ class ModelEntry:
 
 def _load(entry_name: str, spec: RunSpec, kind: str | None = None) -> Any:
     """The model of an entry's weights (or --weights), of `kind` (default: the name)."""
+    return _load_with_config(entry_name, spec, kind)[0]
+
+
+def _load_with_config(entry_name: str, spec: RunSpec, kind: str | None = None
+                      ) -> tuple[Any, Any]:
     from segmentation.checkpoint import CheckpointError, load
 
     try:
-        model, _, _ = load(BUILTINS[entry_name].weights_path(spec.weights), kind or entry_name)
+        model, config, _ = load(BUILTINS[entry_name].weights_path(spec.weights),
+                                kind or entry_name)
     except CheckpointError as exc:
         raise UsageError(f"cannot load --weights: {exc}") from None
-    return model
+    return model, config
 
 
 def _oracle(spec: RunSpec) -> Segmenter:
@@ -111,13 +117,46 @@ def _grasp_fcn(spec: RunSpec) -> Any:
                               threads=torch.get_num_threads())  # as make_segmenter set them
 
 
+# Each latent model of the registry: the form its checkpoint must be
+# (segmentation.latent_build.form_of) and the rule its samples are merged by
+# (segmentation.inference: "reference" the authors' implementation's, "text" this
+# project's reading of the paper).
+LATENT_FORMS = {"latent": ("reference", "reference"), "latent-conv": ("text", "text"),
+                "latent-placed": ("placed", "text"), "latent-spatial": ("spatial", "text"),
+                "latent-conv-zero": ("text", "text"), "latent-coords": ("coords", "reference")}
+FORM_OWNERS = {"reference": "latent", "text": "latent-conv", "placed": "latent-placed",
+               "spatial": "latent-spatial", "coords": "latent-coords"}
+
+
+def latent_rule(name: str) -> Any:
+    """The sample rule (segmentation.inference.SampleRule) of a latent model of the registry."""
+    from segmentation.inference import REFERENCE_RULE, TEXT_RULE
+
+    return REFERENCE_RULE if LATENT_FORMS[name][1] == "reference" else TEXT_RULE
+
+
+def check_form(name: str, config: Any) -> None:
+    """A usage error unless a latent checkpoint's config is the form --model `name` is."""
+    from segmentation.latent_build import form_of
+
+    form, found = LATENT_FORMS[name][0], form_of(config)
+    if found != form:
+        owner = FORM_OWNERS.get(found)
+        raise UsageError(f"--weights holds a latent model of the {found} form, not the {form} "
+                         f"form of --model {name}" + (f"; run it as --model {owner}"
+                                                      if owner else ""))
+
+
 def _latent(name: str) -> Callable[[RunSpec], Segmenter]:
-    """A latent model of the registry: its shipped weights, K samples merged by --mode."""
+    """A latent model of the registry: its shipped weights (or --weights of its form), K
+    samples merged by --mode under its sample rule."""
     def build(spec: RunSpec) -> Segmenter:
         from segmentation.segmenter import LatentSegmenter
 
-        return LatentSegmenter(_load(name, spec, "latent"), spec.mode, spec.p, spec.samples,
-                               seed=spec.seed)
+        model, config = _load_with_config(name, spec, "latent")
+        check_form(name, config)
+        return LatentSegmenter(model, spec.mode, spec.p, spec.samples, seed=spec.seed,
+                               rule=latent_rule(name))
     return build
 
 
@@ -136,9 +175,14 @@ BUILTINS: dict[str, ModelEntry] = {e.name: e for e in (
                _oracle, evaluates=True),
     ModelEntry("maskrcnn", "MaskRCNN, the deterministic baseline", _maskrcnn,
                weights="maskrcnn.pt", evaluates=True, options=("weights",)),
-    ModelEntry("latent", "Latent-MaskRCNN; --mode and --p choose how its K samples become "
-               "masks", _latent("latent"), _latent_label("latent"), modes=MODES,
+    ModelEntry("latent", "Latent-MaskRCNN as its authors' implementation builds it (a 1 x 1 "
+               "conv over [features, z] replacing the features, their inference "
+               "constants); --mode and --p choose how its K samples become masks",
+               _latent("latent"), _latent_label("latent"), modes=MODES,
                weights="latent.pt", evaluates=True, options=LATENT_OPTIONS),
+    ModelEntry("latent-conv", "Latent-MaskRCNN as the paper's text words it (two 3 x 3 convs "
+               "add z to the features)", _latent("latent-conv"), _latent_label("latent-conv"),
+               modes=MODES, weights="latent_conv.pt", evaluates=True, options=LATENT_OPTIONS),
     ModelEntry("latent-placed", "an extension, not the paper's model: one global z read by "
                "place, with a prior that sees where", _latent("latent-placed"),
                _latent_label("latent-placed"), modes=MODES, weights="latent_placed.pt",
@@ -146,6 +190,14 @@ BUILTINS: dict[str, ModelEntry] = {e.name: e for e in (
     ModelEntry("latent-spatial", "an extension, not the paper's model: a z per 16 px cell",
                _latent("latent-spatial"), _latent_label("latent-spatial"), modes=MODES,
                weights="latent_spatial.pt", options=LATENT_OPTIONS),
+    ModelEntry("latent-conv-zero", "a control: latent-conv with its weights on z started at "
+               "zero, trained on latent-placed's schedule", _latent("latent-conv-zero"),
+               _latent_label("latent-conv-zero"), modes=MODES, weights="latent_conv_zero.pt",
+               options=LATENT_OPTIONS),
+    ModelEntry("latent-coords", "a control: latent with two coordinate channels beside z, so "
+               "one global code can address places", _latent("latent-coords"),
+               _latent_label("latent-coords"), modes=MODES, weights="latent_coords.pt",
+               options=LATENT_OPTIONS),
     ModelEntry("grasp-fcn", "not a segmenter: the learned grasp policy, a grasp-quality "
                "net on colour and height that picks the grasp itself", _grasp_fcn,
                weights="grasp_fcn.pt", options=("weights",), plans=True),
