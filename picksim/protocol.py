@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-PROTOCOL_VERSION = "2.3"
+PROTOCOL_VERSION = "2.4"
 
 # Run names of the robot table, the regression baseline and `picksim regress --models`:
 # name -> the RunSpec fields that make it (seed and attempts come from the table or set).

@@ -23,8 +23,9 @@ class Leaks:
     invisible to the cameras, drawn from streams of their own."""
 
     # Creases crossing a metre of line drawn across a bag (picksim.robot.creases): a lip
-    # across one leaks through the channel beside it.
-    film_crease_density: float = 0.0
+    # across one leaks through the channel beside it. Protocol 2.4's 9 per metre is fitted
+    # to the paper's cell (4.76 sealed cups per lift under MaskRCNN), not measured.
+    film_crease_density: float = 9.0
     # Metres: the mean width of a bag's border of loose film (picksim.robot.outline): a lip
     # reaching into it leaks; 0, no border.
     edge_leak_length: float = 0.0
