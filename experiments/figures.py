@@ -1,16 +1,18 @@
-"""Every picture in docs/img and every table README quotes, made anew from the current
-protocol's result files, so that no document shows numbers its results do not hold.
+"""Every picture in docs/img and every table README quotes, made anew from the result
+files, so that no document shows numbers its results do not hold.
 
     python experiments/figures.py [--only NAME,NAME] [--report-grasps 40]
 
-Pictures from result files (experiments/results/*.json): the sensitivity sheet and the
-trade-offs. Pictures rendered here: the protocol's scene, the mixed tote, the ambiguity
+Pictures from result files (experiments/results/*.json): the sensitivity sheet. Pictures
+rendered here: the protocol's scene, the mixed tote, the ambiguity
 knobs and a page of the failure report (from a small MaskRCNN run in runs/figures,
 resumable). Each picture is stamped, in view and in its PNG text, with the protocol it
 shows and what it was made from; tests/test_figures.py checks the stamps against
 `PROTOCOL_VERSION`. README's quoted tables stand between `<!-- figures.py: NAME -->` and
 `<!-- /figures.py -->` and are rewritten from their result files; the same test renders
-them again and compares. Pictures of earlier protocols live in docs/img/history/.
+them again and compares. A table whose result file is of an earlier protocol
+(results/history) is quoted with that protocol named, until it is remade; pictures of
+earlier protocols live in docs/img/history/.
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from matplotlib.figure import Figure
 from PIL import Image, ImageDraw, ImageFont
 from PIL.PngImagePlugin import PngInfo
 
-from picksim.bench.stats import fisher_exact
+from picksim.bench.stats import fisher_greater
 from picksim.errors import run_script
 from picksim.outdir import write_atomic
 from picksim.protocol import PROTOCOL_VERSION
@@ -68,11 +70,17 @@ def read_stamp(path: Path) -> tuple[str | None, str | None]:
         return text.get(STAMP_KEY), text.get(SOURCE_KEY)
 
 
+def result_path(name: str) -> Path:
+    """A result file of this protocol, else of an older one (results/history): README
+    quotes an older table, labelled with its protocol, until it is remade."""
+    for folder in (RESULTS, RESULTS / "history"):
+        if (folder / f"{name}.json").is_file():
+            return folder / f"{name}.json"
+    raise FileNotFoundError(f"{(RESULTS / name).relative_to(ROOT)}.json is missing")
+
+
 def result(name: str) -> dict[str, Any]:
-    path = RESULTS / f"{name}.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{path.relative_to(ROOT)} is missing")
-    return json.loads(path.read_text())
+    return json.loads(result_path(name).read_text())
 
 
 def result_protocol(doc: dict[str, Any]) -> str | None:
@@ -133,13 +141,6 @@ def sensitivity_picture(path: Path) -> str:
     return "experiments/results/sensitivity.json"
 
 
-def tradeoff_picture(name: str) -> Callable[[Path], str]:
-    def make(path: Path) -> str:
-        _script("tradeoff").plot(result(name)["rows"], path)
-        return f"experiments/results/{name}.json"
-    return make
-
-
 def report_picture(grasps: int) -> Callable[[Path], str]:
     """The first page of `picksim report` on a small MaskRCNN run: its table line and the
     first gallery entries (every double pick first), drawn as the report draws them."""
@@ -181,9 +182,6 @@ def pictures(report_grasps: int) -> dict[str, tuple[str | None, Callable[[Path],
         "knobs.png": (None, knobs_picture),
         "report.png": (None, report_picture(report_grasps)),
         "sensitivity.png": ("sensitivity", sensitivity_picture),
-        "tradeoff.png": ("tradeoff", tradeoff_picture("tradeoff")),
-        "tradeoff_spatial.png": ("tradeoff_spatial", tradeoff_picture("tradeoff_spatial")),
-        "tradeoff_placed.png": ("tradeoff_placed", tradeoff_picture("tradeoff_placed")),
     }
 
 
@@ -200,42 +198,54 @@ def _pvalue(p: float) -> str:
     return "p < 0.0001" if p < 0.0001 else f"p = {p:.2g}"
 
 
-# (what the robot plans on, result file, its row, compared with that file's MaskRCNN row)
-ROBOT_ROWS = (
-    ("MaskRCNN (`maskrcnn.pt`)", "robot_table", "maskrcnn", False),
-    ("MaskRCNN, masks eroded 3 px", "robot_table", "maskrcnn-erode3", True),
-    ("Latent-MaskRCNN as the paper builds it, 0.9-confidence masks (`latent.pt`)",
-     "robot_table", "latent-p0.9", True),
-    ("ablation: one global z read by place, with a prior that sees where "
-     "(`latent_placed.pt`)", "robot_table_placed_shipped", "latent-p0.9", True),
-    ("ablation: a z per 16 px cell, its posterior started on where the bags meet "
-     "(`latent_spatial.pt`)", "robot_table_spatial", "latent-p0.9", True),
+# README's robot table, in two parts, every row from one result file (the same totes):
+# (what the robot plans on, its run in the file).
+REPRODUCTION_ROWS = (
+    ("MaskRCNN (`--model maskrcnn`)", "maskrcnn"),
+    ("MaskRCNN, masks eroded 2 px", "maskrcnn-erode2"),
+    ("MaskRCNN, masks eroded 3 px", "maskrcnn-erode3"),
+    ("Latent-MaskRCNN as its authors' implementation builds it (`--model latent`), "
+     "0.9-confidence masks", "latent-p0.9"),
 )
+EXTENSION_ROWS = (
+    ("`latent-conv`: the paper's text form, two 3 x 3 convs add z to the features",
+     "latent-conv-p0.9"),
+    ("`latent-conv-zero` (control): `latent-conv` with its weights on z started at zero",
+     "latent-conv-zero-p0.9"),
+    ("`latent-coords` (control): `latent` with two coordinate channels beside z",
+     "latent-coords-p0.9"),
+    ("`latent-placed`: one global z read by place, with a prior that sees where",
+     "latent-placed-p0.9"),
+    ("`latent-spatial`: a z per 16 px cell, its posterior started on where the bags meet",
+     "latent-spatial-p0.9"),
+)
+ROBOT_TABLE = "robot_table"
 
 
 def results_file(name: str) -> str:
-    return f"experiments/results/{name}.json"
+    return result_path(name).relative_to(ROOT).as_posix()
 
 
 def robot_table() -> tuple[str, set[str]]:
-    """README's robot table: each model's double picks and cups, Fisher's test against
-    the MaskRCNN row of the same result file."""
-    lines = ["| masks the robot plans on (file in `assets/weights/`) | double picks "
-             "(Fisher's exact test against MaskRCNN) | mean sealed cups |", "|---|---|---|"]
-    sources = set()
-    for label, name, run, compared in ROBOT_ROWS:
-        doc = result(name)
-        sources.add(results_file(name))
-        r = _row(doc, run)
-        text = f"{100 * r['dpr']:.2f} % ({r['double_picks']} of {r['attempts']}"
-        if compared:
-            base = _row(doc, "maskrcnn")
-            text += "; " + _pvalue(fisher_exact(r["double_picks"], r["attempts"],
-                                                base["double_picks"], base["attempts"]))
-        else:
-            text += "; the paper's cell 4.40 %"
-        lines.append(f"| {label} | {text}) | {r['mean_sealed_cups']:.2f} |")
-    return "\n".join(lines), sources
+    """README's robot table: the paper's methods, then the extensions and controls, each
+    model's double picks and cups, Fisher's test against the MaskRCNN row."""
+    doc = result(ROBOT_TABLE)
+    base = _row(doc, "maskrcnn")
+    lines = ["| masks the robot plans on | double picks (one-sided Fisher's exact test "
+             "against MaskRCNN) | mean sealed cups |", "|---|---|---|"]
+    for part, rows in (("Reproduction (the paper's methods)", REPRODUCTION_ROWS),
+                       ("Extensions and controls (not the paper's method)", EXTENSION_ROWS)):
+        lines.append(f"| **{part}** | | |")
+        for label, run in rows:
+            r = _row(doc, run)
+            text = f"{100 * r['dpr']:.2f} % ({r['double_picks']} of {r['attempts']}"
+            if run == "maskrcnn":
+                text += "; the paper's cell 4.40 %"
+            else:
+                text += "; " + _pvalue(fisher_greater(base["double_picks"], base["attempts"],
+                                                      r["double_picks"], r["attempts"]))
+            lines.append(f"| {label} | {text}) | {r['mean_sealed_cups']:.2f} |")
+    return "\n".join(lines), {results_file(ROBOT_TABLE)}
 
 
 def tradeoff_table(name: str, family_label: str) -> Callable[[], tuple[str, set[str]]]:
