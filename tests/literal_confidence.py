@@ -17,9 +17,10 @@ def candidates(samples: list[SampleSet], p: float, taken: np.ndarray, need: int 
     For every mask m_h of every sample, take from each other sample the mask m_j with the
     largest |m_h n m_j \\ M| (the first such mask on a tie), keep the need - 1 samples
     (need: ceil(k p) unless given) whose overlap is largest (the first samples on a tie),
-    and intersect m_h with their masks, less M; its score is the mean over those masks (m_h too) of s_j |c| / |m_j|,
-    which is s_j IoU(c, m_j) as c lies inside m_j. A candidate with an empty part, or
-    whose chosen overlaps include an empty one, is no candidate.
+    and intersect m_h with their masks, less M; its score is the mean over those masks
+    (m_h too) of s_j |c| / |m_j|, which is s_j IoU(c, m_j) as c lies inside m_j. A
+    candidate with an empty part, or whose chosen overlaps include an empty one, is no
+    candidate.
     """
     k = len(samples)
     need = math.ceil(k * p - 1e-9) if need is None else need
