@@ -3,6 +3,7 @@ import dataclasses
 import re
 import subprocess
 import sys
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -12,6 +13,8 @@ from picksim.bench.harness import RunSpec, run
 from picksim.bench.replay import attempt_picture, replay
 from picksim.bench.report import build_report, gallery_indices
 from segmentation.prediction import Prediction, SampleSet
+
+CELLS = Path(__file__).resolve().parents[1] / "assets" / "cells"
 
 
 @pytest.fixture(scope="module")
@@ -44,11 +47,15 @@ def test_replay_gives_the_recorded_outcome(small_run):
 @pytest.mark.slow
 def test_report_has_an_entry_per_double_and_images_decode(tmp_path):
     import json
-    # Every touching pair merged, on the protocol's tote: episode 0 of seed 0 double-picks
-    # from its sixth attempt on (a flush layer's merged masks).
+
+    from picksim.robot.cell import CellConfig
+
+    # Every touching pair merged, on the protocol's tote and 2.3's cell (no leaks: creases
+    # may let a merged grasp's second bag drop): episode 0 of seed 0 double-picks from its
+    # sixth attempt on (a flush layer's merged masks).
     merged = tmp_path / "merged"
     run(RunSpec(model="oracle-merge", merge=1.0, grasps=6, seed=0), merged, workers=1,
-        progress=False)
+        progress=False, cell_config=CellConfig.load(str(CELLS / "no_leak.json")))
     records = [json.loads(line) for line in (merged / "records.jsonl").read_text().splitlines()]
     doubles = sum(r["outcome"] == "double" for r in records)
     assert doubles >= 1
