@@ -97,7 +97,7 @@ def test_one_verdict_geometry_then_tote_then_crease_then_edge():
     assert verdict(both, place([0.0, 0.0], across, border=1.0)).reason == "crease"
     assert verdict(both, place([0.08, 0.0], border=0.01)).reason == "edge"  # 8 mm < 10 mm
     assert verdict(both, place([0.08, 0.0], border=0.005)).sealed  # 8 mm > 5 mm
-    assert verdict(Leaks(), place([0.08, 0.0], across, border=1.0)).sealed  # a cell without
+    assert verdict(Leaks(0.0, 0.0), place([0.08, 0.0], across, border=1.0)).sealed  # a cell without
     rim, bodies, interior = flat_rim()
     bodies[3] = 6  # two bodies under the rim: the geometry decides first
     asked = []

@@ -14,6 +14,11 @@ from picksim.sim.scene import Pose2D, joined_shape, scripted_scene
 CONFIG = SceneConfig()
 ALL = (True,) * CUPS
 
+# Film that never leaks (protocol 2.3's cell): these tests are about the geometry and the
+# forces; the leaks have tests of their own.
+DRY = Leaks(film_crease_density=0.0, edge_leak_length=0.0)
+DRY_CELL = CellConfig(leaks=DRY)
+
 
 def flat_bag(length: float, width: float, thickness: float = 0.03) -> BagShape:
     return BagShape(length=length, width=width, thickness=thickness, rim_width=0.012,
@@ -51,7 +56,7 @@ def test_reachability_over_the_interior(sim):
 def test_one_large_bag_nine_cups_single_pick(sim):
     bag = flat_bag(0.30, 0.24)
     scene = scripted_scene(sim, CONFIG, [(bag, 0.5, on_floor(0.0, 0.0, bag))])
-    outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL))
+    outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL), DRY_CELL)
     assert outcome.outcome == "single" and outcome.lifted == (1,)
     assert outcome.sealed_cups == 9 and outcome.failure is None
     assert scene.bags == []  # carried out of the tote
@@ -61,7 +66,7 @@ def test_grasp_across_two_flush_bags_is_a_double_pick(sim):
     bag = flat_bag(0.25, 0.20)
     scene = scripted_scene(sim, CONFIG, [(bag, 0.3, on_floor(-0.126, 0.0, bag)),
                                          (bag, 0.3, on_floor(0.126, 0.0, bag))])
-    outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL))
+    outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL), DRY_CELL)
     assert outcome.outcome == "double" and outcome.lifted == (1, 2)
     straddling = [c for c in outcome.cups if c.cup in (3, 4, 5)]  # i = 1: the middle column
     assert all(c.reason == "two_bodies" for c in straddling)
@@ -70,7 +75,7 @@ def test_grasp_across_two_flush_bags_is_a_double_pick(sim):
 def test_grasp_on_the_tote_floor_is_a_miss(sim):
     bag = flat_bag(0.20, 0.15)
     scene = scripted_scene(sim, CONFIG, [(bag, 0.3, on_floor(-0.18, 0.0, bag))])
-    outcome = execute(scene, Arm(sim), Grasp(x=0.15, y=0.0, yaw=0.0, cups=ALL))
+    outcome = execute(scene, Arm(sim), Grasp(x=0.15, y=0.0, yaw=0.0, cups=ALL), DRY_CELL)
     assert outcome.outcome == "miss" and outcome.failure == "no_seal"
     assert {c.reason for c in outcome.cups} == {"on_tote"}
     assert len(scene.bags) == 1
@@ -82,7 +87,7 @@ def test_the_cup_force_limit_decides_whether_a_heavy_bag_comes_up(sim, force, ex
     scene = scripted_scene(sim, CONFIG, [(bag, 0.8, on_floor(0.0, 0.0, bag))])
     one_cup = tuple(k == 4 for k in range(9))
     outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=one_cup),
-                      CellConfig(cup_force=force))
+                      CellConfig(cup_force=force, leaks=DRY))
     assert outcome.outcome == expected and outcome.sealed_cups == 1
 
 
@@ -90,7 +95,7 @@ def test_tool_over_the_wall_is_an_arm_collision(sim):
     bag = flat_bag(0.20, 0.15)
     scene = scripted_scene(sim, CONFIG, [(bag, 0.3, on_floor(-0.18, 0.0, bag))])
     # Turned 45 deg, the cups stay inside the tote but the plate's corner reaches the wall.
-    outcome = execute(scene, Arm(sim), Grasp(x=0.23, y=0.0, yaw=math.pi / 4, cups=ALL))
+    outcome = execute(scene, Arm(sim), Grasp(x=0.23, y=0.0, yaw=math.pi / 4, cups=ALL), DRY_CELL)
     assert outcome.outcome == "miss" and outcome.failure == "arm_collision"
 
 
@@ -105,7 +110,7 @@ def test_a_thick_soft_bag_lets_the_cups_reach_a_thinner_flush_neighbour(sim, giv
                                          (thin, 0.3, on_floor(0.126, 0.0, thin))])
     outer = tuple(k // 3 != 1 for k in range(9))  # the columns 40 mm each side of the seam
     outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=outer),
-                      CellConfig(give_share=give_share))
+                      CellConfig(give_share=give_share, leaks=DRY))
     assert outcome.outcome == expected
     reasons = {c.reason for c in outcome.cups if c.open and c.instance == 2}
     assert reasons == ({"sealed"} if expected == "double" else {"out_of_reach"})
@@ -116,7 +121,7 @@ def test_grasp_across_a_joined_pack_lifts_one_item(sim):
     bag = flat_bag(0.25, 0.20)
     pack = joined_shape(bag, bag, 0.002)
     scene = scripted_scene(sim, CONFIG, [(pack, 0.6, on_floor(0.0, 0.0, pack))])
-    outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL))
+    outcome = execute(scene, Arm(sim), Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL), DRY_CELL)
     assert outcome.outcome == "single" and outcome.lifted == (1,)
     assert outcome.sealed_cups >= 6 and scene.bags == []
 
@@ -152,7 +157,7 @@ def test_a_cup_leaks_at_the_edge_exactly_where_its_lip_reaches_into_the_bags_bor
     from picksim.robot.picking import lip_place
     bag = flat_bag(0.16, 0.12)
     grasp = Grasp(x=0.0, y=0.0, yaw=0.0, cups=ALL)
-    loose = CellConfig(leaks=Leaks(edge_leak_length=0.02))
+    loose = CellConfig(leaks=Leaks(film_crease_density=0.0, edge_leak_length=0.02))
     scene = scripted_scene(sim, CONFIG, [(bag, 0.5, on_floor(0.0, 0.0, bag))])
     z = scene.sim.client.getBasePositionAndOrientation(scene.bags[0].body)[0][2]
     places = [lip_place(scene, scene.bags[0], -1, np.array([*c, z]), loose)
