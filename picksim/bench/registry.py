@@ -124,8 +124,8 @@ def _grasp_fcn(spec: RunSpec) -> Any:
 LATENT_FORMS = {"latent": ("reference", "reference"), "latent-conv": ("text", "text"),
                 "latent-placed": ("placed", "text"), "latent-spatial": ("spatial", "text"),
                 "latent-conv-zero": ("text", "text"), "latent-coords": ("coords", "reference")}
-FORM_OWNERS = {"reference": "latent", "text": "latent-conv", "placed": "latent-placed",
-               "spatial": "latent-spatial", "coords": "latent-coords"}
+# The model that runs each form: the first name of that form above.
+FORM_OWNERS = {form: name for name, (form, _) in reversed(LATENT_FORMS.items())}
 
 
 def latent_rule(name: str) -> Any:
