@@ -83,10 +83,18 @@ def ordered_map(work: Callable[[Any], Any], tasks: Iterable[Any],
                                initargs=(os.getpid(), initializer, *initargs),
                                max_tasks_per_child=TASKS_PER_WORKER)
     try:
-        # map submits its whole input at once (an endless one forever): hand it chunks.
+        # A sliding window, not pool.map over chunks: a chunk waits for its slowest task
+        # while the other workers idle (episodes differ up to fivefold in length). The next
+        # task is submitted before a result is handed on, so the workers never wait on the
+        # caller.
         pending = iter(tasks)
-        while chunk := list(itertools.islice(pending, WINDOW_PER_WORKER * workers)):
-            yield from pool.map(work, chunk)
+        window = deque(pool.submit(work, task)
+                       for task in itertools.islice(pending, WINDOW_PER_WORKER * workers))
+        while window:
+            done = window.popleft()
+            for task in itertools.islice(pending, 1):
+                window.append(pool.submit(work, task))
+            yield done.result()
     except BrokenProcessPool:
         raise UsageError("a worker process died (killed, or out of memory); what was done "
                          "is kept: run the same command again to resume") from None
