@@ -245,8 +245,8 @@ def evaluate(data: Path, split: str, model: str, out: Path, weights: Path | None
         diversity = [sample_diversity([s.masks for s in d]) for d in draws]
         # D^2_GED of the K samples against the one ground truth per image (lower: the
         # samples are right, and spread where they are wrong).
-        ged = [generalized_energy_distance([s.masks for s in d], [t])
-               for d, t in zip(draws, truths, strict=True)]
+        ged = [generalized_energy_distance([s.masks for s in d], [t], diversity=v)
+               for d, t, v in zip(draws, truths, diversity, strict=True)]
         rows_diversity = {"mean_sample_diversity": float(np.mean(diversity)),
                           "mean_ged": float(np.mean(ged)),
                           "count_std": float(np.mean([np.std([len(s.masks) for s in d])

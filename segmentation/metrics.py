@@ -233,26 +233,51 @@ def iop_quantiles(best_iop: np.ndarray, quantiles: tuple[float, ...] = (0.05, 0.
     return [float(q) for q in np.quantile(best_iop, quantiles)]
 
 
+def _matched_distance(iou: np.ndarray) -> float:
+    """1 - (sum of Hungarian-matched IoUs) / max(|A|, |B|) from the (|A|, |B|) IoU matrix."""
+    rows, cols = iou.shape
+    if rows == 0 and cols == 0:
+        return 0.0
+    if rows == 0 or cols == 0:
+        return 1.0
+    matched_rows, matched_cols = linear_sum_assignment(-iou)
+    return 1.0 - float(iou[matched_rows, matched_cols].sum()) / max(rows, cols)
+
+
 def set_distance(a: np.ndarray, b: np.ndarray) -> float:
     """1 - (sum of Hungarian-matched IoUs) / max(|A|, |B|) between two instance sets."""
-    if len(a) == 0 and len(b) == 0:
-        return 0.0
     if len(a) == 0 or len(b) == 0:
-        return 1.0
-    iou = _overlap_matrix(a, b, "iou")
-    rows, cols = linear_sum_assignment(-iou)
-    return 1.0 - float(iou[rows, cols].sum()) / max(len(a), len(b))
+        return _matched_distance(np.zeros((len(a), len(b))))
+    return _matched_distance(_overlap_matrix(a, b, "iou"))
+
+
+def _pairwise_distances(sets: list[np.ndarray]) -> dict[tuple[int, int], float]:
+    """`set_distance` of every pair i < j of the sets, from one intersection count of all
+    their masks together: K samples of 20 masks each are 120 pairs, and the masks are
+    flattened once, not once per pair. The same numbers as pair by pair: the counts are
+    whole numbers below 2^24, exact in float32 whatever the order of the sums."""
+    sizes = [len(s) for s in sets]
+    if not sum(sizes):
+        return {pair: 0.0 for pair in combinations(range(len(sets)), 2)}
+    flat = np.concatenate([s.reshape(len(s), -1) for s in sets if len(s)]).astype(np.float32)
+    inter = (flat @ flat.T).astype(np.float64)
+    area = np.diag(inter)
+    iou = _ratio(inter, area[:, None] + area[None, :] - inter)
+    starts = np.concatenate([[0], np.cumsum(sizes)])
+    return {(i, j): _matched_distance(iou[starts[i]:starts[i + 1], starts[j]:starts[j + 1]])
+            for i, j in combinations(range(len(sets)), 2)}
 
 
 def sample_diversity(samples: list[np.ndarray]) -> float:
     """Mean set distance between pairs of samples: 0 when every sample is the same."""
-    pairs = list(combinations(range(len(samples)), 2))
-    if not pairs:
-        return 0.0
-    return float(np.mean([set_distance(samples[i], samples[j]) for i, j in pairs]))
+    distances = _pairwise_distances(samples)
+    return float(np.mean(list(distances.values()))) if distances else 0.0
 
 
-def generalized_energy_distance(samples: list[np.ndarray], truths: list[np.ndarray]) -> float:
-    """D^2_GED = 2 E d(S, Y) - E d(S, S') - E d(Y, Y') with the instance-set distance."""
+def generalized_energy_distance(samples: list[np.ndarray], truths: list[np.ndarray],
+                                diversity: float | None = None) -> float:
+    """D^2_GED = 2 E d(S, Y) - E d(S, S') - E d(Y, Y') with the instance-set distance;
+    `diversity`: E d(S, S') where the caller has it already (`sample_diversity`)."""
     cross = np.mean([set_distance(s, y) for s in samples for y in truths])
-    return float(2 * cross - sample_diversity(samples) - sample_diversity(truths))
+    diversity = sample_diversity(samples) if diversity is None else diversity
+    return float(2 * cross - diversity - sample_diversity(truths))

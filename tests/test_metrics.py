@@ -179,6 +179,20 @@ def test_set_distance_and_diversity():
     assert generalized_energy_distance([a[None]], [same]) == pytest.approx(1.0)
 
 
+@settings(max_examples=40, deadline=None)
+@given(st.lists(st.integers(0, 4), min_size=0, max_size=5), st.integers(0, 2**31 - 1))
+def test_diversity_from_one_count_equals_the_mean_of_pairwise_set_distances(sizes, seed):
+    rng = np.random.default_rng(seed)
+    sets = [rng.random((n, 12, 9)) < rng.uniform(0.05, 0.6) for n in sizes]
+    pairs = [set_distance(sets[i], sets[j]) for i in range(len(sets))
+             for j in range(i + 1, len(sets))]
+    assert sample_diversity(sets) == (float(np.mean(pairs)) if pairs else 0.0)
+    truth = [rng.random((3, 12, 9)) < 0.3]
+    if sets:
+        assert generalized_energy_distance(sets, truth, diversity=sample_diversity(sets)) == \
+            generalized_energy_distance(sets, truth)
+
+
 def test_opencv_erosion_and_dilation_match_scipy():
     from scipy import ndimage
 
