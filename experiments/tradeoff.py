@@ -3,12 +3,16 @@ for the latent model's confidence masks at several p, and for MaskRCNN eroded by
 
     python experiments/tradeoff.py [--grasps 500] [--p 0.5,0.7,0.8,0.9,0.95]
         [--erode 0,2,4,6] [--workers 2] [--seed 0] [--out runs/tradeoff]
-        [--latent-weights FILE] [--name tradeoff]
+        [--latent latent] [--latent-weights FILE] [--name tradeoff]
 
 Every point is an ordinary resumable run folder under --out, on the same seed and so the
 same starting totes; shrinking masks lowers double picks by lowering the holding force on
 every item, confidence masks should do it only where the bags are ambiguous. The latent
-points run on --latent-weights where given (a candidate against the shipped MaskRCNN).
+points are the latent model named by --latent (any of the registry's: `latent`, the
+reference form, `latent-placed`, ...), on --latent-weights where given (a candidate
+against the shipped MaskRCNN). The folders are named by model and point
+(`latent-placed-p0.9`, `maskrcnn-2px`), so trade-offs of several latents share one --out
+and its MaskRCNN points.
 Writes experiments/results/<name>.{json,md,png}; `python experiments/figures.py` draws
 README's copy in docs/img.
 """
@@ -22,6 +26,7 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from picksim.bench.harness import RunSpec, run
+from picksim.bench.registry import LATENT_FORMS
 from picksim.bench.results import cups_text, rate_text
 from picksim.errors import run_script
 from picksim.protocol import PROTOCOL_VERSION
@@ -32,7 +37,7 @@ def numbers(text: str, kind: type) -> list:
     return [kind(v) for v in text.split(",") if v.strip()]
 
 
-def plot(rows: list[dict], path: Path) -> None:
+def plot(rows: list[dict], path: Path, latent: str) -> None:
     figure = Figure(figsize=(6.4, 4.4))
     axes = figure.subplots()
     for family, marker in (("latent", "o"), ("maskrcnn", "s")):
@@ -42,7 +47,7 @@ def plot(rows: list[dict], path: Path) -> None:
         low = [100 * (r["dpr"] - r["dpr_ci95"][0]) for r in points]
         high = [100 * (r["dpr_ci95"][1] - r["dpr"]) for r in points]
         axes.errorbar(x, y, yerr=[low, high], marker=marker, capsize=3,
-                      label="latent, confidence masks" if family == "latent"
+                      label=f"{latent}, confidence masks" if family == "latent"
                       else "MaskRCNN, eroded")
         for r, xi, yi in zip(points, x, y, strict=True):
             axes.annotate(r["point"], (xi, yi), textcoords="offset points", xytext=(4, 4),
@@ -64,18 +69,21 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="runs/tradeoff")
+    parser.add_argument("--latent", default="latent", choices=sorted(LATENT_FORMS),
+                        help="the latent model of the confidence-mask points")
     parser.add_argument("--latent-weights", help="checkpoint for the latent points "
-                        "(default: the shipped latent)")
+                        "(default: the model's shipped weights)")
     parser.add_argument("--name", default="tradeoff")
     args = parser.parse_args()
-    points = ([("latent", f"p={p:g}", RunSpec(model="latent", p=p, weights=args.latent_weights))
+    points = ([("latent", f"p={p:g}", RunSpec(model=args.latent, p=p,
+                                              weights=args.latent_weights))
                for p in numbers(args.p, float)]
               + [("maskrcnn", f"{px} px", RunSpec(model="maskrcnn", erode=px))
                  for px in numbers(args.erode, int)])
     rows = []
     for family, name, spec in points:
         spec = dataclasses.replace(spec, grasps=args.grasps, seed=args.seed)
-        folder = Path(args.out) / f"{family}-{name.replace(' ', '').replace('=', '')}"
+        folder = Path(args.out) / f"{spec.model}-{name.replace(' ', '').replace('=', '')}"
         print(f"tradeoff: {spec.label}", flush=True)
         s = run(spec, folder, workers=args.workers)
         rows.append({"family": family, "point": name, "model": s["model"],
@@ -83,10 +91,10 @@ def main() -> None:
                                           "mean_sealed_cups", "sealed_cups_ci95", "misses",
                                           "circle_dpr", "grasps_with_open_cups",
                                           "dpr_per_open_grasp")}})
-    weights = args.latent_weights or "the shipped latent"
+    weights = args.latent_weights or f"the shipped {args.latent}"
     result = {**provenance(), "protocol": PROTOCOL_VERSION, "seed": args.seed,
-              "latent_weights": weights, "rows": rows}
-    plot(rows, RESULTS / f"{args.name}.png")
+              "latent": args.latent, "latent_weights": weights, "rows": rows}
+    plot(rows, RESULTS / f"{args.name}.png", args.latent)
     md = ["# Double picks against sealed cups on the robot", "",
           f"`{result['command']}` at `{result['commit']}` ({result['machine']}); default "
           f"`SceneConfig`, seed {args.seed}, shipped MaskRCNN, latent points on {weights}.", "",
