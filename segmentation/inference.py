@@ -98,13 +98,13 @@ def detection_set(detections: dict[str, torch.Tensor], floor: float | None = Non
     return SampleSet(masks=masks.astype(bool), scores=detections["scores"][keep].cpu().numpy())
 
 
-@torch.no_grad()
+@torch.inference_mode()  # no autograd bookkeeping at all: the same numbers, less overhead
 def detect(model: torch.nn.Module, image: torch.Tensor) -> SampleSet:
     """MaskRCNN's detections, or a latent model's prior mean, of one (4, H, W) image."""
     return detection_set(model([image])[0])
 
 
-@torch.no_grad()
+@torch.inference_mode()
 def draw_samples(model: torch.nn.Module, image: torch.Tensor, k: int,
                  generator: torch.Generator, temperature: float = 1.0,
                  floor: float | None = None) -> tuple[SampleSet, ...]:
