@@ -20,7 +20,8 @@ from pathlib import Path
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.errors import run_script
 from picksim.provenance import provenance, repository_path
-from segmentation.checkpoint import load, read, save, weights_key
+from segmentation.checkpoint import load, read, save
+from segmentation.digest import weights_key
 
 LIMIT_BYTES = 25 * 10**6
 

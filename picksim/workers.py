@@ -8,6 +8,7 @@ not depend on how many workers made it, nor on the backend. Ray is imported only
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import importlib.util
 import itertools
@@ -61,45 +62,107 @@ def ordered_map(work: Callable[[Any], Any], tasks: Iterable[Any],
                 initializer: Callable[..., None], initargs: tuple, workers: int,
                 backend: Backend = LOCAL,
                 cleanup: Callable[[], None] | None = None) -> Iterator[Any]:
-    """work(task) for every task, in order, on `workers` initialised workers. One local
-    worker runs in this process (then `cleanup` releases what the initializer made). The
-    tasks may be endless: the caller stops when it has enough."""
-    backend.validate()
-    if workers < 1:
-        raise UsageError(f"--workers must be at least 1, got {workers}")
-    if backend.name == "ray":
-        yield from _ray_map(work, tasks, initializer, initargs, workers, backend.address)
-        return
-    if workers == 1:
-        initializer(*initargs)
+    """work(task) for every task, in order, on `workers` initialised workers
+    (`WorkerPool`). The tasks may be endless: the caller stops when it has enough."""
+    with WorkerPool(initializer, initargs, workers, backend, cleanup) as pool:
+        yield from pool.map(work, tasks)
+
+
+class WorkerPool:
+    """Workers started, and their initializer running, from the moment the pool is
+    entered, so that a caller can do its own setup meanwhile; `check` then waits for them
+    and raises what an initializer raised (a bad checkpoint: the caller's usage error,
+    before it touches its output). One local worker runs in this process (and `cleanup`
+    releases what the initializer made there); more are processes, or Ray actors."""
+
+    def __init__(self, initializer: Callable[..., None], initargs: tuple, workers: int,
+                 backend: Backend = LOCAL, cleanup: Callable[[], None] | None = None) -> None:
+        backend.validate()
+        if workers < 1:
+            raise UsageError(f"--workers must be at least 1, got {workers}")
+        self.initializer, self.initargs, self.workers = initializer, initargs, workers
+        self.backend, self.cleanup = backend, cleanup
+        self._pool: ProcessPoolExecutor | None = None
+        self._ray: _RayActors | None = None
+        self._probes: list = []
+
+    def __enter__(self) -> WorkerPool:
+        if self.backend.name == "ray":
+            self._ray = _RayActors(self.initializer, self.initargs, self.workers,
+                                   self.backend.address)
+        elif self.workers == 1:
+            self.initializer(*self.initargs)
+        else:
+            self._pool = ProcessPoolExecutor(
+                self.workers, mp_context=multiprocessing.get_context("spawn"),
+                initializer=_start_worker,
+                initargs=(os.getpid(), self.initializer, *self.initargs),
+                max_tasks_per_child=TASKS_PER_WORKER)
+            # A process starts at each submit: one probe per worker starts them all now.
+            self._probes = [self._pool.submit(_initialised) for _ in range(self.workers)]
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._pool is not None:
+            _stop(self._pool)
+        elif self._ray is not None:
+            self._ray.stop()
+        elif self.cleanup is not None:
+            self.cleanup()
+
+    def check(self) -> None:
+        """Wait until the workers are initialised; raise what an initializer raised."""
         try:
+            for probe in self._probes:
+                probe.result()
+        except BrokenProcessPool:
+            raise _died() from None
+        if self._ray is not None:
+            self._ray.check()
+
+    def map(self, work: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
+        """work(task) for every task, in order."""
+        if self._ray is not None:
+            yield from self._ray.map(work, tasks)
+            return
+        if self._pool is None:
             yield from map(work, tasks)
-        finally:
-            if cleanup is not None:
-                cleanup()
-        return
-    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_start_worker,
-                               initargs=(os.getpid(), initializer, *initargs),
-                               max_tasks_per_child=TASKS_PER_WORKER)
-    try:
-        # A sliding window, not pool.map over chunks: a chunk waits for its slowest task
-        # while the other workers idle (episodes differ up to fivefold in length). The next
-        # task is submitted before a result is handed on, so the workers never wait on the
-        # caller.
-        pending = iter(tasks)
-        window = deque(pool.submit(work, task)
-                       for task in itertools.islice(pending, WINDOW_PER_WORKER * workers))
-        while window:
-            done = window.popleft()
-            for task in itertools.islice(pending, 1):
-                window.append(pool.submit(work, task))
-            yield done.result()
-    except BrokenProcessPool:
-        raise UsageError("a worker process died (killed, or out of memory); what was done "
-                         "is kept: run the same command again to resume") from None
-    finally:
-        _stop(pool)
+            return
+        try:
+            # A sliding window, not pool.map over chunks: a chunk waits for its slowest
+            # task while the other workers idle (episodes differ up to fivefold in
+            # length). The next task is submitted before a result is handed on, so the
+            # workers never wait on the caller.
+            pending = iter(tasks)
+            window = deque(self._pool.submit(_call, work, task) for task in
+                           itertools.islice(pending, WINDOW_PER_WORKER * self.workers))
+            while window:
+                done = window.popleft()
+                for task in itertools.islice(pending, 1):
+                    window.append(self._pool.submit(_call, work, task))
+                yield done.result()
+        except BrokenProcessPool:
+            raise _died() from None
+
+
+def _died() -> UsageError:
+    return UsageError("a worker process died (killed, or out of memory); what was done "
+                      "is kept: run the same command again to resume")
+
+
+# What this worker process's initializer raised: its probe and every task raise it again,
+# so that the caller sees the reason (a pool whose initializer raises is only "broken").
+_init_error: list[BaseException] = []
+
+
+def _initialised() -> None:
+    if _init_error:
+        raise _init_error[0]
+
+
+def _call(work: Callable[[Any], Any], task: Any) -> Any:
+    _initialised()
+    return work(task)
 
 
 PR_SET_PDEATHSIG = 1  # prctl(2): the signal this process gets when its parent ends
@@ -114,7 +177,10 @@ def _start_worker(parent: int, initializer: Callable[..., None], *initargs: Any)
         libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
         if os.getppid() != parent:  # the parent ended before the call took effect
             os._exit(1)
-    initializer(*initargs)
+    try:
+        initializer(*initargs)
+    except Exception as exc:  # handed to the caller by the probe, not lost in a broken pool
+        _init_error.append(exc)
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:
@@ -141,16 +207,26 @@ def _check_reachable(address: str, timeout: float = 5.0) -> None:
 
 
 class _RayWorker:
-    """One Ray actor: the driver's import path and folder, then the initializer."""
+    """One Ray actor: the driver's import path and folder, then the initializer (what it
+    raises is raised again by `ready` and every `run`, as a local worker's)."""
 
     def __init__(self, initializer: Callable[..., None], initargs: tuple, path: list[str],
                  folder: str) -> None:
         sys.path[:0] = [p for p in path if p not in sys.path]
         if os.path.isdir(folder):  # on a cluster: the same path on a shared file system
             os.chdir(folder)
-        initializer(*initargs)
+        self.error: Exception | None = None
+        try:
+            initializer(*initargs)
+        except Exception as exc:
+            self.error = exc
+
+    def ready(self) -> None:
+        if self.error is not None:
+            raise self.error
 
     def run(self, work: Callable[[Any], Any], task: Any) -> Any:
+        self.ready()
         return work(task)
 
 
@@ -172,45 +248,67 @@ def start_local_ray(cpus: int) -> None:
              logging_level="ERROR")
 
 
-def _ray_map(work: Callable[[Any], Any], tasks: Iterable[Any],
-             initializer: Callable[..., None], initargs: tuple, workers: int,
-             address: str | None) -> Iterator[Any]:
-    import ray
-    from ray.exceptions import RayActorError, RayTaskError
+class _RayActors:
+    """`WorkerPool`'s workers on Ray: one actor per worker, tasks dealt in turn."""
 
-    started_here = not ray.is_initialized()
-    if started_here:
-        try:
-            if address is None:
-                start_local_ray(workers)
-            else:
-                ray.init(address=address, include_dashboard=False, log_to_driver=False,
-                         logging_level="ERROR")
-        except (ConnectionError, RuntimeError, ValueError) as exc:
-            raise UsageError(f"cannot reach Ray at {address}: "
-                             f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
-                             ) from None
-    actor = ray.remote(num_cpus=1)(_RayWorker)
-    pool = [actor.remote(initializer, initargs, list(sys.path), os.getcwd())
-            for _ in range(workers)]
-    in_flight: deque = deque()
-    try:
-        for index, task in enumerate(tasks):
-            in_flight.append(pool[index % workers].run.remote(work, task))
-            if len(in_flight) >= WINDOW_PER_WORKER * workers:
+    def __init__(self, initializer: Callable[..., None], initargs: tuple, workers: int,
+                 address: str | None) -> None:
+        import ray
+
+        self.started_here = not ray.is_initialized()
+        if self.started_here:
+            try:
+                if address is None:
+                    start_local_ray(workers)
+                else:
+                    ray.init(address=address, include_dashboard=False, log_to_driver=False,
+                             logging_level="ERROR")
+            except (ConnectionError, RuntimeError, ValueError) as exc:
+                first = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+                raise UsageError(f"cannot reach Ray at {address}: {first}") from None
+        actor = ray.remote(num_cpus=1)(_RayWorker)
+        self.actors = [actor.remote(initializer, initargs, list(sys.path), os.getcwd())
+                       for _ in range(workers)]
+
+    def check(self) -> None:
+        import ray
+
+        with self._errors():
+            ray.get([a.ready.remote() for a in self.actors])
+
+    def map(self, work: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
+        import ray
+
+        workers = len(self.actors)
+        in_flight: deque = deque()
+        with self._errors():
+            for index, task in enumerate(tasks):
+                in_flight.append(self.actors[index % workers].run.remote(work, task))
+                if len(in_flight) >= WINDOW_PER_WORKER * workers:
+                    yield ray.get(in_flight.popleft())
+            while in_flight:
                 yield ray.get(in_flight.popleft())
-        while in_flight:
-            yield ray.get(in_flight.popleft())
-    except RayActorError as exc:
-        raise UsageError(f"a Ray worker died ({type(exc).__name__}); what was finished is "
-                         "kept: rerun the same command to resume") from None
-    except RayTaskError as exc:
-        cause = exc.cause if exc.cause is not None else exc
-        if isinstance(cause, UsageError):
-            raise cause from None
-        raise UsageError(f"a Ray task failed: {type(cause).__name__}: {cause}") from None
-    finally:
-        for handle in pool:
+
+    @contextlib.contextmanager
+    def _errors(self) -> Iterator[None]:
+        """Ray's wrapped failures as one line each; a task's usage error as itself."""
+        from ray.exceptions import RayActorError, RayTaskError
+
+        try:
+            yield
+        except RayActorError as exc:
+            raise UsageError(f"a Ray worker died ({type(exc).__name__}); what was finished "
+                             "is kept: rerun the same command to resume") from None
+        except RayTaskError as exc:
+            cause = exc.cause if exc.cause is not None else exc
+            if isinstance(cause, UsageError):
+                raise cause from None
+            raise UsageError(f"a Ray task failed: {type(cause).__name__}: {cause}") from None
+
+    def stop(self) -> None:
+        import ray
+
+        for handle in self.actors:
             ray.kill(handle)
-        if started_here:
+        if self.started_here:
             ray.shutdown()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import os
 from pathlib import Path
 from typing import Any
@@ -18,12 +17,6 @@ FORMAT = "picksim-segmentation/1"
 KINDS = {"maskrcnn": (ModelConfig, build_maskrcnn), "latent": (LatentConfig, build_latent)}
 # Config fields added after checkpoints were made, with the value those checkpoints hold.
 STORED_BEFORE = {"latent": {"injection": "bias"}}
-
-
-def weights_key(path: Path) -> str:
-    """A short content hash of a checkpoint file: an evaluation cache or a robot run
-    belongs to one weight file, not to its name."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:10]
 
 
 class CheckpointError(ValueError):

@@ -24,8 +24,9 @@ from pycocotools import mask as mask_utils
 from pycocotools.coco import COCO
 from tqdm import tqdm
 
-from segmentation.checkpoint import load, weights_key
+from segmentation.checkpoint import load
 from segmentation.data import ToteDataset
+from segmentation.digest import weights_key
 from segmentation.inference import (
     TEXT_RULE,
     SampleRule,

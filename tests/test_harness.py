@@ -140,6 +140,17 @@ def test_bad_run_arguments_are_one_line_and_exit_2(tmp_path, args, words):
     assert len(lines) == 1 and lines[0].startswith("picksim: error:") and words in lines[0]
 
 
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_bad_weights_fail_in_the_workers_check_before_the_folder_is_made(tmp_path, workers):
+    (tmp_path / "CORRUPT").write_bytes(b"not a checkpoint")
+    out = tmp_path / "out"
+    result = picksim("run", "--model", "maskrcnn", "--weights", str(tmp_path / "CORRUPT"),
+                     "--workers", workers, "--out", str(out))
+    assert result.returncode == 2 and "cannot load --weights" in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
 def test_compare_of_a_folder_that_is_no_run(tmp_path):
     result = picksim("compare", str(tmp_path))
     assert result.returncode == 2 and "no readable summary.json" in result.stderr

@@ -14,7 +14,7 @@ import dataclasses
 import itertools
 import json
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -29,7 +29,6 @@ from picksim.bench.results import read_records, summarize
 from picksim.bench.runspec import RunSpec
 from picksim.bench.segmenter import Segmenter
 from picksim.config import SceneConfig
-from picksim.errors import UsageError
 from picksim.outdir import claim_folder, write_atomic
 from picksim.robot.cell import CellConfig
 from picksim.robot.gripper import CUPS, Grasp
@@ -37,7 +36,7 @@ from picksim.robot.planner import GraspPlanner, PlannerConfig
 from picksim.seeds import child_seed
 from picksim.sim.observation import Observation
 from picksim.threads import set_torch_threads, torch_threads
-from picksim.workers import LOCAL, Backend, ordered_map
+from picksim.workers import LOCAL, Backend, WorkerPool
 
 
 def make_segmenter(spec: RunSpec, threads: int | None = None) -> Segmenter:
@@ -137,15 +136,6 @@ def _run_one(episode: int) -> list[dict[str, Any]]:
     return run_episode(_worker["env"], _worker["policy"], _worker["spec"], episode)
 
 
-def _episodes(start: int, spec: RunSpec, scene_config: SceneConfig, cell_config: CellConfig,
-              workers: int, threads: int, backend: Backend
-              ) -> Iterator[list[dict[str, Any]]]:
-    """Episodes start, start + 1, ... in order, computed by `workers` workers of `threads`
-    torch threads each."""
-    return ordered_map(_run_one, itertools.count(start), _init_worker,
-                       (spec, scene_config, cell_config, threads), workers, backend)
-
-
 def _without_grasps(request: dict[str, Any]) -> dict[str, Any]:
     """A run's settings less its length: a rerun may ask for more grasps and go on."""
     return {**request, "run": {k: v for k, v in request.get("run", {}).items() if k != "grasps"}}
@@ -168,7 +158,7 @@ def weights_digest(spec: RunSpec) -> str | None:
     entry = resolve(spec.model)
     if not entry.weights:
         return None
-    from segmentation.checkpoint import weights_key
+    from segmentation.digest import weights_key
 
     return weights_key(entry.weights_path(spec.weights))
 
@@ -180,38 +170,39 @@ def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | 
     (`cell_config`), the protocol's by default; returns its summary. Each worker runs
     `threads` torch threads (`picksim.threads.torch_threads`: default 1)."""
     spec.validate()
-    if workers < 1:
-        raise UsageError(f"--workers must be at least 1, got {workers}")
     threads = torch_threads(threads)
-    backend.validate()
     scene_config = scene_config or SceneConfig()
     cell_config = cell_config or CellConfig()
-    make_segmenter(spec, threads)  # fail on bad weights before touching the folder
     config = {"run": dataclasses.asdict(spec), "scene": scene_config.to_dict(),
               "cell": cell_config.to_dict(),
               "planner": dataclasses.asdict(PlannerConfig(erode_px=spec.erode)),
               "version": __version__, "weights_digest": weights_digest(spec)}
     request = json.loads(json.dumps(config))
     out = Path(out)
-    claim_folder(out, "run.json", request, "output folder", comparable=_comparable_to(request))
-    log = out / "records.jsonl"
-    records, dirty = read_records(log)
-    if dirty:  # drop a torn line or an unfinished episode, atomically
-        write_atomic(log, "".join(json.dumps(r) + "\n" for r in records).encode())
-    start = time.perf_counter()
-    next_episode = max((r["episode"] for r in records), default=-1) + 1
-    if len(records) < spec.grasps:
-        with open(log, "a") as handle, tqdm(total=spec.grasps, initial=len(records),
-                                            unit="grasp", disable=not progress) as bar:
-            for episode in _episodes(next_episode, spec, scene_config, cell_config, workers,
-                                     threads, backend):
-                handle.write("".join(json.dumps(r) + "\n" for r in episode))
-                handle.flush()
-                records.extend(episode)
-                bar.total = max(bar.total, len(records))  # the last episode runs whole
-                bar.update(len(episode))
-                if len(records) >= spec.grasps:
-                    break
+    # The workers start (import torch, load the model) while this process goes on; their
+    # check fails on bad weights or a broken plug-in before the folder is touched.
+    with WorkerPool(_init_worker, (spec, scene_config, cell_config, threads), workers,
+                    backend) as pool:
+        pool.check()
+        claim_folder(out, "run.json", request, "output folder",
+                     comparable=_comparable_to(request))
+        log = out / "records.jsonl"
+        records, dirty = read_records(log)
+        if dirty:  # drop a torn line or an unfinished episode, atomically
+            write_atomic(log, "".join(json.dumps(r) + "\n" for r in records).encode())
+        start = time.perf_counter()
+        next_episode = max((r["episode"] for r in records), default=-1) + 1
+        if len(records) < spec.grasps:
+            with open(log, "a") as handle, tqdm(total=spec.grasps, initial=len(records),
+                                                unit="grasp", disable=not progress) as bar:
+                for episode in pool.map(_run_one, itertools.count(next_episode)):
+                    handle.write("".join(json.dumps(r) + "\n" for r in episode))
+                    handle.flush()
+                    records.extend(episode)
+                    bar.total = max(bar.total, len(records))  # the last episode runs whole
+                    bar.update(len(episode))
+                    if len(records) >= spec.grasps:
+                        break
     summary = summarize(records, spec.label, spec.seed, config)
     summary["wall_s_this_invocation"] = time.perf_counter() - start
     write_atomic(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
