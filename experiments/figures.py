@@ -226,26 +226,37 @@ def results_file(name: str) -> str:
     return result_path(name).relative_to(ROOT).as_posix()
 
 
-def robot_table() -> tuple[str, set[str]]:
-    """README's robot table: the paper's methods, then the extensions and controls, each
-    model's double picks and cups, Fisher's test against the MaskRCNN row."""
-    doc = result(ROBOT_TABLE)
-    base = _row(doc, "maskrcnn")
-    lines = ["| masks the robot plans on | double picks (one-sided Fisher's exact test "
-             "against MaskRCNN) | mean sealed cups |", "|---|---|---|"]
-    for part, rows in (("Reproduction (the paper's methods)", REPRODUCTION_ROWS),
-                       ("Extensions and controls (not the paper's method)", EXTENSION_ROWS)):
-        lines.append(f"| **{part}** | | |")
-        for label, run in rows:
-            r = _row(doc, run)
-            text = f"{100 * r['dpr']:.2f} % ({r['double_picks']} of {r['attempts']}"
-            if run == "maskrcnn":
-                text += "; the paper's cell 4.40 %"
-            else:
-                text += "; " + _pvalue(fisher_greater(base["double_picks"], base["attempts"],
-                                                      r["double_picks"], r["attempts"]))
-            lines.append(f"| {label} | {text}) | {r['mean_sealed_cups']:.2f} |")
-    return "\n".join(lines), {results_file(ROBOT_TABLE)}
+def robot_table(name: str = ROBOT_TABLE, real_cell: bool = True
+                ) -> Callable[[], tuple[str, set[str]]]:
+    """README's robot table from one result file (the same totes for every row): the
+    paper's methods, then the extensions and controls, each model's double picks and
+    cups, Fisher's test against the MaskRCNN row. `real_cell`: the protocol's tote, whose
+    MaskRCNN row is set beside the paper's cell; on another tote a row the file lacks is
+    left out."""
+    def render() -> tuple[str, set[str]]:
+        doc = result(name)
+        base = _row(doc, "maskrcnn")
+        present = {r.get("run") for r in doc["rows"]}
+        lines = ["| masks the robot plans on | double picks (one-sided Fisher's exact test "
+                 "against MaskRCNN) | mean sealed cups |", "|---|---|---|"]
+        for part, rows in (("Reproduction (the paper's methods)", REPRODUCTION_ROWS),
+                           ("Extensions and controls (not the paper's method)",
+                            EXTENSION_ROWS)):
+            lines.append(f"| **{part}** | | |")
+            for label, run in rows:
+                if not real_cell and run not in present:
+                    continue
+                r = _row(doc, run)
+                text = f"{100 * r['dpr']:.2f} % ({r['double_picks']} of {r['attempts']}"
+                if run == "maskrcnn":
+                    text += "; the paper's cell 4.40 %" if real_cell else ""
+                else:
+                    text += "; " + _pvalue(fisher_greater(base["double_picks"],
+                                                          base["attempts"],
+                                                          r["double_picks"], r["attempts"]))
+                lines.append(f"| {label} | {text}) | {r['mean_sealed_cups']:.2f} |")
+        return "\n".join(lines), {results_file(name)}
+    return render
 
 
 def tradeoff_table(name: str, family_label: str) -> Callable[[], tuple[str, set[str]]]:
@@ -350,7 +361,8 @@ TABLES: dict[str, Callable[[], tuple[str, set[str]]]] = {
     "cell_fit": cell_fit_table,
     "claims": claims_table,
     "policy_table": policies_table,
-    "robot_table": robot_table,
+    "robot_table": robot_table(),
+    "robot_table_shifted": robot_table("robot_table_shifted", real_cell=False),
     "tradeoff": tradeoff_table("tradeoff", "latent"),
     "tradeoff_spatial": tradeoff_table("tradeoff_spatial", "spatial latent"),
     "tradeoff_placed": tradeoff_table("tradeoff_placed", "placed latent"),

@@ -77,3 +77,19 @@ def test_eval_refuses_a_checkpoint_of_another_form_too(tmp_path, capsys):
                  "--out", str(tmp_path / "eval")]) == 2
     err = capsys.readouterr().err
     assert "placed form" in err and "--model latent-placed" in err and len(err.splitlines()) == 1
+
+
+def test_the_rule_ablation_is_latents_model_and_samples_under_the_texts_rule(tmp_path):
+    from lab.rules import latent_text_rule
+
+    from picksim.bench.harness import RunSpec
+    from picksim.errors import UsageError
+
+    named = BUILTINS["latent"].build(RunSpec(model="latent"))
+    ablation = latent_text_rule(RunSpec(model="lab.rules:latent_text_rule"))
+    assert named.rule == REFERENCE_RULE and ablation.rule == TEXT_RULE
+    assert all(a.equal(b) for a, b in zip(named.model.state_dict().values(),
+                                          ablation.model.state_dict().values(), strict=True))
+    with pytest.raises(UsageError, match="--model latent-conv"):  # a file of another form
+        latent_text_rule(RunSpec(model="lab.rules:latent_text_rule",
+                                 weights=str(WEIGHTS_DIR / "latent_conv.pt")))

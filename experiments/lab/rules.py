@@ -13,13 +13,9 @@ from typing import Any
 
 
 def latent_text_rule(spec: Any) -> Any:
-    """`picksim run`'s factory: the latent segmenter of latent.pt (or --weights) under the
-    text's rule, its samples seeded as the named model's are."""
-    from picksim.bench.registry import WEIGHTS_DIR
-    from segmentation.checkpoint import load
+    """`picksim run`'s factory: `--model latent`'s segmenter (latent.pt, or --weights of its
+    form) under the text's rule, its samples seeded as the named model's are."""
+    from picksim.bench.registry import latent_segmenter
     from segmentation.inference import TEXT_RULE
-    from segmentation.segmenter import LatentSegmenter
 
-    model = load(spec.weights or WEIGHTS_DIR / "latent.pt", "latent")[0]
-    return LatentSegmenter(model, spec.mode, spec.p, spec.samples, seed=spec.seed,
-                           rule=TEXT_RULE)
+    return latent_segmenter("latent", spec, rule=TEXT_RULE)

@@ -147,17 +147,20 @@ def check_form(name: str, config: Any) -> None:
                                                       if owner else ""))
 
 
-def _latent(name: str) -> Callable[[RunSpec], Segmenter]:
-    """A latent model of the registry: its shipped weights (or --weights of its form), K
-    samples merged by --mode under its sample rule."""
-    def build(spec: RunSpec) -> Segmenter:
-        from segmentation.segmenter import LatentSegmenter
+def latent_segmenter(name: str, spec: RunSpec, rule: Any = None) -> Segmenter:
+    """The segmenter of a latent model of the registry: its shipped weights (or --weights
+    of its form), K samples merged by --mode under its sample rule, or under `rule` (a
+    lab plug-in's ablation of the rule alone: the same model and samples)."""
+    from segmentation.segmenter import LatentSegmenter
 
-        model, config = _load_with_config(name, spec, "latent")
-        check_form(name, config)
-        return LatentSegmenter(model, spec.mode, spec.p, spec.samples, seed=spec.seed,
-                               rule=latent_rule(name))
-    return build
+    model, config = _load_with_config(name, spec, "latent")
+    check_form(name, config)
+    return LatentSegmenter(model, spec.mode, spec.p, spec.samples, seed=spec.seed,
+                           rule=latent_rule(name) if rule is None else rule)
+
+
+def _latent(name: str) -> Callable[[RunSpec], Segmenter]:
+    return functools.partial(latent_segmenter, name)
 
 
 def _latent_label(name: str) -> Callable[[RunSpec], str]:
