@@ -27,7 +27,8 @@ def tables(doc: dict[str, Any]) -> str:
     """Markdown: Table II (MR@HP with IoP, AR with IoG, mAP), Table III (ROC AUC), and the
     simulated double-pick rate with the pickable area."""
     lines = [f"Data: {doc['data']}, split {doc['split']}; masks as the robot gets them "
-             "(score >= 0.5; latent: from K samples). Figures in %.", "",
+             "(MaskRCNN: score >= 0.5; latent: from K samples, merged by its sample rule). "
+             "Figures in %.", "",
              "Table II", "", "| Method | MR@HP (IoP) | AR (IoG) | mAP (IoU) |", "|---|---|---|---|"]
     for label, row in ordered_rows(doc):
         name = label + (f" (p={row['p']:g})" if "p" in row else "")
