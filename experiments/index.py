@@ -51,8 +51,12 @@ def result_files() -> list[Path]:
 
 def result_owner(path: Path, scripts: set[str]) -> tuple[str, str | None]:
     """(script name, protocol) of a result file: from the command and protocol of the JSON
-    of its name (a Markdown or picture file goes with it)."""
-    path = path.parent / f"{path.name.split('.')[0]}.json"
+    of its name (a Markdown or picture file goes with it; a picture named NAME_FIGURE.png,
+    as eval_models.py copies its plots, goes with NAME.json)."""
+    parts = path.name.split(".")[0].split("_")
+    stems = ("_".join(parts[:n]) for n in range(len(parts), 0, -1))
+    path = next((p for p in (path.parent / f"{stem}.json" for stem in stems) if p.is_file()),
+                path.parent / f"{path.name.split('.')[0]}.json")
     doc: dict = {}
     if path.is_file():
         try:
