@@ -68,6 +68,13 @@ def ordered_map(work: Callable[[Any], Any], tasks: Iterable[Any],
         yield from pool.map(work, tasks)
 
 
+def check_workers(workers: int, backend: Backend = LOCAL) -> None:
+    """A worker count and backend a pool can start, or a usage error."""
+    backend.validate()
+    if workers < 1:
+        raise UsageError(f"--workers must be at least 1, got {workers}")
+
+
 class WorkerPool:
     """Workers started, and their initializer running, from the moment the pool is
     entered, so that a caller can do its own setup meanwhile; `check` then waits for them
@@ -77,9 +84,7 @@ class WorkerPool:
 
     def __init__(self, initializer: Callable[..., None], initargs: tuple, workers: int,
                  backend: Backend = LOCAL, cleanup: Callable[[], None] | None = None) -> None:
-        backend.validate()
-        if workers < 1:
-            raise UsageError(f"--workers must be at least 1, got {workers}")
+        check_workers(workers, backend)
         self.initializer, self.initargs, self.workers = initializer, initargs, workers
         self.backend, self.cleanup = backend, cleanup
         self._pool: ProcessPoolExecutor | None = None

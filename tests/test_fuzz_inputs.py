@@ -144,8 +144,10 @@ def test_a_bad_cell_value_is_one_line_naming_it(content, words, tmp_path, capsys
 def test_random_bytes_as_weights_are_one_error(data, tmp_path, capsys):
     path = tmp_path / "random.pt"
     path.write_bytes(data)
+    # One worker, in this process: the weights' check is the same in a worker process
+    # (test_harness), which would spawn two per example.
     code = main(["run", "--model", "maskrcnn", "--weights", str(path), "--grasps", "1",
-                 "--out", str(tmp_path / "never")])
+                 "--workers", "1", "--out", str(tmp_path / "never")])
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and str(path) in err
     assert not (tmp_path / "never").exists()

@@ -64,6 +64,27 @@ def test_one_and_two_workers_give_the_same_records(baseline, tmp_path, small_con
     assert strip(records_of(tmp_path)) == strip(records_of(out))
 
 
+def test_a_finished_run_resumed_starts_no_workers(baseline, tmp_path, small_config,
+                                                  monkeypatch):
+    import shutil
+
+    import picksim.bench.harness as harness
+    out, summary = baseline
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+
+    def no_pool(*args, **kwargs):
+        raise AssertionError("a finished run started workers")
+    monkeypatch.setattr(harness, "WorkerPool", no_pool)
+    again = run(RunSpec(grasps=8, seed=3), copy, workers=2, scene_config=small_config,
+                progress=False)
+    assert again["double_picks"] == summary["double_picks"]
+    assert again["attempts"] == summary["attempts"]
+    with pytest.raises(AssertionError, match="started workers"):  # more grasps: work to do
+        run(RunSpec(grasps=summary["attempts"] + 1, seed=3), copy, workers=2,
+            scene_config=small_config, progress=False)
+
+
 def test_other_settings_in_the_same_folder_are_refused(baseline, small_config):
     out, _ = baseline
     before = (out / "records.jsonl").read_text()

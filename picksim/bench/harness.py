@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -36,7 +37,7 @@ from picksim.robot.planner import GraspPlanner, PlannerConfig
 from picksim.seeds import child_seed
 from picksim.sim.observation import Observation
 from picksim.threads import set_torch_threads, torch_threads
-from picksim.workers import LOCAL, Backend, WorkerPool
+from picksim.workers import LOCAL, Backend, WorkerPool, check_workers
 
 
 def make_segmenter(spec: RunSpec, threads: int | None = None) -> Segmenter:
@@ -170,6 +171,7 @@ def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | 
     (`cell_config`), the protocol's by default; returns its summary. Each worker runs
     `threads` torch threads (`picksim.threads.torch_threads`: default 1)."""
     spec.validate()
+    check_workers(workers, backend)
     threads = torch_threads(threads)
     scene_config = scene_config or SceneConfig()
     cell_config = cell_config or CellConfig()
@@ -179,8 +181,43 @@ def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | 
               "version": __version__, "weights_digest": weights_digest(spec)}
     request = json.loads(json.dumps(config))
     out = Path(out)
-    # The workers start (import torch, load the model) while this process goes on; their
-    # check fails on bad weights or a broken plug-in before the folder is touched.
+    start = time.perf_counter()
+    records = _finished_records(out, request, spec.grasps)
+    if records is None:
+        records = _run_episodes(spec, out, request, workers, scene_config, cell_config,
+                                threads, backend, progress)
+    summary = summarize(records, spec.label, spec.seed, config)
+    summary["wall_s_this_invocation"] = time.perf_counter() - start
+    write_atomic(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
+    return summary
+
+
+def _finished_records(out: Path, request: dict[str, Any], grasps: int
+                      ) -> list[dict[str, Any]] | None:
+    """The records of a folder that already holds this run with at least `grasps`
+    attempts, read without touching it; None where there is work (or a usage error) for
+    `_run_episodes`. A finished run resumed (robot tables and trade-offs gather many)
+    starts no workers."""
+    marker = out / "run.json"
+    if not os.access(out, os.W_OK):  # claim_folder says so in one line
+        return None
+    try:
+        stored = json.loads(marker.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    view = _comparable_to(request)
+    if not isinstance(stored, dict) or view(stored) != view(request):
+        return None
+    records, dirty = read_records(out / "records.jsonl")
+    return records if not dirty and len(records) >= grasps else None
+
+
+def _run_episodes(spec: RunSpec, out: Path, request: dict[str, Any], workers: int,
+                  scene_config: SceneConfig, cell_config: CellConfig, threads: int,
+                  backend: Backend, progress: bool) -> list[dict[str, Any]]:
+    """Claim the folder and play episodes until it holds `spec.grasps` attempts. The
+    workers start (import torch, load the model) while this process goes on; their check
+    fails on bad weights or a broken plug-in before the folder is touched."""
     with WorkerPool(_init_worker, (spec, scene_config, cell_config, threads), workers,
                     backend) as pool:
         pool.check()
@@ -190,7 +227,6 @@ def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | 
         records, dirty = read_records(log)
         if dirty:  # drop a torn line or an unfinished episode, atomically
             write_atomic(log, "".join(json.dumps(r) + "\n" for r in records).encode())
-        start = time.perf_counter()
         next_episode = max((r["episode"] for r in records), default=-1) + 1
         if len(records) < spec.grasps:
             with open(log, "a") as handle, tqdm(total=spec.grasps, initial=len(records),
@@ -203,7 +239,4 @@ def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | 
                     bar.update(len(episode))
                     if len(records) >= spec.grasps:
                         break
-    summary = summarize(records, spec.label, spec.seed, config)
-    summary["wall_s_this_invocation"] = time.perf_counter() - start
-    write_atomic(out / "summary.json", (json.dumps(summary, indent=2) + "\n").encode())
-    return summary
+    return records
