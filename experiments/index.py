@@ -54,9 +54,8 @@ def result_owner(path: Path, scripts: set[str]) -> tuple[str, str | None]:
     of its name (a Markdown or picture file goes with it; a picture named NAME_FIGURE.png,
     as eval_models.py copies its plots, goes with NAME.json)."""
     parts = path.name.split(".")[0].split("_")
-    stems = ("_".join(parts[:n]) for n in range(len(parts), 0, -1))
-    path = next((p for p in (path.parent / f"{stem}.json" for stem in stems) if p.is_file()),
-                path.parent / f"{path.name.split('.')[0]}.json")
+    candidates = [path.parent / f"{'_'.join(parts[:n])}.json" for n in range(len(parts), 0, -1)]
+    path = next((p for p in candidates if p.is_file()), candidates[0])
     doc: dict = {}
     if path.is_file():
         try:

@@ -40,11 +40,30 @@ def claim_folder(out: Path, marker: str, request: dict[str, Any], what: str,
     if not os.access(out, os.W_OK):
         raise UsageError(f"{what} {out} is not writable")
     path = out / marker
-    if path.exists():
-        try:
-            previous = json.loads(path.read_text())
-        except json.JSONDecodeError:
-            raise UsageError(f"{path} is corrupt; use another --out") from None
-        if comparable(previous) != comparable(request):
-            raise UsageError(f"{out} holds work made with other settings; use another --out")
+    previous = _stored(path)
+    if previous is not None and comparable(previous) != comparable(request):
+        raise UsageError(f"{out} holds work made with other settings; use another --out")
     write_atomic(path, json.dumps(request, indent=2).encode())
+
+
+def holds(out: Path, marker: str, request: dict[str, Any],
+          comparable: Callable[[dict[str, Any]], Any] = lambda r: r) -> bool:
+    """Whether `out` already holds work of these settings, as `claim_folder` would accept
+    it, read without writing anything (False where claim_folder would refuse)."""
+    if not os.access(out, os.W_OK):
+        return False
+    try:
+        previous = _stored(out / marker)
+    except UsageError:
+        return False
+    return previous is not None and comparable(previous) == comparable(request)
+
+
+def _stored(path: Path) -> Any:
+    """The settings a marker file holds, None where there is none; corrupt: a usage error."""
+    if not path.exists():
+        return None
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError:
+        raise UsageError(f"{path} is corrupt; use another --out") from None

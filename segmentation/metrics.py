@@ -251,27 +251,28 @@ def set_distance(a: np.ndarray, b: np.ndarray) -> float:
     return _matched_distance(_overlap_matrix(a, b, "iou"))
 
 
-def _pairwise_distances(sets: list[np.ndarray]) -> dict[tuple[int, int], float]:
-    """`set_distance` of every pair i < j of the sets, from one intersection count of all
+def _pairwise_distances(sets: list[np.ndarray]) -> list[float]:
+    """`set_distance` of every pair i < j of the sets (in `combinations` order), from one
+    intersection count of all
     their masks together: K samples of 20 masks each are 120 pairs, and the masks are
     flattened once, not once per pair. The same numbers as pair by pair: the counts are
     whole numbers below 2^24, exact in float32 whatever the order of the sums."""
     sizes = [len(s) for s in sets]
     if not sum(sizes):
-        return {pair: 0.0 for pair in combinations(range(len(sets)), 2)}
+        return [0.0 for _ in combinations(range(len(sets)), 2)]
     flat = np.concatenate([s.reshape(len(s), -1) for s in sets if len(s)]).astype(np.float32)
     inter = (flat @ flat.T).astype(np.float64)
     area = np.diag(inter)
     iou = _ratio(inter, area[:, None] + area[None, :] - inter)
     starts = np.concatenate([[0], np.cumsum(sizes)])
-    return {(i, j): _matched_distance(iou[starts[i]:starts[i + 1], starts[j]:starts[j + 1]])
-            for i, j in combinations(range(len(sets)), 2)}
+    return [_matched_distance(iou[starts[i]:starts[i + 1], starts[j]:starts[j + 1]])
+            for i, j in combinations(range(len(sets)), 2)]
 
 
 def sample_diversity(samples: list[np.ndarray]) -> float:
     """Mean set distance between pairs of samples: 0 when every sample is the same."""
     distances = _pairwise_distances(samples)
-    return float(np.mean(list(distances.values()))) if distances else 0.0
+    return float(np.mean(distances)) if distances else 0.0
 
 
 def generalized_energy_distance(samples: list[np.ndarray], truths: list[np.ndarray],

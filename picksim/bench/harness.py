@@ -13,7 +13,6 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
-import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -30,7 +29,7 @@ from picksim.bench.results import read_records, summarize
 from picksim.bench.runspec import RunSpec
 from picksim.bench.segmenter import Segmenter
 from picksim.config import SceneConfig
-from picksim.outdir import claim_folder, write_atomic
+from picksim.outdir import claim_folder, holds, write_atomic
 from picksim.robot.cell import CellConfig
 from picksim.robot.gripper import CUPS, Grasp
 from picksim.robot.planner import GraspPlanner, PlannerConfig
@@ -198,16 +197,8 @@ def _finished_records(out: Path, request: dict[str, Any], grasps: int
     attempts, read without touching it; None where there is work (or a usage error) for
     `_run_episodes`. A finished run resumed (robot tables and trade-offs gather many)
     starts no workers."""
-    marker = out / "run.json"
-    if not os.access(out, os.W_OK):  # claim_folder says so in one line
-        return None
-    try:
-        stored = json.loads(marker.read_text())
-    except (OSError, json.JSONDecodeError):
-        return None
-    view = _comparable_to(request)
-    if not isinstance(stored, dict) or view(stored) != view(request):
-        return None
+    if not holds(out, "run.json", request, comparable=_comparable_to(request)):
+        return None  # claim_folder makes, resumes or refuses it
     records, dirty = read_records(out / "records.jsonl")
     return records if not dirty and len(records) >= grasps else None
 
