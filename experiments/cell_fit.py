@@ -88,7 +88,7 @@ def fit(values: list[float], episodes: list[list[np.ndarray]], target: float,
 
 def run_row(name: str, mechanism: str, value: float, grasps: int, seed: int, out: Path,
             workers: int) -> tuple[dict[str, Any], list[dict[str, Any]]]:
-    spec = RunSpec(grasps=grasps, seed=seed, **NAMED_RUNS[name])
+    spec = RunSpec.from_fields(grasps=grasps, seed=seed, **NAMED_RUNS[name])
     folder = out / f"{mechanism}-{value:g}" / name
     summary = run(spec, folder, workers=workers, cell_config=cell_with(mechanism, value))
     records, _ = read_records(folder / "records.jsonl")

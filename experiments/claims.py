@@ -133,7 +133,7 @@ def run_cell(cell_path: str, grasps: int, seed: int, workers: int, out: Path
     runs = {}
     for name in MASKRCNN + LATENTS:
         folder = out / Path(cell_path).stem / name
-        summary = run(RunSpec(grasps=grasps, seed=seed, **NAMED_RUNS[name]), folder,
+        summary = run(RunSpec.from_fields(grasps=grasps, seed=seed, **NAMED_RUNS[name]), folder,
                       workers=workers, cell_config=cell)
         records, _ = read_records(folder / "records.jsonl")
         runs[name] = Run(summary, [r["sealed_cups"] for r in records if r["lifted"]])

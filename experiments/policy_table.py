@@ -37,7 +37,7 @@ def factory(name: str, seed: int):
         return functools.partial(RandomPolicy, seed)
     if name == "learned":
         return LearnedGraspPolicy
-    return functools.partial(PlannerPolicy, RunSpec(seed=seed, **NAMED_RUNS[name]))
+    return functools.partial(PlannerPolicy, RunSpec.from_fields(seed=seed, **NAMED_RUNS[name]))
 
 
 def table(rows: list[dict]) -> str:

@@ -51,8 +51,8 @@ def main() -> None:
         spec = NAMED_RUNS[name]
         weights = {"latent": args.latent_weights,
                    "maskrcnn": args.maskrcnn_weights}.get(spec["model"])
-        summary = run(RunSpec(grasps=args.grasps, seed=args.seed, weights=weights, **spec), folder,
-                      workers=args.workers, scene_config=scene, cell_config=cell)
+        spec = RunSpec.from_fields(grasps=args.grasps, seed=args.seed, weights=weights, **spec)
+        summary = run(spec, folder, workers=args.workers, scene_config=scene, cell_config=cell)
         folders.append(folder)
         rows.append({"run": name, **{k: v for k, v in summary.items() if k != "config"}})
     table = compare(folders)

@@ -28,6 +28,7 @@ from matplotlib.figure import Figure
 from picksim.bench.harness import RunSpec, run
 from picksim.bench.registry import LATENT_FORMS
 from picksim.bench.results import cups_text, rate_text
+from picksim.bench.run_options import SampleOptions
 from picksim.errors import run_script
 from picksim.protocol import PROTOCOL_VERSION
 from picksim.provenance import RESULTS, provenance, write_result
@@ -75,7 +76,7 @@ def main() -> None:
                         "(default: the model's shipped weights)")
     parser.add_argument("--name", default="tradeoff")
     args = parser.parse_args()
-    points = ([("latent", f"p={p:g}", RunSpec(model=args.latent, p=p,
+    points = ([("latent", f"p={p:g}", RunSpec(model=args.latent, options=SampleOptions(p=p),
                                               weights=args.latent_weights))
                for p in numbers(args.p, float)]
               + [("maskrcnn", f"{px} px", RunSpec(model="maskrcnn", erode=px))

@@ -14,14 +14,15 @@ from typing import TYPE_CHECKING, NoReturn
 from picksim.bench.registry import (
     BUILTINS,
     LATENT_FORMS,
-    MODES,
     builtin_help,
     check_form,
     latent_rule,
 )
-from picksim.bench.runspec import RunSpec, usage_check
+from picksim.bench.run_options import BleedOptions, MergeOptions, SampleOptions, usage_check
+from picksim.bench.runspec import RunSpec
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
+from segmentation.modes import LATENT_MODES
 from segmentation.recipes import recipe_names
 
 if TYPE_CHECKING:
@@ -142,28 +143,30 @@ def cmd_generate(args: argparse.Namespace) -> int:
     return 0
 
 
-# `picksim run`'s model options: flag -> RunSpec field. Each is refused where the model
+# `picksim run`'s model options: flag -> option field. Each is refused where the model
 # (or the latent's mode) does not read it, so that no flag is silently ignored.
 RUN_OPTIONS = {"mode": "mode", "p": "p", "samples": "samples", "merge": "merge",
-               "px": "bleed", "weights": "weights"}
+               "px": "bleed"}
 
 
 def _run_spec(args: argparse.Namespace) -> RunSpec:
     """The RunSpec of `picksim run`: the options given, each checked to apply to --model."""
-    from picksim.bench.registry import MODE_OPTIONS, resolve
+    from picksim.bench.registry import resolve
+    from picksim.bench.run_options import field_names
 
-    given = {flag: getattr(args, flag) for flag in RUN_OPTIONS if getattr(args, flag) is not None}
     entry = resolve(args.model)
-    for flag in given:
-        if RUN_OPTIONS[flag] not in entry.options:
+    given = {field: getattr(args, flag) for flag, field in RUN_OPTIONS.items()
+             if getattr(args, flag) is not None}
+    reads = field_names(entry.options)
+    for flag, field in RUN_OPTIONS.items():
+        if field in given and field not in reads:
             raise UsageError(f"--{flag} does not apply to --model {args.model}")
-    mode = given.get("mode", RunSpec.mode)
-    if entry.modes:
-        for flag in ("p", "samples"):
-            if flag in given and flag not in MODE_OPTIONS.get(mode, ()):
-                raise UsageError(f"--{flag} does not apply to --mode {mode}")
-    return RunSpec(model=args.model, erode=args.erode, seed=args.seed, grasps=args.grasps,
-                   **{RUN_OPTIONS[flag]: value for flag, value in given.items()})
+    if args.weights is not None and not entry.takes_weights:
+        raise UsageError(f"--weights does not apply to --model {args.model}")
+    if issubclass(entry.options, SampleOptions):
+        SampleOptions.refuse_unread(set(given), given.get("mode", SampleOptions.mode))
+    return RunSpec(model=args.model, options=entry.options(**given), erode=args.erode,
+                   weights=args.weights, seed=args.seed, grasps=args.grasps)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -322,7 +325,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     usage_check(check_confidence, args.p, flag="--")
     if args.samples < 1:
         raise UsageError(f"--samples must be at least 1, got {args.samples}")
-    if args.mode and args.mode not in BUILTINS[args.model].modes:
+    if args.mode and BUILTINS[args.model].options is not SampleOptions:
         raise UsageError("--mode applies to --model latent only")
     if args.threads is not None:
         if args.threads < 1:
@@ -413,17 +416,17 @@ def build_parser() -> argparse.ArgumentParser:
 
     run = sub.add_parser("run", help="the benchmark: pick with a model, print the robot table")
     run.add_argument("--model", required=True, help=builtin_help())
-    run.add_argument("--mode", choices=list(MODES),
-                     help=f"latent: how its K samples become masks (default: {RunSpec.mode})")
+    run.add_argument("--mode", choices=list(LATENT_MODES),
+                     help=f"latent: how its K samples become masks (default: {SampleOptions.mode})")
     run.add_argument("--p", type=float, help="latent, --mode confidence: confidence level of "
-                     f"the masks, in (0, 1] (default: {RunSpec.p})")
+                     f"the masks, in (0, 1] (default: {SampleOptions.p})")
     run.add_argument("--samples", type=int, help="latent, --mode confidence or union: samples "
-                     f"K (default: {RunSpec.samples})")
+                     f"K (default: {SampleOptions.samples})")
     run.add_argument("--erode", type=int, default=0, help="erode every mask by N pixels")
     run.add_argument("--merge", type=float, help="oracle-merge: probability Q that a touching "
-                     f"pair is merged (default: {RunSpec.merge:g}, every pair)")
+                     f"pair is merged (default: {MergeOptions.merge:g}, every pair)")
     run.add_argument("--px", type=int, help=f"oracle-bleed: pixels of bleed (default: "
-                     f"{RunSpec.bleed})")
+                     f"{BleedOptions.bleed})")
     run.add_argument("--weights", help="maskrcnn, the latent models: a checkpoint of the "
                      "model's form (default: the shipped weights in assets/weights)")
     run.add_argument("--grasps", type=int, default=200, help="at least this many attempts")
@@ -497,7 +500,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--split", default="val", help="the data set's split to evaluate")
     ev.add_argument("--model", choices=[e.name for e in BUILTINS.values() if e.evaluates],
                     required=True)
-    ev.add_argument("--mode", choices=list(MODES),
+    ev.add_argument("--mode", choices=list(LATENT_MODES),
                     help="latent only; default: all three (and the p sweep)")
     ev.add_argument("--p", type=float, default=0.9, help="confidence level of the table's row")
     ev.add_argument("--samples", type=int, default=16, help="latent samples K")

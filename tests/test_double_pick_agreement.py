@@ -35,7 +35,7 @@ def test_double_picks_are_counted_per_seam_kind_with_the_samples_mean_split():
 @pytest.mark.slow
 def test_merged_ground_truth_double_picks_replay_and_sit_on_seams(tmp_path, small_config):
     folder = tmp_path / "merge"
-    run(RunSpec(model="oracle-merge", merge=1.0, grasps=12, seed=1), folder, workers=1,
+    run(RunSpec.from_fields(model="oracle-merge", merge=1.0, grasps=12, seed=1), folder, workers=1,
         scene_config=small_config, progress=False)
     result = double_pick_agreement.measure([folder])
     (measured,) = result["runs"].values()

@@ -9,6 +9,7 @@ import json
 import pytest
 
 from picksim.bench.registry import BUILTINS, LATENT_FORMS, WEIGHTS_DIR, latent_rule
+from picksim.bench.run_options import SampleOptions
 from picksim.cli import main
 from segmentation.checkpoint import load
 from segmentation.inference import REFERENCE_RULE, TEXT_RULE
@@ -26,7 +27,7 @@ def test_each_named_latent_loads_its_own_shipped_file_of_its_form():
     for name, (file, form) in NAMED.items():
         entry = BUILTINS[name]
         assert entry.weights_path(None) == WEIGHTS_DIR / file
-        assert set(entry.modes) == {"confidence", "mean", "union"}
+        assert entry.options is SampleOptions  # --mode confidence, mean or union
         assert form_of(load(WEIGHTS_DIR / file, "latent")[1]) == form, name
 
 

@@ -54,7 +54,7 @@ def test_report_has_an_entry_per_double_and_images_decode(tmp_path):
     # may let a merged grasp's second bag drop): episode 0 of seed 0 double-picks from its
     # sixth attempt on (a flush layer's merged masks).
     merged = tmp_path / "merged"
-    run(RunSpec(model="oracle-merge", merge=1.0, grasps=6, seed=0), merged, workers=1,
+    run(RunSpec.from_fields(model="oracle-merge", merge=1.0, grasps=6, seed=0), merged, workers=1,
         progress=False, cell_config=CellConfig.load(str(CELLS / "no_leak.json")))
     records = [json.loads(line) for line in (merged / "records.jsonl").read_text().splitlines()]
     doubles = sum(r["outcome"] == "double" for r in records)

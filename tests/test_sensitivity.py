@@ -9,7 +9,7 @@ def test_the_sheet_holds_the_oracle_then_each_grid():
     grid = cells((0.0, 1.0), (2,))
     assert [c.folder for c in grid] == ["oracle", "merge-0", "merge-1", "bleed-2", "split"]
     assert grid[4].spec(10, 4).model == "oracle-split"
-    assert grid[2].spec(10, 4).merge == 1.0 and grid[3].spec(10, 4).bleed == 2
+    assert grid[2].spec(10, 4).options.merge == 1.0 and grid[3].spec(10, 4).options.bleed == 2
     assert grid[2].spec(10, 4).label == "oracle-merge q=1"
 
 

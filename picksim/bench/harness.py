@@ -29,6 +29,7 @@ from picksim.bench.results import read_records, summarize
 from picksim.bench.runspec import RunSpec
 from picksim.bench.segmenter import Segmenter
 from picksim.config import SceneConfig
+from picksim.errors import UsageError
 from picksim.outdir import claim_folder, holds, write_atomic
 from picksim.robot.cell import CellConfig
 from picksim.robot.gripper import CUPS, Grasp
@@ -136,16 +137,24 @@ def _run_one(episode: int) -> list[dict[str, Any]]:
     return run_episode(_worker["env"], _worker["policy"], _worker["spec"], episode)
 
 
-def _without_grasps(request: dict[str, Any]) -> dict[str, Any]:
-    """A run's settings less its length: a rerun may ask for more grasps and go on."""
-    return {**request, "run": {k: v for k, v in request.get("run", {}).items() if k != "grasps"}}
+def _run_settings(stored: Any) -> dict[str, Any]:
+    """A stored "run" in the nested form, less its length (a rerun may ask for more grasps
+    and go on); a flat one of protocol 2.4 and older read as its nested form (those folders
+    resume), one that is no spec at all left as it is (it then matches nothing)."""
+    try:
+        stored = RunSpec.from_dict(stored).to_dict()
+    except (UsageError, TypeError, AttributeError):
+        pass
+    return {k: v for k, v in stored.items() if k != "grasps"} if isinstance(stored, dict) \
+        else stored
 
 
 def _comparable_to(request: dict[str, Any]) -> Callable[[dict[str, Any]], dict[str, Any]]:
-    """How a folder's stored settings are compared with this run's: less the length, and
-    less the weights' digest where the folder predates it (runs made before it was kept)."""
+    """How a folder's stored settings are compared with this run's: the run less its
+    length, and less the weights' digest where the folder predates it (runs made before it
+    was kept)."""
     def view(settings: dict[str, Any]) -> dict[str, Any]:
-        settings = _without_grasps(settings)
+        settings = {**settings, "run": _run_settings(settings.get("run", {}))}
         return settings if "weights_digest" in settings else {
             **settings, "weights_digest": request.get("weights_digest")}
     return view
@@ -174,7 +183,7 @@ def run(spec: RunSpec, out: Path, workers: int = 1, scene_config: SceneConfig | 
     threads = torch_threads(threads)
     scene_config = scene_config or SceneConfig()
     cell_config = cell_config or CellConfig()
-    config = {"run": dataclasses.asdict(spec), "scene": scene_config.to_dict(),
+    config = {"run": spec.to_dict(), "scene": scene_config.to_dict(),
               "cell": cell_config.to_dict(),
               "planner": dataclasses.asdict(PlannerConfig(erode_px=spec.erode)),
               "version": __version__, "weights_digest": weights_digest(spec)}

@@ -11,14 +11,16 @@ new built-in model is one entry here. A user's model enters without editing pick
 - an entry point in the group `picksim.segmenters` of an installed package, named by the
   entry point's name.
 
-Either way `factory(spec)` receives the run's `RunSpec` (seed, weights, p, samples, ...)
-and returns a `Segmenter`: anything with `predict(observation) -> Prediction`.
+Either way `factory(spec)` receives the run's `RunSpec` (its seed and weights, and in
+`spec.options` the p, samples, merge and bleed given) and returns a `Segmenter`: anything
+with `predict(observation) -> Prediction`.
 
 Kept free of heavy imports: the parser reads the names before anything is loaded.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import importlib
 import importlib.metadata
@@ -29,8 +31,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from picksim.bench.run_options import (
+    BleedOptions,
+    MergeOptions,
+    NoOptions,
+    PluginOptions,
+    SampleOptions,
+)
 from picksim.errors import UsageError
-from segmentation.modes import LATENT_MODES
 
 if TYPE_CHECKING:
     from picksim.bench.harness import RunSpec
@@ -38,10 +46,6 @@ if TYPE_CHECKING:
 
 WEIGHTS_DIR = Path(__file__).resolve().parents[2] / "assets" / "weights"
 PLUGIN_GROUP = "picksim.segmenters"
-MODES = LATENT_MODES  # how the latent model turns K samples into masks
-# The run options each latent mode reads: the prior mean draws no samples, Union-NMS has
-# no confidence level.
-MODE_OPTIONS = {"confidence": ("p", "samples"), "mean": (), "union": ("samples",)}
 
 
 @dataclass(frozen=True)
@@ -52,15 +56,19 @@ class ModelEntry:
     help: str
     build: Callable[[RunSpec], Segmenter]
     label: Callable[[RunSpec], str] = lambda spec: spec.model
-    modes: tuple[str, ...] = ()  # the --mode values it takes beyond the default
-    # The run options (RunSpec fields beyond model, erode and seed) it reads; a plug-in's
-    # factory gets the whole RunSpec, so it takes them all.
-    options: tuple[str, ...] = ()
+    # The class of the run options it reads (picksim.bench.run_options), RunSpec.options.
+    options: type = NoOptions
     weights: str | None = None  # file in assets/weights loaded when no --weights is given
     evaluates: bool = False  # `picksim eval` has rows (Tables II and III) for it
     # The model picks its grasps itself, from the images (no masks, no planner): `build`
     # gives a policy called as `harness.SegmentationPolicy` is.
     plans: bool = False
+
+    @property
+    def takes_weights(self) -> bool:
+        """--weights applies: a built-in with shipped weights, or a user's model (whose
+        factory says what its --weights means)."""
+        return self.weights is not None or self.options is PluginOptions
 
     def weights_path(self, given: str | None) -> Path:
         """The checkpoint a run of this model loads; a usage error when it is missing."""
@@ -98,7 +106,9 @@ def _perturbed(kind: str) -> Callable[[RunSpec], Segmenter]:
     def build(spec: RunSpec) -> Segmenter:
         from picksim.bench.perturb import PerturbedOracle
 
-        return PerturbedOracle(kind, spec.merge, spec.bleed, spec.seed)
+        amount = dataclasses.asdict(spec.options)  # {"merge": q}, {"bleed": px}, or none
+        return PerturbedOracle(kind, seed=spec.seed,
+                               **{{"bleed": "px"}.get(k, k): v for k, v in amount.items()})
     return build
 
 
@@ -155,7 +165,8 @@ def latent_segmenter(name: str, spec: RunSpec, rule: Any = None) -> Segmenter:
 
     model, config = _load_with_config(name, spec, "latent")
     check_form(name, config)
-    return LatentSegmenter(model, spec.mode, spec.p, spec.samples, seed=spec.seed,
+    o = spec.options
+    return LatentSegmenter(model, o.mode, o.p, o.samples, seed=spec.seed,
                            rule=latent_rule(name) if rule is None else rule)
 
 
@@ -165,51 +176,49 @@ def _latent(name: str) -> Callable[[RunSpec], Segmenter]:
 
 def _latent_label(name: str) -> Callable[[RunSpec], str]:
     def label(spec: RunSpec) -> str:
-        text = f"{name} {spec.mode}" + (f" p={spec.p:g}" if spec.mode == "confidence" else "")
-        return text + f" K={spec.samples}"
+        o = spec.options
+        text = f"{name} {o.mode}" + (f" p={o.p:g}" if o.mode == "confidence" else "")
+        return text + f" K={o.samples}"
     return label
-
-
-LATENT_OPTIONS = ("mode", "p", "samples", "weights")
 
 
 BUILTINS: dict[str, ModelEntry] = {e.name: e for e in (
     ModelEntry("oracle", "ground-truth masks of the visible surface (the physics floor)",
                _oracle, evaluates=True),
     ModelEntry("maskrcnn", "MaskRCNN, the deterministic baseline", _maskrcnn,
-               weights="maskrcnn.pt", evaluates=True, options=("weights",)),
+               weights="maskrcnn.pt", evaluates=True),
     ModelEntry("latent", "Latent-MaskRCNN as its authors' implementation builds it (a 1 x 1 "
                "conv over [features, z] replacing the features, their inference "
                "constants); --mode and --p choose how its K samples become masks",
-               _latent("latent"), _latent_label("latent"), modes=MODES,
-               weights="latent.pt", evaluates=True, options=LATENT_OPTIONS),
+               _latent("latent"), _latent_label("latent"),
+               weights="latent.pt", evaluates=True, options=SampleOptions),
     ModelEntry("latent-conv", "Latent-MaskRCNN as the paper's text words it (two 3 x 3 convs "
                "add z to the features)", _latent("latent-conv"), _latent_label("latent-conv"),
-               modes=MODES, weights="latent_conv.pt", evaluates=True, options=LATENT_OPTIONS),
+               weights="latent_conv.pt", evaluates=True, options=SampleOptions),
     ModelEntry("latent-placed", "an extension, not the paper's model: one global z read by "
                "place, with a prior that sees where", _latent("latent-placed"),
-               _latent_label("latent-placed"), modes=MODES, weights="latent_placed.pt",
-               options=LATENT_OPTIONS),
+               _latent_label("latent-placed"), weights="latent_placed.pt",
+               options=SampleOptions),
     ModelEntry("latent-spatial", "an extension, not the paper's model: a z per 16 px cell",
-               _latent("latent-spatial"), _latent_label("latent-spatial"), modes=MODES,
-               weights="latent_spatial.pt", options=LATENT_OPTIONS),
+               _latent("latent-spatial"), _latent_label("latent-spatial"),
+               weights="latent_spatial.pt", options=SampleOptions),
     ModelEntry("latent-conv-zero", "a control: latent-conv with its weights on z started at "
                "zero, trained on latent-placed's schedule", _latent("latent-conv-zero"),
-               _latent_label("latent-conv-zero"), modes=MODES, weights="latent_conv_zero.pt",
-               options=LATENT_OPTIONS),
+               _latent_label("latent-conv-zero"), weights="latent_conv_zero.pt",
+               options=SampleOptions),
     ModelEntry("latent-coords", "a control: latent with two coordinate channels beside z, so "
                "one global code can address places", _latent("latent-coords"),
-               _latent_label("latent-coords"), modes=MODES, weights="latent_coords.pt",
-               options=LATENT_OPTIONS),
+               _latent_label("latent-coords"), weights="latent_coords.pt",
+               options=SampleOptions),
     ModelEntry("grasp-fcn", "not a segmenter: the learned grasp policy, a grasp-quality "
                "net on colour and height that picks the grasp itself", _grasp_fcn,
-               weights="grasp_fcn.pt", options=("weights",), plans=True),
+               weights="grasp_fcn.pt", plans=True),
     ModelEntry("oracle-merge", "ground truth with touching pairs merged (probability "
-               "--merge)", _perturbed("merge"), lambda s: f"oracle-merge q={s.merge:g}",
-               options=("merge",)),
+               "--merge)", _perturbed("merge"), lambda s: f"oracle-merge q={s.options.merge:g}",
+               options=MergeOptions),
     ModelEntry("oracle-bleed", "ground truth grown --px pixels over its neighbours",
-               _perturbed("bleed"), lambda s: f"oracle-bleed {s.bleed}px",
-               options=("bleed",)),
+               _perturbed("bleed"), lambda s: f"oracle-bleed {s.options.bleed}px",
+               options=BleedOptions),
     ModelEntry("oracle-split", "ground truth with every bag cut in two",
                _perturbed("split")),
 )}
@@ -273,7 +282,7 @@ def _plugin(name: str) -> ModelEntry:
         raise UsageError(f"unknown model {name!r}; choose from {', '.join([*BUILTINS, *plugins])}"
                          " or give pkg.module:factory")
     return ModelEntry(name, "a user's model", _checked(factory, name),
-                      options=("p", "samples", "merge", "bleed", "weights"))
+                      options=PluginOptions)
 
 
 def builtin_help() -> str:

@@ -135,13 +135,27 @@ def read_baseline(path: Path, any_protocol: bool = False) -> dict[str, Any]:
 
 def run_spec(name: str, fields: dict[str, Any], seed: int, grasps: int) -> RunSpec:
     """The RunSpec of one baseline entry on the fixed set."""
-    known = {f.name for f in dataclasses.fields(RunSpec)} - {"seed", "grasps"}
-    if not isinstance(fields, dict) or "model" not in fields or set(fields) - known:
-        raise UsageError(f"baseline model {name!r}: its spec must name a model and only "
-                         f"RunSpec fields ({', '.join(sorted(known))})")
-    spec = RunSpec(**fields, seed=seed, grasps=grasps)
+    if not isinstance(fields, dict) or "model" not in fields or {"seed", "grasps"} & set(fields):
+        raise UsageError(f"baseline model {name!r}: its spec must name a model, and not the "
+                         "set's seed or grasps")
+    try:
+        spec = RunSpec.from_fields(**fields, seed=seed, grasps=grasps)
+    except UsageError as exc:
+        raise UsageError(f"baseline model {name!r}: {exc}") from None
     spec.validate()
     return spec
+
+
+def baseline_fields(spec: RunSpec) -> dict[str, Any]:
+    """A spec as a baseline entry writes it: the model and, by flat name, what differs from
+    the defaults (its options' and the run's), less the set's seed and length."""
+    default = RunSpec(model=spec.model)
+    changed = {f.name: getattr(spec.options, f.name) for f in dataclasses.fields(spec.options)
+               if getattr(spec.options, f.name) != getattr(default.options, f.name)}
+    changed.update({k: v for k, v in spec.to_dict().items()
+                    if k not in ("model", "options", "seed", "grasps")
+                    and v != getattr(default, k)})
+    return {"model": spec.model, **changed}
 
 
 def run_folder(out: Path, name: str) -> Path:
@@ -234,9 +248,7 @@ def _write_baseline(path: Path, old: dict[str, Any] | None, seed: int, grasps: i
     models = dict(old["models"]) if old is not None else {}
     for name, spec in specs.items():
         s = summaries[name]
-        fields = {k: v for k, v in dataclasses.asdict(spec).items()
-                  if k not in ("seed", "grasps") and v != getattr(RunSpec(), k)}
-        models[name] = {"spec": {"model": spec.model, **fields}, "label": s["model"],
+        models[name] = {"spec": baseline_fields(spec), "label": s["model"],
                         "attempts": s["attempts"], "double_picks": s["double_picks"],
                         "dpr": s["dpr"], "mean_sealed_cups": s["mean_sealed_cups"],
                         "misses": s["misses"],

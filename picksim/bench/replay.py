@@ -67,7 +67,7 @@ def load_run_settings(folder: Path) -> RunSettings:
     limits, no leaks but the creases its scene config named."""
     try:
         config = json.loads((Path(folder) / "run.json").read_text())
-        spec = RunSpec(**config["run"])
+        spec = RunSpec.from_dict(config["run"])
         scene_dict, moved = split_stored_scene(config["scene"])
         scene = SceneConfig.from_dict(scene_dict)
         cell = (CellConfig.from_dict(config["cell"]) if "cell" in config

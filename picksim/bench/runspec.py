@@ -1,22 +1,21 @@
-"""What a benchmark run follows from, kept light: the parser reads its defaults."""
+"""What a benchmark run follows from, kept light: the parser reads its defaults.
+
+A `RunSpec` names the model, holds the options that model reads (its registry entry's
+class, `picksim.bench.run_options`) and what every run has (erosion, weights, seed,
+length). run.json stores it nested (`to_dict`); `from_dict` also reads the flat form of
+protocol 2.4 and older, so their folders resume and compare as before.
+"""
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
-from picksim.bench.registry import MODES, resolve
+from picksim.bench.registry import resolve
+from picksim.bench.run_options import split_fields
 from picksim.errors import UsageError
-from segmentation.modes import check_confidence, check_mode
-
-
-def usage_check(check, value, flag: str = "") -> None:
-    """segmentation's own check of a run option, as a usage error (`flag`: "--" where its
-    message names the option, "p must ..." becoming "--p must ...")."""
-    try:
-        check(value)
-    except ValueError as exc:
-        raise UsageError(f"{flag}{exc}") from None
 
 
 @dataclass(frozen=True)
@@ -24,34 +23,62 @@ class RunSpec:
     """Everything a run follows from; written to run.json and into its summary."""
 
     model: str = "oracle"
-    mode: str = "confidence"
-    p: float = 0.9
-    samples: int = 16
+    options: Any = None  # the model's options (its entry's class); None: that class's defaults
     erode: int = 0
-    merge: float = 1.0  # oracle-merge: probability that a touching pair is merged
-    bleed: int = 2  # oracle-bleed: pixels every mask grows over its neighbours
     weights: str | None = None
     seed: int = 0
     grasps: int = 200
     max_picks: int = 30  # per episode
     max_misses_in_a_row: int = 3
 
+    def __post_init__(self) -> None:
+        if self.options is None:  # an unknown name or a broken plug-in is a usage error
+            object.__setattr__(self, "options", resolve(self.model).options())
+
+    @classmethod
+    def from_fields(cls, refuse_stray: bool = True, **fields: Any) -> RunSpec:
+        """A spec from flat field names (`model="latent", p=0.9, erode=2`), as the CLI, the
+        named runs and the regression baseline write them; an option the model does not
+        read is a usage error unless not `refuse_stray`."""
+        model = fields.pop("model", cls.model)
+        options_class = resolve(model).options
+        options, rest = split_fields(options_class, fields,
+                                     refuse_for=model if refuse_stray else None)
+        known = {f.name for f in dataclasses.fields(cls)} - {"model", "options"}
+        unknown = sorted(set(rest) - known)
+        if unknown:
+            raise UsageError(f"{', '.join(unknown)}: not a run setting (known: "
+                             f"{', '.join(sorted(known))} and the model's options)")
+        return cls(model=model, options=options, **rest)
+
+    @classmethod
+    def from_dict(cls, stored: dict[str, Any]) -> RunSpec:
+        """The spec of a run.json's "run": nested (`to_dict`), or flat (protocol 2.4 and
+        older, every option of every model stored: those the model does not read are
+        dropped)."""
+        if "options" not in stored:
+            return cls.from_fields(refuse_stray=False, **stored)
+        rest = {k: v for k, v in stored.items() if k != "options"}
+        return cls.from_fields(**rest, **stored["options"])
+
+    def to_dict(self) -> dict[str, Any]:
+        """The run.json form: the model, its options nested, then the run's settings."""
+        return {"model": self.model, "options": dataclasses.asdict(self.options),
+                **{f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+                   if f.name not in ("model", "options")}}
+
     def validate(self) -> None:
-        entry = resolve(self.model)  # an unknown name or a broken plug-in is a usage error
-        usage_check(check_mode, self.mode)
-        if self.mode != MODES[0] and self.mode not in entry.modes:
-            raise UsageError(f"--mode applies to --model latent only, not {self.model}")
-        usage_check(check_confidence, self.p, flag="--")
-        if not 0.0 <= self.merge <= 1.0:
-            raise UsageError(f"--merge must lie in [0, 1], got {self.merge}")
-        if self.bleed < 1:
-            raise UsageError(f"--px must be at least 1, got {self.bleed}")
-        for name in ("samples", "grasps", "max_picks", "max_misses_in_a_row"):
-            if getattr(self, name) < 1:
-                raise UsageError(f"--{name} must be at least 1, got {getattr(self, name)}")
+        entry = resolve(self.model)
+        if not isinstance(self.options, entry.options):
+            raise UsageError(f"--model {self.model} reads {entry.options.__name__}, not "
+                             f"{type(self.options).__name__}")
+        self.options.validate()
         if self.erode and entry.plans:
             raise UsageError(f"--erode applies to masks, and --model {self.model} plans "
                              "without masks")
+        for name in ("grasps", "max_picks", "max_misses_in_a_row"):
+            if getattr(self, name) < 1:
+                raise UsageError(f"--{name} must be at least 1, got {getattr(self, name)}")
         for name in ("erode", "seed"):
             if getattr(self, name) < 0:
                 raise UsageError(f"--{name} must be non-negative, got {getattr(self, name)}")

@@ -19,6 +19,7 @@ from typing import Any
 from matplotlib.figure import Figure
 
 from picksim.bench.harness import RunSpec, run
+from picksim.bench.run_options import BleedOptions, MergeOptions
 from picksim.config import SceneConfig
 from picksim.outdir import write_atomic
 from picksim.protocol import PROTOCOL_VERSION
@@ -44,10 +45,12 @@ class Cell:
         if self.kind == "oracle":
             return RunSpec(model="oracle", grasps=grasps, seed=seed)
         if self.kind == "merge":
-            return RunSpec(model="oracle-merge", merge=self.amount, grasps=grasps, seed=seed)
+            return RunSpec(model="oracle-merge", options=MergeOptions(self.amount), grasps=grasps,
+                           seed=seed)
         if self.kind == "split":
             return RunSpec(model="oracle-split", grasps=grasps, seed=seed)
-        return RunSpec(model="oracle-bleed", bleed=int(self.amount), grasps=grasps, seed=seed)
+        return RunSpec(model="oracle-bleed", options=BleedOptions(int(self.amount)), grasps=grasps,
+                       seed=seed)
 
 
 def cells(merges: tuple[float, ...] = MERGE_GRID, bleeds: tuple[int, ...] = BLEED_GRID
