@@ -8,7 +8,8 @@ from typing import Any
 PROTOCOL_VERSION = "2.4"
 
 # Run names of the robot table, the regression baseline and `picksim regress --models`:
-# name -> the RunSpec fields that make it (seed and attempts come from the table or set).
+# name -> the flat fields that make it (RunSpec.from_fields; seed and attempts come from the
+# table or set).
 NAMED_RUNS: dict[str, dict[str, Any]] = {
     "oracle": {"model": "oracle"},
     "oracle-merge": {"model": "oracle-merge", "merge": 1.0},  # every touching pair merged
