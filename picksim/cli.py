@@ -320,6 +320,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from segmentation.data import DataError
     from segmentation.eval_figures import write_report
     from segmentation.evaluate import evaluate
+    from segmentation.heap import keep_freed_memory
     from segmentation.modes import check_confidence
 
     usage_check(check_confidence, args.p, flag="--")
@@ -331,6 +332,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
         if args.threads < 1:
             raise UsageError(f"--threads must be at least 1, got {args.threads}")
         torch.set_num_threads(args.threads)
+    keep_freed_memory()
     entry = BUILTINS[args.model]
     weights = entry.weights_path(args.weights) if entry.weights else None
     kind, rule = args.model, None

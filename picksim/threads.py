@@ -34,9 +34,13 @@ def torch_threads(given: int | None = None) -> int:
 
 
 def set_torch_threads(given: int | None = None) -> int:
-    """Set this process's torch threads by `torch_threads`; returns the number set."""
+    """Set this process up for torch work: its threads by `torch_threads`, and a heap that
+    keeps freed blocks for the next pass (`segmentation.heap`); returns the threads set."""
     import torch
+
+    from segmentation.heap import keep_freed_memory
 
     threads = torch_threads(given)
     torch.set_num_threads(threads)
+    keep_freed_memory()
     return threads

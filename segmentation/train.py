@@ -37,6 +37,7 @@ from tqdm import tqdm
 
 from segmentation.checkpoint import KINDS, CheckpointError, read, save
 from segmentation.data import DataError, ToteDataset
+from segmentation.heap import keep_freed_memory
 from segmentation.inference import draw_samples, sample_generator
 from segmentation.maskrcnn import ModelConfig, image_tensor
 from segmentation.metrics import sample_diversity
@@ -157,6 +158,7 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
         raise ValueError(f"unknown model kind {kind!r}")
     if config.threads:
         torch.set_num_threads(config.threads)
+    keep_freed_memory()
     dataset = ToteDataset(data, "train")
     latent = kind == "latent"
     val = None
