@@ -47,7 +47,7 @@ def test_the_policy_takes_the_placement_with_most_expected_cups(tmp_path, monkey
     probs = np.full((12, 9, *coarse_shape(GRID)), 0.05, np.float32)
     probs[3, :, 40, 60] = 0.9  # nine cups likely at yaw 3, placement (40, 60)
     probs[3, 4, 40, 60] = 0.2  # but not the middle one
-    probs[0, :, 30, 50] = 0.8  # a close second
+    probs[0, :, 30, 50] = 0.75  # a close second (6.75 cups against 7.2 of those that open)
     monkeypatch.setattr(policy, "scores", lambda color, height: probs)
     action = policy.act(observation(), ENV)
     x, y = GRID.pixel_to_tote(np.array(40 * STRIDE), np.array(60 * STRIDE))
@@ -83,6 +83,25 @@ def test_a_real_forward_pass_gives_an_action_with_the_plate_inside(tmp_path):
     row, col = GRID.tote_to_pixel(action["pose"][0], action["pose"][1])
     k = int(round(action["pose"][2] / (np.pi / 24)))
     assert plate_masks(GRID)[k, int(row) // STRIDE, int(col) // STRIDE]
+
+
+def test_the_choice_counts_the_cups_left_after_the_depth_rule(tmp_path, monkeypatch):
+    """The placement of most expected cups straddles a 40 mm step, where the depth rule
+    leaves 3 of its 9 cups; the runner-up lies flat and keeps all 9: the policy takes it
+    (a lone cup or three under leaky film: docs/HISTORY.md, "The learned policy on 2.4")."""
+    policy = LearnedGraspPolicy(weights(tmp_path), threads=1)
+    height = np.full((GRID.rows, GRID.cols), 0.05, np.float32)
+    height[:, :120] = 0.01
+    probs = np.full((12, 9, *coarse_shape(GRID)), 0.05, np.float32)
+    probs[0, :, 40, 56] = 0.9  # across the step: cups 0-5 over the low side
+    probs[0, :, 40, 75] = 0.8  # on the high side
+    monkeypatch.setattr(policy, "scores", lambda color, height: probs)
+    straddling = depth_trim(height, 80, 112, 0.0, np.ones(9, bool), GRID, 0.018)
+    assert straddling.tolist() == [False] * 6 + [True] * 3
+    grasp = policy.plan(observation()["color"], height, GRID)
+    x, y = GRID.pixel_to_tote(np.array(80), np.array(150))
+    assert (grasp.x, grasp.y) == pytest.approx((float(x), float(y)))
+    assert all(grasp.cups)
 
 
 def test_depth_trim_closes_cups_over_a_deep_step():

@@ -34,6 +34,7 @@ from picksim.threads import set_torch_threads
 
 SHIPPED = WEIGHTS_DIR / "grasp_fcn.pt"
 MIN_EXPECTED_CUPS = 1.0  # below this no placement is worth a try: the policy refuses
+CANDIDATES = 16  # placements of most expected cups, ranked again by the cups that open
 
 
 def load_net(path: str | Path) -> GraspQualityNet:
@@ -98,16 +99,22 @@ class LearnedGraspPolicy(SkipsFailedPlaces):
         x, y = grid.pixel_to_tote(rows, cols)
         for fx, fy in avoid:
             expected[:, np.hypot(x - fx, y - fy) < CUP_PITCH] = -np.inf
-        k, r, c = np.unravel_index(int(np.argmax(expected)), expected.shape)
-        if expected[k, r, c] < MIN_EXPECTED_CUPS:
+        chosen = None
+        for flat in np.argsort(-expected, axis=None, kind="stable")[:CANDIDATES]:
+            k, r, c = np.unravel_index(int(flat), expected.shape)
+            if expected[k, r, c] < MIN_EXPECTED_CUPS:
+                break
+            yaw = float(placement_yaws(self.config.yaws)[k])
+            cups = probs[k, :, r, c] > 0.5
+            if self.config.height_band is not None:
+                cups = depth_trim(height, int(r * STRIDE), int(c * STRIDE), yaw, cups, grid,
+                                  self.config.height_band)
+            held = float(probs[k, cups, r, c].sum())  # the expected cups of those that open
+            if chosen is None or held > chosen[0]:
+                chosen = (held, r, c, yaw, cups)
+        if chosen is None or not chosen[-1].any():  # none sure enough, or none reaches
             return None
-        yaw = float(placement_yaws(self.config.yaws)[k])
-        cups = probs[k, :, r, c] > 0.5
-        if self.config.height_band is not None:
-            cups = depth_trim(height, int(r * STRIDE), int(c * STRIDE), yaw, cups, grid,
-                              self.config.height_band)
-        if not cups.any():  # no cup sure enough, or none reaches: a refusal, as no grasp
-            return None
+        _, r, c, yaw, cups = chosen
         return Grasp(x=float(x[r, c]), y=float(y[r, c]), yaw=yaw,
                      cups=tuple(bool(v) for v in cups))
 
