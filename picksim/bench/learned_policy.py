@@ -5,8 +5,11 @@ The expected cups of a placement are the sum of its nine cup probabilities; the 
 keep off the walls (the planner's own rule, geometry only). Cups above one half open, then
 the planner's depth rule trims them: the highest open cup touches first, and a cup whose
 surface lies more than `height_band` below it cannot reach (`PlannerConfig.height_band`).
-After a miss the tote is unchanged, so placements within one cup pitch of the grasps that
-failed since the last pick are skipped, as the planner skips their masks.
+The 16 placements of most expected cups are ranked again by the expected cups of those
+that open after the trim: the best by all nine's can straddle a step and keep one cup,
+and a lone cup under protocol 2.4's creases mostly leaks (README, "A learned grasp
+policy"). After a miss the tote is unchanged, so placements within one cup pitch of the
+grasps that failed since the last pick are skipped, as the planner skips their masks.
 """
 
 from __future__ import annotations
