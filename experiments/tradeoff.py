@@ -3,7 +3,8 @@ for the latent model's confidence masks at several p, and for MaskRCNN eroded by
 
     python experiments/tradeoff.py [--grasps 500] [--p 0.5,0.7,0.8,0.9,0.95]
         [--erode 0,2,4,6] [--workers 2] [--seed 0] [--out runs/tradeoff]
-        [--latent latent] [--latent-weights FILE] [--name tradeoff]
+        [--latent latent] [--latent-weights FILE] [--config FILE] [--cell FILE]
+        [--name tradeoff]
 
 Every point is an ordinary resumable run folder under --out, on the same seed and so the
 same starting totes; shrinking masks lowers double picks by lowering the holding force on
@@ -12,7 +13,9 @@ points are the latent model named by --latent (any of the registry's: `latent`, 
 reference form, `latent-placed`, ...), on --latent-weights where given (a candidate
 against the shipped MaskRCNN). The folders are named by model and point
 (`latent-placed-p0.9`, `maskrcnn-2px`), so trade-offs of several latents share one --out
-and its MaskRCNN points.
+and its MaskRCNN points. --config and --cell name a tote and a cell (`assets/totes/`,
+`assets/cells/`) as `picksim run` takes them; a trade-off of another tote or cell needs an
+--out of its own.
 Writes experiments/results/<name>.{json,md,png}; `python experiments/figures.py` draws
 README's copy in docs/img.
 """
@@ -29,9 +32,11 @@ from picksim.bench.harness import RunSpec, run
 from picksim.bench.registry import LATENT_FORMS
 from picksim.bench.results import cups_text, rate_text
 from picksim.bench.run_options import SampleOptions
+from picksim.config import SceneConfig
 from picksim.errors import run_script
 from picksim.protocol import PROTOCOL_VERSION
 from picksim.provenance import RESULTS, provenance, write_result
+from picksim.robot.cell import CellConfig
 
 
 def numbers(text: str, kind: type) -> list:
@@ -74,6 +79,8 @@ def main() -> None:
                         help="the latent model of the confidence-mask points")
     parser.add_argument("--latent-weights", help="checkpoint for the latent points "
                         "(default: the model's shipped weights)")
+    parser.add_argument("--config", help="JSON file of SceneConfig overrides (a named tote)")
+    parser.add_argument("--cell", help="JSON file of CellConfig overrides (a named cell)")
     parser.add_argument("--name", default="tradeoff")
     args = parser.parse_args()
     points = ([("latent", f"p={p:g}", RunSpec(model=args.latent, options=SampleOptions(p=p),
@@ -81,12 +88,14 @@ def main() -> None:
                for p in numbers(args.p, float)]
               + [("maskrcnn", f"{px} px", RunSpec(model="maskrcnn", erode=px))
                  for px in numbers(args.erode, int)])
+    scene = SceneConfig.load(args.config) if args.config else SceneConfig()
+    cell = CellConfig.load(args.cell) if args.cell else CellConfig()
     rows = []
     for family, name, spec in points:
         spec = dataclasses.replace(spec, grasps=args.grasps, seed=args.seed)
         folder = Path(args.out) / f"{spec.model}-{name.replace(' ', '').replace('=', '')}"
         print(f"tradeoff: {spec.label}", flush=True)
-        s = run(spec, folder, workers=args.workers)
+        s = run(spec, folder, workers=args.workers, scene_config=scene, cell_config=cell)
         rows.append({"family": family, "point": name, "model": s["model"],
                      **{k: s[k] for k in ("attempts", "double_picks", "dpr", "dpr_ci95",
                                           "mean_sealed_cups", "sealed_cups_ci95", "misses",
@@ -94,11 +103,14 @@ def main() -> None:
                                           "dpr_per_open_grasp")}})
     weights = args.latent_weights or f"the shipped {args.latent}"
     result = {**provenance(), "protocol": PROTOCOL_VERSION, "seed": args.seed,
-              "latent": args.latent, "latent_weights": weights, "rows": rows}
+              "latent": args.latent, "latent_weights": weights, "scene": scene.to_dict(),
+              "cell": cell.to_dict(), "rows": rows}
     plot(rows, RESULTS / f"{args.name}.png", args.latent)
     md = ["# Double picks against sealed cups on the robot", "",
-          f"`{result['command']}` at `{result['commit']}` ({result['machine']}); default "
-          f"`SceneConfig`, seed {args.seed}, shipped MaskRCNN, latent points on {weights}.", "",
+          f"`{result['command']}` at `{result['commit']}` ({result['machine']}); "
+          f"{'the tote of ' + args.config if args.config else 'the protocol tote'}, "
+          f"{'the cell of ' + args.cell if args.cell else 'the protocol cell'}, seed "
+          f"{args.seed}, shipped MaskRCNN, latent points on {weights}.", "",
           "| run | attempts | double picks (95 % CI) | mean sealed cups (95 % CI) | misses | "
           "circle DPR | DPR per grasp that opened a cup |", "|---|---|---|---|---|---|---|"]
     for r in rows:

@@ -47,3 +47,15 @@ def test_a_script_ends_a_missing_data_set_with_one_line_and_exit_2(tmp_path):
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("cell_seams") and "none" in lines[0]
+
+
+def test_the_tradeoff_ends_a_bad_cell_file_with_one_line_and_exit_2(tmp_path):
+    cell = tmp_path / "cell.json"
+    cell.write_text('{"leaks": {"film_crease_density": -1}}')
+    result = subprocess.run([sys.executable, str(ROOT / "experiments" / "tradeoff.py"),
+                             "--cell", str(cell), "--out", str(tmp_path / "runs")],
+                            capture_output=True, text=True)
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "film_crease_density" in lines[0], lines
+    assert not (tmp_path / "runs").exists()  # refused before any folder is made
