@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -44,7 +45,9 @@ def read(path: str | Path) -> dict[str, Any]:
     if not path.is_file():
         raise CheckpointError(f"checkpoint {path} does not exist")
     try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # a stranger's pickle header draws torch's warning
+            warnings.simplefilter("ignore", UserWarning)  # first: the error says it all
+            payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # noqa: BLE001 - unpickling a stranger's bytes fails every way
         # (a text file ends in KeyError or IndexError, by its first character): one error
         raise CheckpointError(f"checkpoint {path} is corrupt or not a torch file "

@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import json
 import pickle
+import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -151,6 +153,19 @@ def test_random_bytes_as_weights_are_one_error(data, tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert code == 2 and len(err.splitlines()) == 1 and str(path) in err
     assert not (tmp_path / "never").exists()
+
+
+def test_a_foreign_pickle_header_is_one_line_without_torchs_warning(tmp_path):
+    """Pickle protocol 204 makes torch warn before it fails; pytest keeps warnings out of
+    capsys, so the command runs as a user's would."""
+    path = tmp_path / "p204.pt"
+    path.write_bytes(b"\x80\xcc\x01\x02\x03junkjunkjunk")
+    done = subprocess.run([sys.executable, "-m", "picksim.cli", "run", "--model", "maskrcnn",
+                           "--weights", str(path), "--grasps", "1", "--workers", "1",
+                           "--out", str(tmp_path / "never")], capture_output=True, text=True)
+    assert done.returncode == 2
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert "corrupt or not a torch file" in done.stderr
 
 
 def folder_to_fill(root: Path, kind: str) -> bool:
