@@ -39,15 +39,21 @@ def save(path: str | Path, kind: str, config: ModelConfig, model: torch.nn.Modul
     os.replace(tmp, path)
 
 
+def quiet_load(path: str | Path) -> Any:
+    """`torch.load` of plain tensors and containers, on the CPU, without torch's warning
+    about a stranger's pickle header (drawn before it fails; the caller's error says it)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        return torch.load(path, map_location="cpu", weights_only=True)
+
+
 def read(path: str | Path) -> dict[str, Any]:
     """The checked payload of a checkpoint file (format, kind, config, state_dict, meta)."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint {path} does not exist")
     try:
-        with warnings.catch_warnings():  # a stranger's pickle header draws torch's warning
-            warnings.simplefilter("ignore", UserWarning)  # first: the error says it all
-            payload = torch.load(path, map_location="cpu", weights_only=True)
+        payload = quiet_load(path)
     except Exception as exc:  # noqa: BLE001 - unpickling a stranger's bytes fails every way
         # (a text file ends in KeyError or IndexError, by its first character): one error
         raise CheckpointError(f"checkpoint {path} is corrupt or not a torch file "

@@ -79,6 +79,8 @@ FILE_COMMANDS = {
                             "--out", "{o}"], "w.pt"),
     "weights (latent)": (["run", "--model", "latent", "--weights", "{f}", "--grasps", "1",
                           "--out", "{o}"], "w.pt"),
+    "weights (grasp-fcn)": (["run", "--model", "grasp-fcn", "--weights", "{f}", "--grasps", "1",
+                             "--workers", "1", "--out", "{o}"], "w.pt"),
     "init checkpoint": (["train", "--model", "maskrcnn", "--data", "{d}", "--init", "{f}",
                          "--iters", "1", "--out", "{o}"], "init.pt"),
     "eval weights": (["eval", "--data", "{d}", "--model", "maskrcnn", "--weights", "{f}",

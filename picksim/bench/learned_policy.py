@@ -34,6 +34,7 @@ from picksim.robot.planner import PlannerConfig, pixel_offsets
 from picksim.sim.fusion import TopDownGrid
 from picksim.sim.observation import Observation
 from picksim.threads import set_torch_threads
+from segmentation.checkpoint import quiet_load
 
 SHIPPED = WEIGHTS_DIR / "grasp_fcn.pt"
 MIN_EXPECTED_CUPS = 1.0  # below this no placement is worth a try: the policy refuses
@@ -46,11 +47,12 @@ def load_net(path: str | Path) -> GraspQualityNet:
     if not path.is_file():
         raise UsageError(f"grasp policy weights not found: {path}")
     try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
+        state = quiet_load(path)
         net = GraspQualityNet(**state["config"])
         net.load_state_dict(state["model"])
     except Exception as error:  # a torn or foreign file: name it, never a traceback
-        raise UsageError(f"grasp policy weights unreadable: {path} ({error})") from None
+        raise UsageError(f"grasp policy weights unreadable: {path} "
+                         f"({type(error).__name__})") from None
     return net.eval()
 
 
