@@ -28,6 +28,7 @@ from picksim.errors import UsageError
 
 BACKENDS = ("local", "ray")
 WINDOW_PER_WORKER = 4  # tasks in flight per worker: enough to keep each busy, bounded
+_END = object()  # the end of a task iterator
 # A local worker process is replaced after this many tasks: PyBullet never frees the point
 # lists of collision hulls (about 1.7 MB a tote), so a worker's memory stays bounded.
 TASKS_PER_WORKER = 500
@@ -254,7 +255,7 @@ def start_local_ray(cpus: int) -> None:
 
 
 class _RayActors:
-    """`WorkerPool`'s workers on Ray: one actor per worker, tasks dealt in turn."""
+    """`WorkerPool`'s workers on Ray: one actor per worker, each task to the next free one."""
 
     def __init__(self, initializer: Callable[..., None], initargs: tuple, workers: int,
                  address: str | None) -> None:
@@ -282,17 +283,37 @@ class _RayActors:
             ray.get([a.ready.remote() for a in self.actors])
 
     def map(self, work: Callable[[Any], Any], tasks: Iterable[Any]) -> Iterator[Any]:
+        """work(task) in task order, each task to the next actor that is free (dealt in turn,
+        a slow episode held back every task queued behind it on its actor), at most
+        WINDOW_PER_WORKER per actor run ahead of the first result not yet handed on."""
         import ray
 
-        workers = len(self.actors)
-        in_flight: deque = deque()
+        pending = iter(tasks)
+        idle = list(self.actors)
+        running: dict[Any, tuple[int, Any]] = {}  # result ref -> (task index, its actor)
+        finished: dict[int, Any] = {}
+        submitted = handed = 0
+        exhausted = False
         with self._errors():
-            for index, task in enumerate(tasks):
-                in_flight.append(self.actors[index % workers].run.remote(work, task))
-                if len(in_flight) >= WINDOW_PER_WORKER * workers:
-                    yield ray.get(in_flight.popleft())
-            while in_flight:
-                yield ray.get(in_flight.popleft())
+            while True:
+                while (idle and not exhausted
+                       and submitted - handed < WINDOW_PER_WORKER * len(self.actors)):
+                    task = next(pending, _END)
+                    if task is _END:
+                        exhausted = True
+                        break
+                    actor = idle.pop()
+                    running[actor.run.remote(work, task)] = (submitted, actor)
+                    submitted += 1
+                if not running:
+                    return
+                (ready,), _ = ray.wait(list(running), num_returns=1)
+                index, actor = running.pop(ready)
+                idle.append(actor)
+                finished[index] = ray.get(ready)
+                while handed in finished:
+                    yield finished.pop(handed)
+                    handed += 1
 
     @contextlib.contextmanager
     def _errors(self) -> Iterator[None]:
