@@ -3,11 +3,11 @@
 import functools
 import ipaddress
 import os
-import time
 from pathlib import Path
 
 import pytest
 from dying_segmenter import check_a_death_is_one_error_and_the_rerun_resumes
+from slow_task import expected, wait_for_a_later_task
 
 from picksim.bench.harness import RunSpec, run
 from picksim.bench.results import read_records
@@ -123,23 +123,11 @@ def test_a_worker_dying_mid_run_is_one_error_and_the_rerun_resumes_without_dupli
                                                      "a Ray worker died")
 
 
-def wait_for_a_later_task(marker: Path, i: int) -> object:
-    """Task 7 waits for the marker task 13 leaves. Dealt in turn to two actors, both fall to
-    the second actor, task 13 behind task 7: task 7 would time out."""
-    if i == 13:
-        marker.touch()
-    if i == 7:
-        deadline = time.monotonic() + 20
-        while not marker.exists() and time.monotonic() < deadline:
-            time.sleep(0.05)
-        return marker.exists()
-    return i
-
-
 def test_a_slow_task_on_one_actor_does_not_hold_back_the_tasks_after_it(tmp_path):
-    work = functools.partial(wait_for_a_later_task, tmp_path / "marker")
-    results = list(ordered_map(work, range(16), print, (), workers=2, backend=RAY))
-    assert results[7] is True and results[:7] + results[8:] == [*range(7), *range(8, 16)]
+    """Task 7 waits for task 13's marker: dealt in turn to two actors, both fall to the
+    second, task 13 behind task 7."""
+    work = functools.partial(wait_for_a_later_task, tmp_path / "marker", 13)
+    assert list(ordered_map(work, range(16), print, (), workers=2, backend=RAY)) == expected(16)
 
 
 def test_an_unreachable_address_and_a_missing_ray_are_usage_errors(tmp_path, monkeypatch):

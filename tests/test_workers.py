@@ -1,3 +1,4 @@
+import functools
 import os
 import signal
 import subprocess
@@ -6,6 +7,9 @@ import textwrap
 import time
 
 import pytest
+from slow_task import expected, wait_for_a_later_task
+
+from picksim.workers import ordered_map
 
 # A run whose parent is killed outright: its two workers sleep through endless tasks.
 DRIVER = textwrap.dedent("""
@@ -59,33 +63,8 @@ def test_workers_end_when_their_run_is_killed(tmp_path):
     assert not left
 
 
-# Task 7 waits for the marker task 12 leaves; under pool.map over chunks of 8 (2 workers x
-# WINDOW_PER_WORKER) task 12 would start only after task 7 ended, so task 7 would time out.
-WINDOW_DRIVER = textwrap.dedent("""
-    import pathlib, sys, time
-    from picksim.workers import ordered_map
-
-    def task(i):
-        marker = pathlib.Path(sys.argv[1])
-        if i == 12:
-            marker.touch()
-        if i == 7:
-            deadline = time.monotonic() + 20
-            while not marker.exists() and time.monotonic() < deadline:
-                time.sleep(0.05)
-            return marker.exists()
-        return i
-
-    if __name__ == "__main__":
-        results = list(ordered_map(task, range(16), print, (), workers=2))
-        print(results[7], results[:7] + results[8:] == [*range(7), *range(8, 16)])
-""")
-
-
 def test_a_slow_task_does_not_hold_back_the_tasks_after_it(tmp_path):
-    script = tmp_path / "driver.py"
-    script.write_text(WINDOW_DRIVER)
-    done = subprocess.run([sys.executable, str(script), str(tmp_path / "marker")],
-                          capture_output=True, text=True, timeout=120)
-    assert done.returncode == 0, done.stderr
-    assert done.stdout.split() == ["True", "True"]
+    """Under pool.map over chunks of 8 (2 workers x WINDOW_PER_WORKER) task 12 would start
+    only after task 7 ended, so task 7 would time out."""
+    work = functools.partial(wait_for_a_later_task, tmp_path / "marker", 12)
+    assert list(ordered_map(work, range(16), print, (), workers=2)) == expected(16)
