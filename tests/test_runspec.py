@@ -52,6 +52,8 @@ def test_run_json_is_nested_and_reads_back_and_the_flat_form_of_old_reads_too():
 def test_a_spec_with_another_models_options_is_refused():
     with pytest.raises(UsageError, match="reads SampleOptions, not MergeOptions"):
         RunSpec(model="latent", options=MergeOptions()).validate()
+    with pytest.raises(UsageError, match="reads SampleOptions, not PluginOptions"):
+        RunSpec(model="latent", options=PluginOptions()).validate()
     with pytest.raises(UsageError, match="--merge must lie in"):
         RunSpec(model="oracle-merge", options=MergeOptions(1.5)).validate()
     with pytest.raises(UsageError, match="--px must be at least 1"):

@@ -69,7 +69,7 @@ class RunSpec:
 
     def validate(self) -> None:
         entry = resolve(self.model)
-        if not isinstance(self.options, entry.options):
+        if type(self.options) is not entry.options:  # exact: a plug-in's class extends the latent's
             raise UsageError(f"--model {self.model} reads {entry.options.__name__}, not "
                              f"{type(self.options).__name__}")
         self.options.validate()
