@@ -10,7 +10,7 @@ import torch
 
 from picksim.bench.grasp_labels import STRIDE, coarse_shape, plate_masks
 from picksim.bench.grasp_net import GraspQualityNet, image_tensor
-from picksim.bench.learned_policy import LearnedGraspPolicy, depth_trim, load_net
+from picksim.bench.learned_policy import LearnedGraspPolicy, depth_trim, load_net, surface
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.sim.fusion import TopDownGrid
@@ -96,7 +96,7 @@ def test_the_choice_counts_the_cups_left_after_the_depth_rule(tmp_path, monkeypa
     probs[0, :, 40, 56] = 0.9  # across the step: cups 0-5 over the low side
     probs[0, :, 40, 75] = 0.8  # on the high side
     monkeypatch.setattr(policy, "scores", lambda color, height: probs)
-    straddling = depth_trim(height, 80, 112, 0.0, np.ones(9, bool), GRID, 0.018)
+    straddling = depth_trim(surface(height), 80, 112, 0.0, np.ones(9, bool), GRID, 0.018)
     assert straddling.tolist() == [False] * 6 + [True] * 3
     grasp = policy.plan(observation()["color"], height, GRID)
     x, y = GRID.pixel_to_tote(np.array(80), np.array(150))
@@ -108,10 +108,10 @@ def test_depth_trim_closes_cups_over_a_deep_step():
     height = np.full((GRID.rows, GRID.cols), 0.05, np.float32)
     height[:, :120] = 0.01  # the left half 40 mm lower
     cups = np.ones(9, bool)
-    kept = depth_trim(height, 80, 130, 0.0, cups, GRID, 0.018)
+    kept = depth_trim(surface(height), 80, 130, 0.0, cups, GRID, 0.018)
     # yaw 0: cups 0-2 sit one pitch (16 px) to the left of col 130, over the low half
     assert kept.tolist() == [False] * 3 + [True] * 6
-    assert depth_trim(np.full_like(height, 0.05), 80, 130, 0.0, cups, GRID, 0.018).all()
+    assert depth_trim(surface(np.full_like(height, 0.05)), 80, 130, 0.0, cups, GRID, 0.018).all()
 
 
 def test_missing_or_torn_weights_are_usage_errors(tmp_path):

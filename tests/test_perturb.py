@@ -107,4 +107,4 @@ def test_perturbed_oracle_is_deterministic_per_observation_and_checks_its_input(
     with pytest.raises(ValueError):
         PerturbedOracle("merge", merge=1.5)
     with pytest.raises(ValueError):
-        PerturbedOracle("bleed", px=0)
+        PerturbedOracle("bleed", bleed=0)

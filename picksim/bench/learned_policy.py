@@ -56,11 +56,16 @@ def load_net(path: str | Path) -> GraspQualityNet:
     return net.eval()
 
 
-def depth_trim(height: np.ndarray, row: int, col: int, yaw: float, cups: np.ndarray,
+def surface(height: np.ndarray) -> np.ndarray:
+    """The height map `depth_trim` reads: median-filtered, so one noisy pixel moves no cup."""
+    return cv2.medianBlur(np.ascontiguousarray(height, np.float32), 3)
+
+
+def depth_trim(smooth: np.ndarray, row: int, col: int, yaw: float, cups: np.ndarray,
                grid: TopDownGrid, band: float) -> np.ndarray:
-    """The open cups whose surface reaches within `band` below the highest open cup's."""
+    """The open cups whose surface (`surface` of the height map) reaches within `band`
+    below the highest open cup's."""
     radius = int(round(CUP_RADIUS / grid.pixel_size))
-    smooth = cv2.medianBlur(np.ascontiguousarray(height, np.float32), 3)
     tops, lows = np.full(CUPS, -np.inf), np.full(CUPS, -np.inf)
     for i, (dr, dc) in enumerate(pixel_offsets(yaw, grid.pixel_size)):
         r, c = row + dr, col + dc
@@ -104,15 +109,16 @@ class LearnedGraspPolicy(SkipsFailedPlaces):
         x, y = grid.pixel_to_tote(rows, cols)
         for fx, fy in avoid:
             expected[:, np.hypot(x - fx, y - fy) < CUP_PITCH] = -np.inf
+        yaws, smooth = placement_yaws(self.config.yaws), surface(height)
         chosen = None
         for flat in np.argsort(-expected, axis=None, kind="stable")[:CANDIDATES]:
             k, r, c = np.unravel_index(int(flat), expected.shape)
             if expected[k, r, c] < MIN_EXPECTED_CUPS:
                 break
-            yaw = float(placement_yaws(self.config.yaws)[k])
+            yaw = float(yaws[k])
             cups = probs[k, :, r, c] > 0.5
             if self.config.height_band is not None:
-                cups = depth_trim(height, int(r * STRIDE), int(c * STRIDE), yaw, cups, grid,
+                cups = depth_trim(smooth, int(r * STRIDE), int(c * STRIDE), yaw, cups, grid,
                                   self.config.height_band)
             held = float(probs[k, cups, r, c].sum())  # the expected cups of those that open
             if chosen is None or held > chosen[0]:

@@ -115,14 +115,14 @@ def split_masks(instances: np.ndarray) -> np.ndarray:
 class PerturbedOracle:
     """A segmenter returning the ground truth merged, bled or split on purpose."""
 
-    def __init__(self, kind: str, merge: float = 1.0, px: int = 2, seed: int = 0) -> None:
+    def __init__(self, kind: str, merge: float = 1.0, bleed: int = 2, seed: int = 0) -> None:
         if kind not in ("merge", "bleed", "split"):
             raise ValueError(f"unknown perturbation {kind!r}")
         if not 0.0 <= merge <= 1.0:
             raise ValueError(f"merge probability must lie in [0, 1], got {merge}")
-        if px < 1:
-            raise ValueError(f"bleed must be at least 1 px, got {px}")
-        self.kind, self.merge, self.px, self.seed = kind, merge, px, seed
+        if bleed < 1:
+            raise ValueError(f"bleed must be at least 1 px, got {bleed}")
+        self.kind, self.merge, self.bleed, self.seed = kind, merge, bleed, seed
         self.name = f"oracle-{kind}"
 
     def predict(self, observation: Observation) -> Prediction:
@@ -132,7 +132,7 @@ class PerturbedOracle:
                                                    observation.height))
             masks = merged_masks(instances, self.merge, rng)
         elif self.kind == "bleed":
-            masks = bled_masks(instances, self.px)
+            masks = bled_masks(instances, self.bleed)
         else:
             masks = split_masks(instances)
         return Prediction(masks=masks, scores=np.ones(len(masks)))

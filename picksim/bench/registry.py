@@ -106,9 +106,8 @@ def _perturbed(kind: str) -> Callable[[RunSpec], Segmenter]:
     def build(spec: RunSpec) -> Segmenter:
         from picksim.bench.perturb import PerturbedOracle
 
-        amount = dataclasses.asdict(spec.options)  # {"merge": q}, {"bleed": px}, or none
-        return PerturbedOracle(kind, seed=spec.seed,
-                               **{{"bleed": "px"}.get(k, k): v for k, v in amount.items()})
+        # MergeOptions, BleedOptions or none (split): their fields are its arguments
+        return PerturbedOracle(kind, seed=spec.seed, **dataclasses.asdict(spec.options))
     return build
 
 

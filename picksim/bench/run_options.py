@@ -48,7 +48,8 @@ class SampleOptions:
     def validate(self) -> None:
         usage_check(check_mode, self.mode)
         usage_check(check_confidence, self.p, flag="--")
-        _at_least_one(self, "samples")
+        if self.samples < 1:
+            raise UsageError(f"--samples must be at least 1, got {self.samples}")
 
     @classmethod
     def refuse_unread(cls, given: set[str], mode: str) -> None:
@@ -92,11 +93,6 @@ class PluginOptions(SampleOptions):
         super().validate()
         MergeOptions(self.merge).validate()
         BleedOptions(self.bleed).validate()
-
-
-def _at_least_one(options: Any, name: str) -> None:
-    if getattr(options, name) < 1:
-        raise UsageError(f"--{name} must be at least 1, got {getattr(options, name)}")
 
 
 def field_names(options_class: type) -> tuple[str, ...]:
