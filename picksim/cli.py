@@ -18,7 +18,7 @@ from picksim.bench.registry import (
     check_form,
     latent_rule,
 )
-from picksim.bench.run_options import BleedOptions, MergeOptions, SampleOptions, usage_check
+from picksim.bench.run_options import BleedOptions, MergeOptions, SampleOptions
 from picksim.bench.runspec import RunSpec
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
@@ -321,11 +321,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
     from segmentation.eval_figures import write_report
     from segmentation.evaluate import evaluate
     from segmentation.heap import keep_freed_memory
-    from segmentation.modes import check_confidence
 
-    usage_check(check_confidence, args.p, flag="--")
-    if args.samples < 1:
-        raise UsageError(f"--samples must be at least 1, got {args.samples}")
+    SampleOptions(p=args.p, samples=args.samples).validate()  # the checks of picksim run
     if args.mode and BUILTINS[args.model].options is not SampleOptions:
         raise UsageError("--mode applies to --model latent only")
     if args.threads is not None:
