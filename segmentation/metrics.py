@@ -254,8 +254,9 @@ def set_distance(a: np.ndarray, b: np.ndarray) -> float:
 def _pairwise_distances(sets: list[np.ndarray]) -> list[float]:
     """`set_distance` of every pair i < j of the sets (in `combinations` order), from one
     intersection count of all their masks together: K samples of 20 masks each are 120
-    pairs, and the masks are flattened once, not once per pair. The same numbers as pair by pair: the counts are
-    whole numbers below 2^24, exact in float32 whatever the order of the sums."""
+    pairs, and the masks are flattened once, not once per pair. The same numbers as pair by
+    pair: the counts are whole numbers below 2^24, exact in float32 whatever the order of
+    the sums."""
     sizes = [len(s) for s in sets]
     if not sum(sizes):
         return [0.0 for _ in combinations(range(len(sets)), 2)]
