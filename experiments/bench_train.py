@@ -1,11 +1,12 @@
-"""Training speed (images per second) of MaskRCNN and Latent-MaskRCNN on this machine.
+"""Training speed (images per second) of each recipe's model on this machine.
 
-    python experiments/bench_train.py [--data data/a23] [--steps 20] [--batch 4]
-        [--threads T] [--json experiments/results/bench_train.json]
+    python experiments/bench_train.py [--data data/a23] [--recipes maskrcnn latent ...]
+        [--steps 20] [--batch 4] [--threads T] [--json experiments/results/bench_train.json]
 
-Times `steps` optimiser steps per model (after 2 warm-up steps) on real batches of the
-data set, with the trainer's batches (flips, transposition), losses and AdamW. Random
-weights: speed does not depend on them. Imports only `segmentation`.
+Times `steps` optimiser steps per recipe (after 2 warm-up steps) on real batches of the
+data set, with the recipe's model, the optimiser of its first stage and the trainer's
+batches (flips, transposition) and losses. Random weights: speed does not depend on
+them. Imports only `segmentation`.
 """
 
 from __future__ import annotations
@@ -22,17 +23,18 @@ from picksim.errors import run_script
 from picksim.provenance import provenance
 from segmentation.checkpoint import KINDS
 from segmentation.data import ToteDataset
-from segmentation.train import TrainConfig, batch_plan, kl_beta
+from segmentation.recipes import Recipe, named_recipe
+from segmentation.train import batch_plan, kl_beta, make_optimiser
 
 WARM_UP = 2
 
 
-def images_per_second(kind: str, dataset: ToteDataset, steps: int, batch: int) -> float:
+def images_per_second(recipe: Recipe, dataset: ToteDataset, steps: int, batch: int) -> float:
     torch.manual_seed(0)
-    config_class, builder = KINDS[kind]
-    model = builder(config_class()).train()
-    optimiser = torch.optim.AdamW(model.parameters(), lr=1e-3)
-    config = TrainConfig(batch=batch)
+    kind = recipe.kind
+    model = KINDS[kind][1](recipe.model_config()).train()
+    config = recipe.stages[0].config(batch=batch)
+    optimiser = make_optimiser(model, config)
     start = 0.0
     for step in range(WARM_UP + steps):
         if step == WARM_UP:
@@ -54,6 +56,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--data", default=DATA_SET)
+    parser.add_argument("--recipes", nargs="+", default=["maskrcnn", "latent"],
+                        help="recipe names (assets/recipes)")
     parser.add_argument("--steps", type=int, default=20)
     parser.add_argument("--batch", type=int, default=4)
     parser.add_argument("--threads", type=int, default=torch.get_num_threads())
@@ -63,10 +67,10 @@ def main() -> None:
     dataset = open_data_set(args.data, "train")
     result = {**provenance(), "threads": args.threads, "batch": args.batch, "steps": args.steps,
               "torch": torch.__version__}
-    for kind in ("maskrcnn", "latent"):
-        rate = images_per_second(kind, dataset, args.steps, args.batch)
-        result[f"{kind}_images_per_s"] = round(rate, 3)
-        result[f"{kind}_s_per_batch"] = round(args.batch / rate, 3)
+    for name in args.recipes:
+        rate = images_per_second(named_recipe(name), dataset, args.steps, args.batch)
+        result[f"{name}_images_per_s"] = round(rate, 3)
+        result[f"{name}_s_per_batch"] = round(args.batch / rate, 3)
     Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))
 

@@ -277,12 +277,20 @@ def cmd_train(args: argparse.Namespace) -> int:
     overrides = {k: getattr(args, k) for k in ("iters", "batch", "lr")
                  if getattr(args, k) is not None}
     out = Path(args.out)
-    init = args.init or recipe.init
+    names = [s.name for s in recipe.stages]
+    if args.stage is not None and args.stage not in names:
+        raise UsageError(f"--stage {args.stage}: recipe {recipe.name} has the stages "
+                         f"{', '.join(names)}")
+    first = names.index(args.stage) if args.stage else 0
+    folders = [out if i == len(names) - 1 else out / f"stage-{n}" for i, n in enumerate(names)]
+    init = args.init or (recipe.init if first == 0 else folders[first - 1] / "model.pt")
     previous = Path(init) if init else None
     try:
         for index, stage in enumerate(recipe.stages):
+            if index < first or (args.stage and index > first):
+                continue
             last = index == len(recipe.stages) - 1
-            folder = out if last else out / f"stage-{stage.name}"
+            folder = folders[index]
             config = stage.config(threads=args.threads, seed=args.seed, **overrides)
             try:
                 check_stage(config)
@@ -482,10 +490,12 @@ def build_parser() -> argparse.ArgumentParser:
     tr.add_argument("--data", required=True, help="data set folder from picksim generate")
     tr.add_argument("--init", help="checkpoint the first stage starts from (default: the "
                     "recipe's)")
+    tr.add_argument("--stage", help="train this stage of the recipe alone, from --init or the "
+                    "stage before's model.pt (default: every stage in turn)")
     tr.add_argument("--iters", type=int, help="optimiser steps of every stage (default: the "
                     "recipe's)")
     tr.add_argument("--batch", type=int, help="images per step (default: the recipe's)")
-    tr.add_argument("--lr", type=float, help="AdamW's learning rate (default: the recipe's)")
+    tr.add_argument("--lr", type=float, help="the learning rate (default: the recipe's)")
     tr.add_argument("--threads", type=int, help="torch threads (default: torch's choice)")
     tr.add_argument("--seed", type=int, default=0, help=SEED_HELP)
     tr.add_argument("--out", help="training folder, made if missing (default: "

@@ -45,7 +45,10 @@ class LatentConfig(ModelConfig):
     encoder_width: int = 64
     graph_layers: int = 2
     prior_width: int = 128
-    injection: str = "convs"  # "convs" (the text), "bias" (the reference), "placed" (ext.)
+    # "levels" (the reference: a 1 x 1 conv per level), "bias" (one shared 1 x 1 conv, the
+    # control `latent-shared`), "convs" (the text), "placed" (an extension)
+    injection: str = "convs"
+    injection_start: str = "default"  # "levels": torch's default init or "identity"
     injection_width: int = 64  # channels between the two 3 x 3 convs
     injection_gain: float = 0.3  # the residual branch starts small (docs/LATENT.md)
     injection_z_std: float = 1.0  # init std of the convs' weights on z (docs/LATENT.md)
@@ -53,7 +56,11 @@ class LatentConfig(ModelConfig):
     injection_init_std: float = 0.01  # "bias": init std of the z part of its 1 x 1 conv
     place_channels: int = 8  # "placed": maps z is spread into (segmentation.latent_placed)
     place_start: str = "random"  # "placed": "random" or "grid", how that map starts
-    prior: str = "pooled"  # "pooled": the paper's; "placed": the extension's
+    prior: str = "pooled"  # "pooled": the text's; "levels": the reference's; "placed": ext.
+    encoder: str = "graph"  # "graph": the text's; "attention": the reference's
+    encoder_roi: int = 32  # "attention": crop size (the reference's 64; docs/LATENT.md)
+    encoder_node: int = 512  # "attention": node width
+    attention_layers: int = 8  # "attention": layers over the image's nodes
     posterior_logvar_init: float = -4.0  # at 0 the posterior collapsed (docs/LATENT.md)
     layout: str = "global"  # "global": one z per image; "spatial": a z per cell (ext.)
     encoder_truth_gain: float = 0.0  # > 0: the truth path (segmentation.latent_truth)

@@ -26,14 +26,18 @@ from segmentation.latent import (
 )
 from segmentation.latent_coords import CoordInjection
 from segmentation.latent_placed import PlacedInjection, PlacedPrior
+from segmentation.latent_reference import AttentionEncoder, LevelInjection, LevelPrior
 from segmentation.latent_spatial import SpatialEncoder, SpatialPrior
 from segmentation.latent_truth import TRUTH_STATISTICS, TruthPathEncoder
 from segmentation.maskrcnn import maskrcnn_parts
 
 INJECTIONS = {"convs": ConvInjection, "bias": BiasInjection, "placed": PlacedInjection,
-              "bias-coords": CoordInjection}
+              "bias-coords": CoordInjection, "levels": LevelInjection}
 LAYOUTS = ("global", "spatial")
-PRIORS = ("pooled", "placed")
+PRIORS = ("pooled", "placed", "levels")
+ENCODERS = ("graph", "attention")
+# The reference implementation's parts: each needs the others (docs/LATENT.md).
+REFERENCE = {"injection": "levels", "prior": "levels", "encoder": "attention"}
 
 
 def _choice(name: str, value: str, allowed) -> None:
@@ -47,6 +51,13 @@ def check_config(config: LatentConfig) -> None:
     _choice("injection", config.injection, INJECTIONS)
     _choice("layout", config.layout, LAYOUTS)
     _choice("prior", config.prior, PRIORS)
+    _choice("encoder", config.encoder, ENCODERS)
+    reference = {k: getattr(config, k) == v for k, v in REFERENCE.items()}
+    if any(reference.values()) and not all(reference.values()):
+        raise ValueError("the reference's parts come together: injection 'levels', prior "
+                         "'levels' and encoder 'attention'")
+    if all(reference.values()) and (config.layout != "global" or config.encoder_truth_gain):
+        raise ValueError("the reference form has one global z and no truth path")
     _choice("encoder_truth_statistic", config.encoder_truth_statistic, TRUTH_STATISTICS)
     if config.injection_tiled_z_std is not None and config.injection_tiled_z_std < 0:
         raise ValueError(f"injection_tiled_z_std must be >= 0, got "
@@ -75,6 +86,9 @@ def _check_spatial(config: LatentConfig) -> None:
 def latent_parts(config: LatentConfig) -> tuple[nn.Module, nn.Module, nn.Module]:
     """(prior, encoder, injection) of a checked config, made in that order."""
     c, levels = config.fpn_channels, config.body_layers + 1
+    if config.injection == "levels":
+        return (LevelPrior(c, levels, config), AttentionEncoder(c, config),
+                LevelInjection(c, levels, config))
     if config.layout == "spatial":
         prior, encoder = SpatialPrior(c, config), SpatialEncoder(c, config)
     else:
@@ -106,11 +120,12 @@ def build_latent(config: LatentConfig | None = None) -> LatentMaskRCNN:
     return LatentMaskRCNN(prior, encoder, injection, config.latent_dim, **parts)
 
 
-FORMS = {"bias": "reference", "convs": "text", "bias-coords": "coords"}
+FORMS = {"levels": "reference", "bias": "shared", "convs": "text", "bias-coords": "coords"}
 
 
 def form_of(config: LatentConfig) -> str:
     """Which latent model a config builds: "reference" (the authors' implementation),
+    "shared" (one shared, quietly started 1 x 1 conv: the control today's `latent` is),
     "text" (the paper's words), the control "coords", or an extension ("placed",
     "spatial", "truth"). The registry checks that a checkpoint is the model its name
     promises by this."""

@@ -26,8 +26,9 @@ from typing import Any
 RECIPES_DIR = Path(__file__).resolve().parents[1] / "assets" / "recipes"
 KINDS = ("maskrcnn", "latent")
 # What a recipe stage may set: the training schedule. Threads and seed are the run's.
-STAGE_FIELDS = ("iters", "batch", "lr", "weight_decay", "kl_weight", "kl_start", "kl_ramp",
-                "posterior_share", "prior_kl_weight", "prior_only", "val_every")
+STAGE_FIELDS = ("iters", "batch", "lr", "weight_decay", "optimiser", "momentum", "warmup",
+                "keep_every", "kl_weight", "kl_start", "kl_ramp", "posterior_share",
+                "prior_kl_weight", "prior_only", "val_every")
 
 
 class RecipeError(ValueError):
@@ -162,6 +163,13 @@ def check_stage(config) -> None:
                          "be >= 0")
     if not 0.0 <= config.posterior_share <= 1.0:
         raise ValueError(f"posterior_share must lie in [0, 1], got {config.posterior_share}")
+    from segmentation.train import OPTIMISERS
+
+    if config.optimiser not in OPTIMISERS:
+        raise ValueError(f"optimiser must be one of {', '.join(OPTIMISERS)}, "
+                         f"got {config.optimiser!r}")
+    if not 0.0 <= config.momentum < 1.0 or min(config.warmup, config.keep_every) < 0:
+        raise ValueError("momentum must lie in [0, 1), warmup and keep_every be >= 0")
 
 
 def load_recipe(path: str | Path) -> Recipe:

@@ -46,12 +46,21 @@ from segmentation.usage import posterior_usage
 ACTIVE_NATS = 0.01  # a latent dimension whose mean KL exceeds this carries information
 
 
+OPTIMISERS = ("adamw", "sgd")
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     iters: int = 2000
     batch: int = 4
     lr: float = 1e-3
     weight_decay: float = 1e-4
+    # "sgd": the reference recipe's SGD with momentum, no weight decay on norm layers (its
+    # framework's default); "adamw": this project's earlier recipes.
+    optimiser: str = "adamw"
+    momentum: float = 0.9  # "sgd" only
+    warmup: int = 0  # steps over which the learning rate rises linearly from lr / 1000
+    keep_every: int = 0  # > 0: a model checkpoint kept every this many steps (steps/)
     seed: int = 0
     threads: int | None = None  # torch threads; None leaves torch's default
     checkpoint_minutes: float = 5.0
@@ -70,6 +79,33 @@ class TrainConfig:
     val_every: int = 200  # steps between sample-diversity checks (0: never)
     val_images: int = 8
     val_samples: int = 8
+
+
+def learning_rate(step: int, config: TrainConfig) -> float:
+    """The learning rate at `step` (0-based): a linear warm-up from lr / 1000 over
+    `warmup` steps (the reference framework's warm-up factor), then lr."""
+    if step >= config.warmup:
+        return config.lr
+    factor = 1e-3
+    return config.lr * (factor + (1.0 - factor) * step / config.warmup)
+
+
+def make_optimiser(parameters: torch.nn.Module, config: TrainConfig) -> torch.optim.Optimizer:
+    """The stage's optimiser over the module's trainable parameters. SGD leaves the norm
+    layers' scales and shifts without weight decay, as the reference's framework does."""
+    if config.optimiser == "adamw":
+        return torch.optim.AdamW(parameters.parameters(), lr=config.lr,
+                                 weight_decay=config.weight_decay)
+    if config.optimiser != "sgd":
+        raise ValueError(f"optimiser must be one of {', '.join(OPTIMISERS)}, "
+                         f"got {config.optimiser!r}")
+    norms = {id(p) for m in parameters.modules()
+             if isinstance(m, torch.nn.GroupNorm | torch.nn.LayerNorm) for p in m.parameters()}
+    decayed = [p for p in parameters.parameters() if id(p) not in norms]
+    plain = [p for p in parameters.parameters() if id(p) in norms]
+    return torch.optim.SGD([{"params": decayed, "weight_decay": config.weight_decay},
+                            {"params": plain, "weight_decay": 0.0}],
+                           lr=config.lr, momentum=config.momentum)
 
 
 def kl_beta(step: int, config: TrainConfig) -> float:
@@ -182,8 +218,7 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
         raise CheckpointError(f"the prior stage fits a prior to a whole trained model; "
                               f"{init} does not fill this one")
     trained = model.prior if config.prior_only else model
-    optimiser = torch.optim.AdamW(trained.parameters(), lr=config.lr,
-                                  weight_decay=config.weight_decay)
+    optimiser = make_optimiser(trained, config)
     start_step = 0
     last = out / "last.pt"
     if resume and last.exists():
@@ -195,6 +230,16 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
         except (RuntimeError, KeyError, EOFError) as exc:
             raise CheckpointError(f"{last} cannot be resumed from ({type(exc).__name__})") from None
     model.train()
+
+    def meta(step: int) -> dict[str, Any]:
+        """What a model checkpoint of this run records about how it was made."""
+        doc = {"iterations": step, "data": str(data), "train_config": dataclasses.asdict(config)}
+        if started_from is not None:
+            doc["init"] = {"checkpoint": str(init), **started_from}
+        if recipe is not None:
+            doc["recipe"] = recipe
+        return doc
+
     _truncate_log(out / "train.jsonl", start_step)
     log = open(out / "train.jsonl", "a")
     saved_at = time.monotonic()
@@ -204,6 +249,12 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
         torch.save({"model": model.state_dict(), "optimiser": optimiser.state_dict(),
                     "step": step, "config": dataclasses.asdict(config)}, tmp)
         tmp.replace(last)
+
+    def keep(step: int) -> None:
+        """steps/model-STEP.pt: the model as `picksim run --weights` and the curve read it."""
+        (out / "steps").mkdir(exist_ok=True)
+        save(out / "steps" / f"model-{step}.pt", kind, model_config, model,
+             {**meta(step), "kept_at": step})
 
     def write(record: dict[str, Any]) -> None:
         log.write(json.dumps(record) + "\n")
@@ -230,6 +281,9 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
                     loss = loss + beta * outputs["kl"]
                     if config.prior_kl_weight > 0:
                         loss = loss + config.prior_kl_weight * outputs["kl_prior"]
+            lr = learning_rate(step, config)
+            for group in optimiser.param_groups:
+                group["lr"] = lr
             optimiser.zero_grad()
             loss.backward()
             optimiser.step()
@@ -237,7 +291,7 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
             if (step + 1) % config.log_every == 0 or step + 1 == config.iters:
                 record = {"step": step + 1, "loss": float(loss.detach()),
                           **{k: float(v.detach()) for k, v in losses.items()},
-                          "lr": config.lr, "seconds": time.monotonic() - begin}
+                          "lr": lr, "seconds": time.monotonic() - begin}
                 if latent:
                     record.update(kl=float(outputs["kl"].detach()), beta=beta,
                                   kl_dims_active=int((outputs["kl_per_dim"] > ACTIVE_NATS).sum()))
@@ -245,16 +299,14 @@ def train(kind: str, data: Path, out: Path, config: TrainConfig = TrainConfig(),
             if val is not None and ((step + 1) % config.val_every == 0 or step + 1 == config.iters):
                 write({"step": step + 1, "val": latent_check(model, val, config),
                        "kl_per_dim": [round(float(v), 4) for v in outputs["kl_per_dim"]]})
-            if time.monotonic() - saved_at > 60 * config.checkpoint_minutes:
+            if config.keep_every and (step + 1) % config.keep_every == 0:
+                keep(step + 1)
+                checkpoint(step + 1)  # a kept step is also where a resumed run starts
+                saved_at = time.monotonic()
+            elif time.monotonic() - saved_at > 60 * config.checkpoint_minutes:
                 checkpoint(step + 1)
                 saved_at = time.monotonic()
     checkpoint(config.iters)
     final = out / "model.pt"
-    meta = {"iterations": config.iters, "data": str(data),
-            "train_config": dataclasses.asdict(config)}
-    if started_from is not None:
-        meta["init"] = {"checkpoint": str(init), **started_from}
-    if recipe is not None:
-        meta["recipe"] = recipe
-    save(final, kind, model_config, model, meta)
+    save(final, kind, model_config, model, meta(config.iters))
     return final

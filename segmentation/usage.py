@@ -57,35 +57,44 @@ def encode(model: LatentMaskRCNN, dataset: LabelledImages, index: int) -> Encode
 
 
 @torch.no_grad()
-def posterior_usage(model: LatentMaskRCNN, dataset: LabelledImages, images: int
-                    ) -> dict[str, Any]:
-    """Mean losses (own posterior, other image's posterior, prior mean), their own - other
-    gap, the share of images where the own posterior wins, the KL and how far apart two
-    images' posterior means lie in prior standard deviations. The model comes back in the
-    mode it was in."""
+def usage_losses(model: LatentMaskRCNN, dataset: LabelledImages, images: int
+                 ) -> dict[str, np.ndarray]:
+    """Per scene of the first `images`: the MaskRCNN loss decoding its own posterior mean,
+    the next scene's (the last takes the first's) and the prior mean; the KL; and how far
+    its and the next scene's posterior means lie apart in prior standard deviations. The
+    model comes back in the mode it was in."""
     was_training = model.training
     model.train()  # the losses need targets and training mode; GroupNorm has no batch stats
     encoded = [encode(model, dataset, index) for index in range(min(images, len(dataset)))]
-    losses: dict[str, list[float]] = {"own_posterior": [], "other_posterior": [],
-                                      "prior_mean": []}
-    kl, spread = [], []
+    rows: dict[str, list[float]] = {"own_posterior": [], "other_posterior": [],
+                                    "prior_mean": [], "kl": [], "spread": []}
     for i, (batch, targets, features, mu_q, logvar_q, mu_p, logvar_p) in enumerate(encoded):
         other = encoded[(i + 1) % len(encoded)].mu_q
         for name, z in (("own_posterior", mu_q), ("other_posterior", other),
                         ("prior_mean", mu_p)):
             torch.manual_seed(i)
             _, parts = model._decode(batch, features, z, targets)
-            losses[name].append(float(sum(parts.values())))
-        kl.append(float(gaussian_kl(mu_q, logvar_q, mu_p, logvar_p).sum()))
-        spread.append(float(((mu_q - other) / (0.5 * logvar_p).exp()).norm()))
+            rows[name].append(float(sum(parts.values())))
+        rows["kl"].append(float(gaussian_kl(mu_q, logvar_q, mu_p, logvar_p).sum()))
+        rows["spread"].append(float(((mu_q - other) / (0.5 * logvar_p).exp()).norm()))
     model.train(was_training)
-    own, other_loss = np.array(losses["own_posterior"]), np.array(losses["other_posterior"])
-    return {"images": len(encoded),
-            **{f"loss_{k}": round(float(np.mean(v)), 4) for k, v in losses.items()},
-            "own_minus_other": round(float(np.mean(own - other_loss)), 4),
-            "own_better_share": float(np.mean(own < other_loss)),
-            "kl_nats": round(float(np.mean(kl)), 2),
-            "posterior_mean_distance_in_prior_sigmas": round(float(np.mean(spread)), 3)}
+    return {k: np.array(v) for k, v in rows.items()}
+
+
+def posterior_usage(model: LatentMaskRCNN, dataset: LabelledImages, images: int
+                    ) -> dict[str, Any]:
+    """`usage_losses` summarised: mean losses (own posterior, other image's posterior, prior
+    mean), their own - other gap, the share of images where the own posterior wins, the
+    KL and how far apart two images' posterior means lie in prior standard deviations."""
+    rows = usage_losses(model, dataset, images)
+    own, other = rows["own_posterior"], rows["other_posterior"]
+    return {"images": len(own),
+            **{f"loss_{k}": round(float(np.mean(rows[k])), 4)
+               for k in ("own_posterior", "other_posterior", "prior_mean")},
+            "own_minus_other": round(float(np.mean(own - other)), 4),
+            "own_better_share": float(np.mean(own < other)),
+            "kl_nats": round(float(np.mean(rows["kl"])), 2),
+            "posterior_mean_distance_in_prior_sigmas": round(float(np.mean(rows["spread"])), 3)}
 
 
 @torch.no_grad()

@@ -15,7 +15,7 @@ from segmentation.checkpoint import load
 from segmentation.inference import REFERENCE_RULE, TEXT_RULE
 from segmentation.latent_build import form_of
 
-NAMED = {"latent": ("latent.pt", "reference"), "latent-conv": ("latent_conv.pt", "text"),
+NAMED = {"latent": ("latent.pt", "shared"), "latent-conv": ("latent_conv.pt", "text"),
          "latent-placed": ("latent_placed.pt", "placed"),
          "latent-spatial": ("latent_spatial.pt", "spatial"),
          "latent-conv-zero": ("latent_conv_zero.pt", "text"),

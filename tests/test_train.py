@@ -12,7 +12,14 @@ from picksim.sim.dataset import generate
 from segmentation.checkpoint import CheckpointError, load
 from segmentation.data import DataError, ToteDataset
 from segmentation.latent_placed import PlacedPrior
-from segmentation.train import TrainConfig, batch_plan, kl_beta, train
+from segmentation.train import (
+    TrainConfig,
+    batch_plan,
+    kl_beta,
+    learning_rate,
+    make_optimiser,
+    train,
+)
 
 
 @pytest.fixture(scope="module")
@@ -83,6 +90,47 @@ def test_kl_schedule():
     ramp = TrainConfig(kl_weight=1e-3, kl_start=10, kl_ramp=10)
     assert kl_beta(9, ramp) == 0.0 and kl_beta(14, ramp) == pytest.approx(5e-4)
     assert kl_beta(19, ramp) == pytest.approx(1e-3) and kl_beta(500, ramp) == pytest.approx(1e-3)
+
+
+def test_the_warm_up_rises_linearly_from_a_thousandth():
+    config = TrainConfig(lr=0.01, warmup=100)
+    assert learning_rate(0, config) == pytest.approx(1e-5)
+    assert learning_rate(50, config) == pytest.approx(0.01 * (1e-3 + 0.999 * 0.5))
+    assert learning_rate(100, config) == learning_rate(5000, config) == 0.01
+    assert learning_rate(0, TrainConfig(lr=0.01)) == 0.01  # no warm-up
+
+
+def test_sgd_spares_the_norm_layers_weight_decay():
+    model = torch.nn.Sequential(torch.nn.Conv2d(2, 4, 1), torch.nn.GroupNorm(2, 4))
+    sgd = make_optimiser(model, TrainConfig(optimiser="sgd", lr=0.1, weight_decay=0.5))
+    assert isinstance(sgd, torch.optim.SGD)
+    decayed, plain = sgd.param_groups
+    assert {id(p) for p in plain["params"]} == {id(p) for p in model[1].parameters()}
+    assert decayed["weight_decay"] == 0.5 and plain["weight_decay"] == 0.0
+    assert decayed["momentum"] == 0.9
+    assert isinstance(make_optimiser(model, TrainConfig()), torch.optim.AdamW)
+    with pytest.raises(ValueError, match="optimiser must be one of"):
+        make_optimiser(model, TrainConfig(optimiser="adam"))
+
+
+@pytest.mark.slow
+def test_kept_steps_load_and_a_resume_from_one_repeats_the_run(data, tmp_path):
+    """SGD with a warm-up, a model kept every step: each kept model loads, and a run
+    stopped at a kept step and resumed ends where an uninterrupted one does."""
+    config = TrainConfig(iters=3, batch=2, optimiser="sgd", lr=0.002, warmup=2, keep_every=1,
+                         log_every=1)
+    straight = train("maskrcnn", data, tmp_path / "a", config, progress=False)
+    kept = sorted(p.name for p in (tmp_path / "a" / "steps").iterdir())
+    assert kept == ["model-1.pt", "model-2.pt", "model-3.pt"]
+    assert load(tmp_path / "a" / "steps" / "model-2.pt", "maskrcnn")[2]["kept_at"] == 2
+    log = [json.loads(x) for x in (tmp_path / "a" / "train.jsonl").read_text().splitlines()]
+    assert [r["lr"] for r in log] == pytest.approx([2e-6, 0.002 * (1e-3 + 0.999 / 2), 0.002])
+    train("maskrcnn", data, tmp_path / "b", dataclasses.replace(config, iters=2),
+          progress=False)
+    resumed = train("maskrcnn", data, tmp_path / "b", config, resume=True, progress=False)
+    a, b = load(straight, "maskrcnn")[0], load(resumed, "maskrcnn")[0]
+    for (name, x), (_, y) in zip(a.state_dict().items(), b.state_dict().items(), strict=True):
+        assert torch.allclose(x, y, atol=1e-6), name
 
 
 @pytest.mark.slow

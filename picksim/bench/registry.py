@@ -130,7 +130,7 @@ def _grasp_fcn(spec: RunSpec) -> Any:
 # (segmentation.latent_build.form_of) and the rule its samples are merged by
 # (segmentation.inference: "reference" the authors' implementation's, "text" this
 # project's reading of the paper).
-LATENT_FORMS = {"latent": ("reference", "reference"), "latent-conv": ("text", "text"),
+LATENT_FORMS = {"latent": ("shared", "reference"), "latent-conv": ("text", "text"),
                 "latent-placed": ("placed", "text"), "latent-spatial": ("spatial", "text"),
                 "latent-conv-zero": ("text", "text"), "latent-coords": ("coords", "reference")}
 # The model that runs each form: the first name of that form above.

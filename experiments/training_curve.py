@@ -1,0 +1,302 @@
+"""Does the decoder come to use z as training goes on? The training curve of latent arms
+beside their matched MaskRCNN, measured at every kept step (`steps/model-N.pt`).
+
+    python experiments/training_curve.py --arm latent-reference=DIR [--arm NAME=DIR ...]
+        --baseline DIR [--data data/a23] [--split val] [--images 32] [--ap-images 100]
+        [--samples 16] [--threads 1] [--cache runs/training-curve] [--name training_curve]
+
+DIR is a `picksim train` folder (its `steps/` hold the kept models), named as given (a
+relative path, as runs/NAME linked to a folder outside the work tree). At each kept step of
+each latent arm, on the same first `images` scenes of the split (fixed, held out):
+
+- z's use, paired per scene: the MaskRCNN loss decoding the scene's own posterior mean
+  minus decoding the next scene's, and minus decoding the prior mean (negative: z carries
+  what the encoder read in the ground truth), with 95 % bootstrap intervals over scenes;
+- the samples (K of them, from the prior): their diversity (mean pairwise instance-set
+  distance), and at the pixels of each kind of seam (a joined pack's seal, a flush gap end
+  to end that looks like one, side by side, a step, a bag's interior) the share of samples
+  that put a boundary there (split) and its spread 4 s (1 - s), with intervals;
+- mask AP (COCO segm, 0.50:0.95) of the prior mean on the first `ap-images` scenes.
+
+The matched MaskRCNN's kept model of the same step gives its AP on the same scenes and
+its split at the same seams. One record per (arm, step) is appended to CACHE/NAME.jsonl
+as it is measured; a rerun measures only the steps not yet there (new checkpoints as they
+land). The result is experiments/results/NAME.{json,md}; `python experiments/figures.py
+--only training_curve` draws it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from lab.compartments import CompartmentTruth
+from lab.inputs import DATA_SET, open_data_set
+from lab.seams import seam_pixels, split_map
+from pycocotools import mask as mask_utils
+from pycocotools.coco import COCO
+from tqdm import tqdm
+
+from picksim.errors import UsageError, run_script
+from picksim.provenance import provenance, write_result
+from segmentation.checkpoint import CheckpointError, load
+from segmentation.data import ToteDataset
+from segmentation.heap import keep_freed_memory
+from segmentation.inference import detection_set, draw_samples, sample_generator
+from segmentation.maskrcnn import image_tensor
+from segmentation.metrics import sample_diversity, summarize
+from segmentation.usage import usage_losses
+
+KEPT = re.compile(r"model-(\d+)\.pt$")
+PLACES = ("seal", "flush_end", "flush_side", "step", "interior")
+AP_FLOOR = 0.05  # detections that enter the AP: all the box head keeps
+BOOTSTRAP = 2000  # resamples of the scenes behind every interval
+
+
+def kept_steps(folder: Path) -> dict[int, Path]:
+    """{step: model file} of a training folder's kept models."""
+    found = {}
+    for path in (folder / "steps").glob("model-*.pt"):
+        match = KEPT.search(path.name)
+        if match:
+            found[int(match.group(1))] = path
+    return dict(sorted(found.items()))
+
+
+def interval(values: np.ndarray, seed: int, weights: np.ndarray | None = None
+             ) -> dict[str, float]:
+    """The mean of per-scene `values` (or the ratio of sums values / weights, as a pixel
+    share pooled over scenes) and its 95 % percentile-bootstrap interval over scenes."""
+    values = np.asarray(values, float)
+    weights = np.ones_like(values) if weights is None else np.asarray(weights, float)
+    if weights.sum() == 0:
+        return {"mean": float("nan"), "low": float("nan"), "high": float("nan")}
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, len(values), (BOOTSTRAP, len(values)))
+    totals = weights[picks].sum(axis=1)
+    ratios = values[picks].sum(axis=1)[totals > 0] / totals[totals > 0]
+    low, high = np.percentile(ratios, [2.5, 97.5])
+    return {"mean": float(values.sum() / weights.sum()), "low": float(low), "high": float(high)}
+
+
+class Scenes:
+    """The fixed scenes of the curve: images, truths, seam maps, and the COCO ground truth
+    of the AP scenes, made once for every checkpoint."""
+
+    def __init__(self, dataset: ToteDataset, images: int, ap_images: int) -> None:
+        self.dataset = dataset
+        self.count = min(images, len(dataset))
+        self.ap_count = min(ap_images, len(dataset))
+        compartments = CompartmentTruth(dataset)
+        self.inputs, self.places = [], []
+        for index in tqdm(range(max(self.count, self.ap_count)), desc="scenes", unit="img"):
+            color, height = dataset.arrays(index)
+            self.inputs.append((image_tensor(color, height), color, height))
+            if index < self.count:
+                truths = dataset.truth_masks(index).astype(bool)
+                parts, item_of = compartments.labels(dataset, index, truths)
+                self.places.append(seam_pixels(parts, height, item_of))
+        self.coco = self._coco_truth()
+
+    def _coco_truth(self) -> COCO:
+        ids = [self.dataset.images[i]["id"] for i in range(self.ap_count)]
+        coco = COCO()
+        annotations = [a for i in ids for a in self.dataset.annotations.get(i, [])]
+        coco.dataset = {"images": [self.dataset.images[i] for i in range(self.ap_count)],
+                        "annotations": annotations,
+                        "categories": [{"id": 1, "name": "polybag"}]}
+        coco.createIndex()
+        return coco
+
+    def mask_ap(self, model: torch.nn.Module) -> float:
+        """COCO segm AP of a model's single pass (MaskRCNN, or the latent's prior mean)."""
+        results = []
+        with torch.inference_mode():
+            for index in range(self.ap_count):
+                found = detection_set(model([self.inputs[index][0]])[0], AP_FLOOR)
+                if not len(found.masks):
+                    continue
+                rles = mask_utils.encode(np.asfortranarray(
+                    found.masks.transpose(1, 2, 0).astype(np.uint8)))
+                image_id = self.dataset.images[index]["id"]
+                results += [{"image_id": image_id, "category_id": 1, "score": float(s),
+                             "segmentation": {"size": list(found.masks.shape[1:]),
+                                              "counts": r["counts"].decode("ascii")}}
+                            for r, s in zip(rles, found.scores, strict=True)]
+        return summarize(self.coco, results)["AP"]
+
+    def seam_splits(self, split_maps: list[np.ndarray]) -> dict[str, dict[str, np.ndarray]]:
+        """Per kind of place, per scene: pixels, the sum of the split share and of its
+        spread over them."""
+        out = {kind: {"pixels": [], "split": [], "spread": []} for kind in PLACES}
+        for places, split in zip(self.places, split_maps, strict=True):
+            for kind in PLACES:
+                where = places[kind]
+                out[kind]["pixels"].append(float(where.sum()))
+                out[kind]["split"].append(float(split[where].sum()))
+                out[kind]["spread"].append(float((4 * split * (1 - split))[where].sum()))
+        return {k: {n: np.array(v) for n, v in d.items()} for k, d in out.items()}
+
+
+def seam_summary(sums: dict[str, dict[str, np.ndarray]], seed: int, spread: bool
+                 ) -> dict[str, Any]:
+    return {kind: {"pixels": int(d["pixels"].sum()),
+                   "split": interval(d["split"], seed, d["pixels"]),
+                   **({"spread": interval(d["spread"], seed, d["pixels"])} if spread else {})}
+            for kind, d in sums.items()}
+
+
+def measure_latent(model: torch.nn.Module, scenes: Scenes, samples: int, seed: int
+                   ) -> dict[str, Any]:
+    usage = usage_losses(model, scenes.dataset, scenes.count)
+    own = usage["own_posterior"]
+    diversity, splits = [], []
+    for index in range(scenes.count):
+        image, color, height = scenes.inputs[index]
+        draws = draw_samples(model, image, samples, sample_generator(seed, color, height))
+        diversity.append(sample_diversity([d.masks for d in draws]))
+        splits.append(np.mean([split_map(d.masks, d.scores) for d in draws], axis=0))
+    return {"own_minus_other": interval(own - usage["other_posterior"], seed),
+            "own_minus_prior": interval(own - usage["prior_mean"], seed),
+            "own_better_share": float(np.mean(own < usage["other_posterior"])),
+            "loss_own_posterior": float(own.mean()),
+            "kl_nats": float(usage["kl"].mean()),
+            "diversity": interval(np.array(diversity), seed),
+            "seams": seam_summary(scenes.seam_splits(splits), seed, spread=True),
+            "mask_ap": scenes.mask_ap(model)}
+
+
+def measure_baseline(model: torch.nn.Module, scenes: Scenes, seed: int) -> dict[str, Any]:
+    splits = []
+    with torch.inference_mode():
+        for index in range(scenes.count):
+            found = detection_set(model([scenes.inputs[index][0]])[0])
+            splits.append(split_map(found.masks, found.scores).astype(float))
+    return {"seams": seam_summary(scenes.seam_splits(splits), seed, spread=False),
+            "mask_ap": scenes.mask_ap(model)}
+
+
+def read_cache(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
+    done = {}
+    if path.exists():
+        for line in path.read_text().splitlines():
+            try:
+                record = json.loads(line)
+                done[(record["arm"], record["step"])] = record
+            except (json.JSONDecodeError, KeyError):
+                continue  # a torn last line is measured again
+    return done
+
+
+def arms(specs: list[str]) -> dict[str, Path]:
+    out = {}
+    for spec in specs:
+        name, _, folder = spec.partition("=")
+        if not name or not folder:
+            raise UsageError(f"--arm {spec!r}: write NAME=FOLDER")
+        out[name] = Path(folder)
+    return out
+
+
+def markdown(result: dict[str, Any]) -> str:
+    def ci(d: dict[str, float]) -> str:
+        return f"{d['mean']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}]"
+
+    def share(d: dict[str, float]) -> str:
+        return f"{d['mean']:.3f} [{d['low']:.3f}, {d['high']:.3f}]"
+
+    lines = [f"# The training curve ({result['images']} fixed {result['split']} scenes, "
+             f"AP on {result['ap_images']}, K = {result['samples']})", "",
+             f"`{result['command']}` at {result['commit']}", "",
+             "| arm | step | images seen | own - other posterior loss | own - prior mean | "
+             "diversity | split at seals | spread at seals | split at end-to-end gaps | "
+             "spread at end-to-end gaps | mask AP | matched MaskRCNN AP | MaskRCNN split at "
+             "seals / end-to-end gaps |", "|" + "---|" * 13]
+    for arm, rows in result["arms"].items():
+        for r in rows:
+            b = r.get("baseline")
+            seams = r["seams"]
+            lines.append(
+                f"| {arm} | {r['step']} | {r['images_seen']} | {ci(r['own_minus_other'])} | "
+                f"{ci(r['own_minus_prior'])} | {share(r['diversity'])} | "
+                f"{share(seams['seal']['split'])} | {share(seams['seal']['spread'])} | "
+                f"{share(seams['flush_end']['split'])} | {share(seams['flush_end']['spread'])} | "
+                f"{r['mask_ap']:.3f} | " + (f"{b['mask_ap']:.3f} | "
+                                            f"{b['seams']['seal']['split']['mean']:.3f} / "
+                                            f"{b['seams']['flush_end']['split']['mean']:.3f} |"
+                                            if b else "not kept | |"))
+    return "\n".join(lines) + "\n"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--arm", action="append", required=True, help="NAME=FOLDER of a "
+                        "latent training (repeatable)")
+    parser.add_argument("--baseline", required=True, help="the matched MaskRCNN's folder")
+    parser.add_argument("--data", default=DATA_SET)
+    parser.add_argument("--split", default="val")
+    parser.add_argument("--images", type=int, default=32)
+    parser.add_argument("--ap-images", type=int, default=100)
+    parser.add_argument("--samples", type=int, default=16)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--cache", default="runs/training-curve")
+    parser.add_argument("--name", default="training_curve")
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    keep_freed_memory()
+    folders = arms(args.arm)
+    baseline = Path(args.baseline)
+    for folder in (*folders.values(), baseline):
+        if not kept_steps(folder):
+            raise UsageError(f"{folder} holds no kept models (steps/model-N.pt): train with "
+                             "a recipe whose stage sets keep_every")
+    dataset = open_data_set(args.data, args.split)
+    cache = Path(args.cache)
+    cache.mkdir(parents=True, exist_ok=True)
+    log_path = cache / f"{args.name}.jsonl"
+    done = read_cache(log_path)
+    todo = [(arm, step, path) for arm, folder in folders.items()
+            for step, path in kept_steps(folder).items() if (arm, step) not in done]
+    todo += [("maskrcnn", step, path) for step, path in kept_steps(baseline).items()
+             if ("maskrcnn", step) not in done]
+    if todo:
+        scenes = Scenes(dataset, args.images, args.ap_images)
+        with open(log_path, "a") as log:
+            for arm, step, path in tqdm(todo, desc="checkpoints", unit="ckpt"):
+                kind = "maskrcnn" if arm == "maskrcnn" else "latent"
+                try:
+                    model, _, meta = load(path, kind)
+                except CheckpointError as exc:
+                    raise UsageError(str(exc)) from None
+                measured = (measure_baseline(model, scenes, args.seed) if kind == "maskrcnn"
+                            else measure_latent(model, scenes, args.samples, args.seed))
+                batch = meta.get("train_config", {}).get("batch", 0)
+                record = {"arm": arm, "step": step, "images_seen": step * batch,
+                          "checkpoint": path.as_posix(), **measured}
+                log.write(json.dumps(record) + "\n")
+                log.flush()
+                done[(arm, step)] = record
+    baselines = {step: r for (arm, step), r in done.items() if arm == "maskrcnn"}
+    result = {**provenance(), "command": "python experiments/training_curve.py " + " ".join(
+                  [f"--arm {a}={f.as_posix()}" for a, f in folders.items()]
+                  + [f"--baseline {baseline.as_posix()}", f"--split {args.split}",
+                     f"--images {args.images}", f"--ap-images {args.ap_images}",
+                     f"--samples {args.samples}", f"--name {args.name}"]),
+              "split": args.split, "images": args.images, "ap_images": args.ap_images,
+              "samples": args.samples,
+              "arms": {arm: [{**r, "baseline": baselines.get(r["step"])}
+                             for (a, _), r in sorted(done.items()) if a == arm]
+                       for arm in folders},
+              "maskrcnn": [r for (a, _), r in sorted(done.items()) if a == "maskrcnn"]}
+    write_result(args.name, result, markdown(result))
+
+
+if __name__ == "__main__":
+    run_script(main, "training_curve.py")
