@@ -15,8 +15,10 @@ from __future__ import annotations
 import argparse
 import functools
 
+from picksim.bench.harness import play, score
 from picksim.bench.learned_policy import LearnedGraspPolicy
-from picksim.bench.policies import PlannerPolicy, Rules, play, score
+from picksim.bench.policy import Rules
+from picksim.bench.registry import make_policy
 from picksim.bench.runspec import RunSpec
 
 
@@ -27,7 +29,7 @@ def main() -> None:
     args = parser.parse_args()
     for name, factory in (("learned", LearnedGraspPolicy),
                           ("maskrcnn + planner",
-                           functools.partial(PlannerPolicy, RunSpec(model="maskrcnn")))):
+                           functools.partial(make_policy, RunSpec(model="maskrcnn")))):
         records = [r for tote in play(factory, args.steps, Rules(seed=0), workers=args.workers)
                    for r in tote]
         row = score(records)

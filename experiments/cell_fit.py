@@ -30,7 +30,8 @@ from picksim.bench.results import cups_text, rate_text, read_records
 from picksim.errors import UsageError, run_script
 from picksim.protocol import NAMED_RUNS, PROTOCOL_VERSION
 from picksim.provenance import provenance, write_result
-from picksim.robot.cell import CellConfig, Leaks
+from picksim.robot.cell import CellConfig
+from picksim.robot.seal import Leaks
 
 CELL = {"mean_sealed_cups": 4.76, "dpr": 0.044}  # the paper's cell, MaskRCNN
 FIELDS = {"crease": ("film_crease_density", "creases per m", 0.5),

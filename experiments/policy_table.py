@@ -8,11 +8,11 @@ mean reward, single-pick, double-pick (Wilson) and miss rates.
 grasp-quality net (`picksim.bench.learned_policy`, trained by
 experiments/train_grasp_policy.py on seed 101's totes, so seed 0's are held out), which
 never sees a mask; the others the benchmark's planner on a segmenter's masks
-(`picksim.bench.policies.PlannerPolicy`; the oracle's masks are the ground truth, the best
-a mask-based policy does). Each plays whole
-episodes under `picksim run`'s rules (30 attempts at most, three misses in a row end a
-tote) through the env's own step, so its reward is the env's (+1 a single pick, -5 a
-double, 0 a miss). Writes experiments/results/policy_table.{json,md}.
+(`picksim.bench.policies.SegmentationPolicy`; the oracle's masks are the ground truth, the
+best a mask-based policy does). Each plays whole episodes by `picksim run`'s loop and
+rules (30 attempts at most, three misses in a row end a tote) through the env's own step,
+so its reward is the env's (+1 a single pick, -5 a double, 0 a miss). Writes
+experiments/results/policy_table.{json,md}.
 """
 
 from __future__ import annotations
@@ -22,8 +22,11 @@ import functools
 
 from tqdm import tqdm
 
+from picksim.bench.harness import play, score
 from picksim.bench.learned_policy import LearnedGraspPolicy
-from picksim.bench.policies import PlannerPolicy, RandomPolicy, Rules, play, score
+from picksim.bench.policies import RandomPolicy
+from picksim.bench.policy import Rules
+from picksim.bench.registry import make_policy
 from picksim.bench.results import rate_text
 from picksim.bench.runspec import RunSpec
 from picksim.errors import run_script
@@ -37,7 +40,7 @@ def factory(name: str, seed: int):
         return functools.partial(RandomPolicy, seed)
     if name == "learned":
         return LearnedGraspPolicy
-    return functools.partial(PlannerPolicy, RunSpec.from_fields(seed=seed, **NAMED_RUNS[name]))
+    return functools.partial(make_policy, RunSpec.from_fields(seed=seed, **NAMED_RUNS[name]))
 
 
 def table(rows: list[dict]) -> str:

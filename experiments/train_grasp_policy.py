@@ -34,18 +34,20 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from picksim.bench.env import TotePickEnv
+from picksim.bench.env import MAX_HEIGHT, TotePickEnv
 from picksim.bench.grasp_labels import cup_labels, plate_masks
 from picksim.bench.grasp_net import GraspQualityNet, image_tensor
-from picksim.bench.harness import episode_seed
+from picksim.bench.harness import episode_seed, play_episode
 from picksim.bench.learned_policy import SHIPPED
-from picksim.bench.policies import PlannerPolicy, Rules, play_episode
+from picksim.bench.policy import Avoid, Decision, Policy, Rules
+from picksim.bench.registry import make_policy
 from picksim.bench.runspec import RunSpec
 from picksim.config import SceneConfig
 from picksim.errors import UsageError, run_script
 from picksim.protocol import PROTOCOL_VERSION
 from picksim.provenance import provenance, repository_path
 from picksim.sim.fusion import TopDownGrid
+from picksim.sim.observation import Observation
 from picksim.threads import set_torch_threads
 from picksim.workers import ordered_map
 
@@ -57,27 +59,25 @@ DECAY_FROM = 0.75
 class Recorder:
     """Wraps a policy and keeps, before each action, what the net will be trained on."""
 
-    def __init__(self, inner: Any) -> None:
+    def __init__(self, inner: Policy) -> None:
         self.inner, self.samples = inner, []
 
     def reset(self, tote_seed: int) -> None:
         self.inner.reset(tote_seed)
 
-    def act(self, observation: dict[str, np.ndarray], env: TotePickEnv) -> dict[str, Any]:
-        truth = env.observation
-        self.samples.append((observation["color"], observation["height"],
-                             np.packbits(cup_labels(truth.instances, truth.height, truth.grid))))
-        return self.inner.act(observation, env)
-
-    def observe(self, action: dict[str, Any], outcome: dict[str, Any]) -> None:
-        self.inner.observe(action, outcome)
+    def act(self, observation: Observation, avoid: Avoid, env: TotePickEnv) -> Decision:
+        height = np.clip(observation.height, 0.0, MAX_HEIGHT)  # as the env's arrays hold it
+        self.samples.append((observation.color, height,
+                             np.packbits(cup_labels(observation.instances, observation.height,
+                                                    observation.grid))))
+        return self.inner.act(observation, avoid, env)
 
 
 _worker: dict[str, Any] = {}
 
 
 def _init(seed: int, data: Path) -> None:
-    recorder = Recorder(PlannerPolicy(RunSpec(model="oracle", seed=seed), threads=1))
+    recorder = Recorder(make_policy(RunSpec(model="oracle", seed=seed), threads=1))
     _worker.update(env=TotePickEnv(), recorder=recorder, rules=Rules(seed=seed), data=data)
 
 

@@ -203,6 +203,58 @@ def arms(specs: list[str]) -> dict[str, Path]:
     return out
 
 
+def curve_figure(result: dict[str, Any], path: Path) -> None:
+    """Four panels against images seen, each latent arm a colour, the matched MaskRCNN
+    grey: z's use (loss gaps), the samples' split share at seals and at end-to-end gaps
+    (dashed), their spread there, and mask AP."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, 2, figsize=(10, 7), layout="constrained")
+    use, split, spread, ap = axes.flat
+    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+
+    def band(ax, x, rows, colour, style="-", label=None):
+        ax.plot(x, [r["mean"] for r in rows], style, color=colour, marker="o", ms=3,
+                label=label)
+        ax.fill_between(x, [r["low"] for r in rows], [r["high"] for r in rows],
+                        color=colour, alpha=0.15)
+
+    for colour, (arm, rows) in zip(colours, result["arms"].items(), strict=False):
+        x = [r["images_seen"] for r in rows]
+        band(use, x, [r["own_minus_other"] for r in rows], colour, label=f"{arm}: own - other")
+        band(use, x, [r["own_minus_prior"] for r in rows], colour, ":",
+             label=f"{arm}: own - prior mean")
+        for kind, style in (("seal", "-"), ("flush_end", "--")):
+            band(split, x, [r["seams"][kind]["split"] for r in rows], colour, style,
+                 label=f"{arm}: {'seals' if kind == 'seal' else 'end-to-end gaps'}")
+            band(spread, x, [r["seams"][kind]["spread"] for r in rows], colour, style,
+                 label=f"{arm}: {'seals' if kind == 'seal' else 'end-to-end gaps'}")
+        ap.plot(x, [r["mask_ap"] for r in rows], "-o", color=colour, ms=3, label=arm)
+    base = result["maskrcnn"]
+    if base:
+        x = [r["images_seen"] for r in base]
+        ap.plot(x, [r["mask_ap"] for r in base], "-o", color="grey", ms=3,
+                label="matched MaskRCNN")
+        for kind, style in (("seal", "-"), ("flush_end", "--")):
+            split.plot(x, [r["seams"][kind]["split"]["mean"] for r in base], style,
+                       color="grey", label=f"MaskRCNN: {kind.replace('_', ' ')}")
+    use.axhline(0, color="black", lw=0.6)
+    use.set(ylabel="loss difference (negative: z is read)", title="z's use, paired per scene")
+    split.set(ylabel="share of samples splitting there", title="split at seal-looking seams")
+    spread.set(ylabel="4 s (1 - s)", title="the samples' spread there")
+    ap.set(ylabel="mask AP (0.50:0.95)", title="mask AP: prior mean and matched MaskRCNN")
+    for ax in axes.flat:
+        ax.set_xlabel("training images seen")
+        ax.legend(fontsize=6)
+    fig.suptitle(f"Training curve: {result['images']} fixed {result['split']} scenes, "
+                 f"K = {result['samples']}, 95 % bootstrap intervals over scenes", fontsize=10)
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
 def markdown(result: dict[str, Any]) -> str:
     def ci(d: dict[str, float]) -> str:
         return f"{d['mean']:+.3f} [{d['low']:+.3f}, {d['high']:+.3f}]"

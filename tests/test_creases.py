@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from picksim.errors import UsageError
-from picksim.robot.cell import Leaks
 from picksim.robot.creases import Creases, draw_creases, leak_probability, under_lip
+from picksim.robot.seal import Leaks
 from picksim.sim.polybag import BagShape
 
 

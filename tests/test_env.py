@@ -97,7 +97,8 @@ def test_a_leaky_cell_changes_what_holds_never_what_the_cameras_see(small_config
     """The same tote under the tightest and the leakiest cell: the same observation, the
     same bags; the leaky cell seals fewer cups on the same grasp (its leaks are drawn on
     their own streams, after the seal geometry)."""
-    from picksim.robot.cell import EDGE_LEAK_MAX, CellConfig, Leaks
+    from picksim.robot.cell import CellConfig
+    from picksim.robot.seal import EDGE_LEAK_MAX, Leaks
     tight = gym.make("picksim/TotePick-v0", scene_config=small_config,
                      cell_config=CellConfig.load("assets/cells/no_leak.json"))
     leaky = gym.make("picksim/TotePick-v0", scene_config=small_config, cell_config=CellConfig(

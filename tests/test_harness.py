@@ -249,7 +249,8 @@ def test_refusals_count_as_attempts_but_not_as_grasps_that_opened_a_cup():
 
 @pytest.mark.slow
 def test_a_leaky_cells_records_do_not_depend_on_the_worker_count(tmp_path, small_config):
-    from picksim.robot.cell import CellConfig, Leaks
+    from picksim.robot.cell import CellConfig
+    from picksim.robot.seal import Leaks
     leaky = CellConfig(leaks=Leaks(film_crease_density=9.0, edge_leak_length=0.0135))
     for workers in (1, 2):
         run(RunSpec(model="oracle", grasps=8, seed=4), tmp_path / str(workers), workers=workers,

@@ -3,7 +3,7 @@ import math
 import numpy as np
 import pytest
 
-from picksim.robot.cell import EDGE_LEAK_MAX, CellConfig, Leaks
+from picksim.robot.cell import CellConfig
 from picksim.robot.creases import Creases
 from picksim.robot.outline import (
     BORDER_PIECE,
@@ -12,7 +12,7 @@ from picksim.robot.outline import (
     in_border,
     nearest_side,
 )
-from picksim.robot.seal import LipPlace, cup_verdict
+from picksim.robot.seal import EDGE_LEAK_MAX, Leaks, LipPlace, cup_verdict
 from picksim.sim.polybag import BagShape
 from picksim.sim.scene import joined_shape
 

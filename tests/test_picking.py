@@ -5,9 +5,10 @@ import pytest
 
 from picksim.config import SceneConfig
 from picksim.robot.arm import Arm
-from picksim.robot.cell import CellConfig, Leaks
+from picksim.robot.cell import CellConfig
 from picksim.robot.gripper import CUPS, Grasp, cup_offsets
 from picksim.robot.picking import classify, execute
+from picksim.robot.seal import Leaks
 from picksim.sim.polybag import BagShape
 from picksim.sim.scene import Pose2D, joined_shape, scripted_scene
 

@@ -13,7 +13,8 @@ import pytest
 
 from examples.height_edges import HeightEdgeSegmenter
 from picksim.bench import registry
-from picksim.bench.harness import RunSpec, make_segmenter
+from picksim.bench.registry import make_segmenter
+from picksim.bench.runspec import RunSpec
 from picksim.errors import UsageError
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,30 +1,17 @@
-"""The env's baseline policies: the planner as a policy plays the records `picksim run`
-makes, the random policy's records do not depend on the worker count, and the score is
-counted right."""
+"""The baseline policies played by the one episode loop: the random policy's records do
+not depend on the worker count, the score is counted right, and README's own policy runs."""
 
 import functools
-import json
 
 import pytest
 
-from picksim.bench.harness import run
-from picksim.bench.policies import PlannerPolicy, RandomPolicy, Rules, play, score
-from picksim.bench.runspec import RunSpec
+from picksim.bench.harness import play, score
+from picksim.bench.policies import RandomPolicy
+from picksim.bench.policy import Rules
 
 
 def flat(episodes):
     return [r for records in episodes for r in records]
-
-
-def test_the_planner_as_a_policy_plays_what_picksim_run_records(tmp_path, small_config):
-    spec = RunSpec(model="oracle", grasps=8, seed=3)
-    run(spec, tmp_path, workers=1, scene_config=small_config, progress=False)
-    expected = [json.loads(line) for line in (tmp_path / "records.jsonl").read_text().splitlines()]
-    played = flat(play(functools.partial(PlannerPolicy, spec), 8, Rules(seed=3),
-                       scene=small_config))
-    keys = ("episode", "step", "outcome", "sealed_cups", "lifted", "failure", "reward")
-    assert [{k: r[k] for k in keys} for r in played] == [
-        {k: (list(r[k]) if k == "lifted" else r[k]) for k in keys} for r in expected]
 
 
 @pytest.mark.slow
@@ -52,7 +39,7 @@ def test_readmes_policy_example_runs(capsys):
     """README's "adding yours" example, as written but for its length."""
     from picksim.provenance import ROOT
     text = (ROOT / "README.md").read_text()
-    start = text.index("from picksim.bench.policies import Rules, play, score")
+    start = text.index("from picksim.bench.harness import play, score")
     code = text[start:text.index("```", start)]
     assert "play(CentrePolicy, 100," in code
     exec(code.replace("play(CentrePolicy, 100,", "play(CentrePolicy, 2,"), {})

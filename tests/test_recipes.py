@@ -19,6 +19,7 @@ from segmentation.recipes import (
     parse_recipe,
     recipe_names,
 )
+from segmentation.train import TrainConfig
 
 # recipe -> the shipped file it makes
 SHIPPED = {"maskrcnn": "maskrcnn", "maskrcnn-2200": "maskrcnn_2200", "latent": "latent",
@@ -39,8 +40,9 @@ def test_a_recipe_makes_the_model_its_card_describes(name):
     config = json.loads(json.dumps(vars(recipe.final_model_config())))  # tuples as lists
     assert {k: config[k] for k in card["model_config"]} == card["model_config"]
     last = recipe.stages[-1].config()
-    assert {k: getattr(last, k) for k in STAGE_FIELDS} == \
-        {k: card["train_config"].get(k, getattr(last, k)) for k in STAGE_FIELDS}
+    # a card made before a field existed was trained with that field's default
+    made_with = {k: card["train_config"].get(k, getattr(TrainConfig(), k)) for k in STAGE_FIELDS}
+    assert {k: getattr(last, k) for k in STAGE_FIELDS} == made_with
     if len(recipe.stages) == 1:
         assert Path(card["init"]["checkpoint"]).name == Path(recipe.init).name
 
@@ -126,12 +128,10 @@ def test_readmes_example_recipe_is_a_recipe():
 @pytest.mark.parametrize("path", sorted((Path(__file__).parents[1] / "experiments" / "recipes")
                                         .glob("*.json")), ids=lambda p: p.stem)
 def test_every_lab_recipe_parses_and_builds_its_model(path):
-    from segmentation.latent_build import build_latent, check_config
+    from segmentation.checkpoint import KINDS
     from segmentation.recipes import load_recipe
     recipe = load_recipe(path)
     assert recipe.name == path.stem and recipe.stages
-    config = recipe.final_model_config()
-    check_config(config)
-    build_latent(config)
+    KINDS[recipe.kind][1](recipe.final_model_config())
     for stage in recipe.stages:
         stage.config()

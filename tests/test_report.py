@@ -121,7 +121,8 @@ def test_a_run_on_a_leaky_cell_replays_on_that_cell_and_not_on_another(tmp_path,
     then."""
     import json
 
-    from picksim.robot.cell import CellConfig, Leaks
+    from picksim.robot.cell import CellConfig
+    from picksim.robot.seal import Leaks
     leaky = CellConfig(leaks=Leaks(film_crease_density=9.0, edge_leak_length=0.0135))
     run(RunSpec(grasps=6, seed=2), tmp_path, workers=1, scene_config=small_config,
         progress=False, cell_config=leaky)

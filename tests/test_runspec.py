@@ -25,11 +25,21 @@ FLAT = {"model": "oracle-merge", "mode": "confidence", "p": 0.9, "samples": 16, 
 
 
 def test_each_model_holds_only_the_options_it_reads():
-    assert RunSpec(model="maskrcnn").options == NoOptions()
-    assert RunSpec(model="latent").options == SampleOptions()
-    assert RunSpec(model="oracle-bleed").options == BleedOptions()
+    assert RunSpec(model="maskrcnn").resolved().options == NoOptions()
+    assert RunSpec(model="latent").resolved().options == SampleOptions()
+    assert RunSpec(model="oracle-bleed").resolved().options == BleedOptions()
     assert BUILTINS["oracle-merge"].options is MergeOptions
-    assert not hasattr(RunSpec(model="maskrcnn").options, "p")
+    assert not hasattr(RunSpec(model="maskrcnn").resolved().options, "p")
+
+
+def test_a_spec_is_a_plain_value_until_resolved():
+    """Making a spec looks nothing up: an unknown model is refused when it is resolved."""
+    spec = RunSpec(model="no.such.module:factory")
+    assert spec.options is None
+    with pytest.raises(UsageError, match="cannot import no.such.module"):
+        spec.resolved()
+    given = RunSpec(model="latent", options=SampleOptions(p=0.8))
+    assert given.resolved() is given
 
 
 def test_flat_fields_go_to_the_models_options_and_a_foreign_option_is_refused():

@@ -1,5 +1,7 @@
-"""The benchmark run: a segmentation policy picking over the gymnasium env, episode after
-episode, one JSONL record per grasp attempt, resumable, the same with any worker count.
+"""The episode loop, and the benchmark run built on it: a policy
+(`picksim.bench.policy.Policy`) picking over the gymnasium env, episode after episode, one
+JSONL record per grasp attempt, resumable, the same with any worker count. `play` and
+`score` play any policy on fixed seeds by the same loop (the policy table).
 
 Episodes are numbered 0, 1, 2, ...; episode e resets the env with a seed derived from
 (run seed, e) and is run whole. A run takes whole episodes in that order until it has at
@@ -11,68 +13,33 @@ the finished episodes and drops a torn or unfinished one, then goes on from ther
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import json
+import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 from tqdm import tqdm
 
 from picksim import __version__
-from picksim.bench.diagnosis import attempt_truth
 from picksim.bench.env import TotePickEnv
+from picksim.bench.policy import Policy, Rules, grasp_action
+from picksim.bench.registry import make_policy as make_named_policy
 from picksim.bench.registry import resolve
 from picksim.bench.results import read_records, summarize
 from picksim.bench.runspec import RunSpec
-from picksim.bench.segmenter import Segmenter
+from picksim.bench.stats import mean_interval, wilson_interval
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.outdir import claim_folder, holds, write_atomic
 from picksim.robot.cell import CellConfig
-from picksim.robot.gripper import CUPS, Grasp
-from picksim.robot.planner import GraspPlanner, PlannerConfig
+from picksim.robot.planner import PlannerConfig
 from picksim.seeds import child_seed
-from picksim.sim.observation import Observation
-from picksim.threads import set_torch_threads, torch_threads
+from picksim.threads import torch_threads
 from picksim.workers import LOCAL, Backend, WorkerPool, check_workers
-
-
-def make_segmenter(spec: RunSpec, threads: int | None = None) -> Segmenter:
-    """The segmenter a run asks for, its torch threads in this process set first
-    (`threads`, else OMP_NUM_THREADS, else 1: `picksim.threads`); a missing checkpoint or a
-    broken plug-in is a usage error. Policies in the env build theirs here too."""
-    set_torch_threads(threads)
-    return resolve(spec.model).build(spec)
-
-
-class SegmentationPolicy:
-    """Observation -> grasp through a segmenter and the planner."""
-
-    def __init__(self, segmenter: Segmenter, planner: GraspPlanner) -> None:
-        self.segmenter, self.planner = segmenter, planner
-
-    def __call__(self, observation: Observation, avoid: tuple[tuple[float, float], ...]
-                 ) -> tuple[Grasp | None, dict[str, float], dict[str, Any]]:
-        t0 = time.perf_counter()
-        prediction = self.segmenter.predict(observation)
-        t1 = time.perf_counter()
-        grasp = self.planner.plan(observation, prediction, avoid)
-        timings = {"segment": t1 - t0, "plan": time.perf_counter() - t1}
-        return grasp, timings, attempt_truth(observation, prediction, grasp)
-
-
-def grasp_policy(spec: RunSpec, threads: int | None = None
-                 ) -> Callable[[Observation, tuple[tuple[float, float], ...]],
-                               tuple[Grasp | None, dict[str, float], dict[str, Any]]]:
-    """What picks a run's grasps: the planner on the model's masks, or a model that plans
-    itself (`ModelEntry.plans`)."""
-    built = make_segmenter(spec, threads)
-    if resolve(spec.model).plans:
-        return built
-    return SegmentationPolicy(built, GraspPlanner(PlannerConfig(erode_px=spec.erode)))
 
 
 def episode_seed(seed: int, episode: int) -> int:
@@ -80,26 +47,22 @@ def episode_seed(seed: int, episode: int) -> int:
     return child_seed(seed, episode)
 
 
-def grasp_action(grasp: Grasp | None) -> dict[str, np.ndarray]:
-    """The env action of a grasp; no grasp is an attempt with every valve closed (a miss)."""
-    if grasp is None:
-        return {"pose": np.zeros(3, np.float32), "cups": np.zeros(CUPS, np.int8)}
-    return {"pose": np.array([grasp.x, grasp.y, grasp.yaw], np.float32),
-            "cups": np.array(grasp.cups, np.int8)}
+def play_episode(env: TotePickEnv, policy: Policy, episode: int, rules: Rules,
+                 label: str = "policy") -> list[dict[str, Any]]:
+    """All attempts of one tote: until it is empty, `max_picks`, or the misses rule; one
+    record per attempt, the last one marked `final`.
 
-
-def run_episode(env: TotePickEnv, policy: Callable, spec: RunSpec, episode: int
-                ) -> list[dict[str, Any]]:
-    """All attempts of one episode: until the tote is empty, max_picks, or the misses rule.
-
-    After a miss the tote is unchanged and a deterministic planner would try the same grasp
-    again, so the policy skips the masks of the grasps that failed since the last pick.
+    After a miss the tote is unchanged and a deterministic policy would try the same grasp
+    again, so it is given the places of the grasps that failed since the last pick.
     """
-    _, info = env.reset(seed=episode_seed(spec.seed, episode))
+    tote_seed = episode_seed(rules.seed, episode)
+    _, info = env.reset(seed=tote_seed)
+    policy.reset(tote_seed)
     records, failed, misses = [], [], 0
-    for step in range(spec.max_picks):
+    for step in range(rules.max_picks):
         t0 = time.perf_counter()
-        grasp, timings, truth = policy(env.observation, tuple(failed))
+        decision = policy.act(env.observation, tuple(failed), env)
+        grasp = decision.grasp
         _, reward, terminated, _, info = env.step(grasp_action(grasp))
         outcome = info["outcome"]
         missed = outcome["outcome"] == "miss"
@@ -110,14 +73,14 @@ def run_episode(env: TotePickEnv, policy: Callable, spec: RunSpec, episode: int
             failed.clear()
         records.append({
             "episode": episode, "step": step, "scene_seed": info["scene_seed"],
-            "model": spec.label, "grasp": None if grasp is None else dataclasses.asdict(grasp),
-            "truth": truth,
+            "model": label, "grasp": None if grasp is None else dataclasses.asdict(grasp),
+            "truth": decision.truth,
             "outcome": outcome["outcome"], "lifted": outcome["lifted"],
             "sealed_cups": outcome["sealed_cups"], "failure": outcome["failure"],
             "cups": outcome["cups"], "reward": reward, "bags_left": info["bags_left"],
-            "timings": {**timings, **env.last_timings,
+            "timings": {**decision.timings, **env.last_timings,
                         "attempt": time.perf_counter() - t0}, "final": False})
-        if terminated or misses >= spec.max_misses_in_a_row:
+        if terminated or misses >= rules.max_misses_in_a_row:
             break
     records[-1]["final"] = True
     return records
@@ -126,15 +89,49 @@ def run_episode(env: TotePickEnv, policy: Callable, spec: RunSpec, episode: int
 _worker: dict[str, Any] = {}
 
 
-def _init_worker(spec: RunSpec, scene_config: SceneConfig, cell_config: CellConfig,
-                 threads: int) -> None:
-    _worker["spec"] = spec
-    _worker["env"] = TotePickEnv(scene_config, cell_config)
-    _worker["policy"] = grasp_policy(spec, threads)
+def _init_worker(make_policy: Callable[[], Policy], scene_config: SceneConfig,
+                 cell_config: CellConfig, rules: Rules, label: str) -> None:
+    _worker.update(env=TotePickEnv(scene_config, cell_config), policy=make_policy(),
+                   rules=rules, label=label)
 
 
-def _run_one(episode: int) -> list[dict[str, Any]]:
-    return run_episode(_worker["env"], _worker["policy"], _worker["spec"], episode)
+def _play(episode: int) -> list[dict[str, Any]]:
+    return play_episode(_worker["env"], _worker["policy"], episode, _worker["rules"],
+                        _worker["label"])
+
+
+def play(make_policy: Callable[[], Policy], steps: int, rules: Rules | None = None,
+         scene: SceneConfig | None = None, cell: CellConfig | None = None, workers: int = 1,
+         backend: Backend = LOCAL, label: str = "policy") -> Iterator[list[dict[str, Any]]]:
+    """Episodes 0, 1, ... of `make_policy()`'s policy (a picklable factory: each worker
+    builds its own), each episode's records in order, until at least `steps` attempts."""
+    if steps < 1:
+        raise UsageError(f"steps must be at least 1, got {steps}")
+    made = 0
+    with WorkerPool(_init_worker, (make_policy, scene or SceneConfig(), cell or CellConfig(),
+                                   rules or Rules(), label), workers, backend) as pool:
+        for records in pool.map(_play, itertools.count()):
+            yield records
+            made += len(records)
+            if made >= steps:
+                return
+
+
+def score(records: list[dict[str, Any]]) -> dict[str, Any]:
+    """A policy's row: mean reward (t interval), single, double (Wilson) and miss rates,
+    sealed cups per lift."""
+    n = len(records)
+    outcomes = [r["outcome"] for r in records]
+    reward, reward_lo, reward_hi = mean_interval([r["reward"] for r in records])
+    cups, cups_lo, cups_hi = mean_interval([r["sealed_cups"] for r in records if r["lifted"]])
+    doubles = outcomes.count("double")
+    return {"attempts": n, "episodes": len({r["episode"] for r in records}),
+            "mean_reward": reward, "reward_ci95": [reward_lo, reward_hi],
+            "single_rate": outcomes.count("single") / n, "double_picks": doubles,
+            "dpr": doubles / n, "dpr_ci95": list(wilson_interval(doubles, n)),
+            "miss_rate": outcomes.count("miss") / n,
+            "mean_sealed_cups": None if math.isnan(cups) else cups,
+            "sealed_cups_ci95": None if math.isnan(cups) else [cups_lo, cups_hi]}
 
 
 def _run_settings(stored: Any) -> dict[str, Any]:
@@ -218,8 +215,9 @@ def _run_episodes(spec: RunSpec, out: Path, request: dict[str, Any], workers: in
     """Claim the folder and play episodes until it holds `spec.grasps` attempts. The
     workers start (import torch, load the model) while this process goes on; their check
     fails on bad weights or a broken plug-in before the folder is touched."""
-    with WorkerPool(_init_worker, (spec, scene_config, cell_config, threads), workers,
-                    backend) as pool:
+    make_policy = functools.partial(make_named_policy, spec, threads)
+    with WorkerPool(_init_worker, (make_policy, scene_config, cell_config, spec.rules,
+                                   spec.label), workers, backend) as pool:
         pool.check()
         claim_folder(out, "run.json", request, "output folder",
                      comparable=_comparable_to(request))
@@ -231,7 +229,7 @@ def _run_episodes(spec: RunSpec, out: Path, request: dict[str, Any], workers: in
         if len(records) < spec.grasps:
             with open(log, "a") as handle, tqdm(total=spec.grasps, initial=len(records),
                                                 unit="grasp", disable=not progress) as bar:
-                for episode in pool.map(_run_one, itertools.count(next_episode)):
+                for episode in pool.map(_play, itertools.count(next_episode)):
                     handle.write("".join(json.dumps(r) + "\n" for r in episode))
                     handle.flush()
                     records.extend(episode)

@@ -16,18 +16,16 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any
 
 import cv2
 import numpy as np
 import torch
 
+from picksim.assets import WEIGHTS_DIR
 from picksim.bench.env import MAX_HEIGHT, TotePickEnv
 from picksim.bench.grasp_labels import PLANNER, STRIDE, placement_yaws, plate_masks
 from picksim.bench.grasp_net import GraspQualityNet, image_tensor
-from picksim.bench.harness import grasp_action
-from picksim.bench.policies import SkipsFailedPlaces
-from picksim.bench.registry import WEIGHTS_DIR
+from picksim.bench.policy import Avoid, Decision
 from picksim.errors import UsageError
 from picksim.robot.gripper import CUP_PITCH, CUP_RADIUS, CUPS, Grasp
 from picksim.robot.planner import PlannerConfig, pixel_offsets
@@ -78,14 +76,13 @@ def depth_trim(smooth: np.ndarray, row: int, col: int, yaw: float, cups: np.ndar
     return cups & (lows >= anchor - band)
 
 
-class LearnedGraspPolicy(SkipsFailedPlaces):
-    """A `picksim.bench.policies.Policy` that reads only the colour and height arrays."""
+class LearnedGraspPolicy:
+    """A `picksim.bench.policy.Policy` that reads only the colour and height arrays."""
 
     def __init__(self, weights: str | Path = SHIPPED, threads: int | None = None,
                  config: PlannerConfig = PLANNER) -> None:
         set_torch_threads(threads)
         self.net, self.config = load_net(weights), config
-        self.failed = []
         self._plates: np.ndarray | None = None
 
     def scores(self, color: np.ndarray, height: np.ndarray) -> np.ndarray:
@@ -129,16 +126,13 @@ class LearnedGraspPolicy(SkipsFailedPlaces):
         return Grasp(x=float(x[r, c]), y=float(y[r, c]), yaw=yaw,
                      cups=tuple(bool(v) for v in cups))
 
-    def act(self, observation: dict[str, np.ndarray], env: TotePickEnv) -> dict[str, np.ndarray]:
-        grasp = self.plan(observation["color"], observation["height"],
-                          TopDownGrid.from_config(env.config), self.failed)
-        return grasp_action(grasp)
+    def reset(self, tote_seed: int) -> None:
+        pass  # it draws nothing
 
-    def __call__(self, observation: Observation, avoid: tuple[tuple[float, float], ...]
-                 ) -> tuple[Grasp | None, dict[str, float], dict[str, Any]]:
-        """`picksim run`'s policy interface (as `harness.SegmentationPolicy`): the grasp,
-        the time it took, and no mask diagnostics (there are no masks)."""
+    def act(self, observation: Observation, avoid: Avoid, env: TotePickEnv) -> Decision:
+        """The grasp, the time it took, and no mask diagnostics (there are no masks). It
+        reads the height as the env's observation clips it."""
         start = time.perf_counter()
         grasp = self.plan(observation.color, np.clip(observation.height, 0.0, MAX_HEIGHT),
                           observation.grid, avoid)
-        return grasp, {"segment": 0.0, "plan": time.perf_counter() - start}, {}
+        return Decision(grasp, {"segment": 0.0, "plan": time.perf_counter() - start})

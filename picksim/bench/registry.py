@@ -13,7 +13,8 @@ new built-in model is one entry here. A user's model enters without editing pick
 
 Either way `factory(spec)` receives the run's `RunSpec` (its seed and weights, and in
 `spec.options` the p, samples, merge and bleed given) and returns a `Segmenter`: anything
-with `predict(observation) -> Prediction`.
+with `predict(observation) -> Prediction`. `make_policy` turns a run's spec into the
+`picksim.bench.policy.Policy` that plays it.
 
 Kept free of heavy imports: the parser reads the names before anything is loaded.
 """
@@ -31,6 +32,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from picksim.assets import WEIGHTS_DIR
 from picksim.bench.run_options import (
     BleedOptions,
     MergeOptions,
@@ -41,10 +43,10 @@ from picksim.bench.run_options import (
 from picksim.errors import UsageError
 
 if TYPE_CHECKING:
-    from picksim.bench.harness import RunSpec
+    from picksim.bench.policy import Policy
+    from picksim.bench.runspec import RunSpec
     from picksim.bench.segmenter import Segmenter
 
-WEIGHTS_DIR = Path(__file__).resolve().parents[2] / "assets" / "weights"
 PLUGIN_GROUP = "picksim.segmenters"
 
 
@@ -61,7 +63,7 @@ class ModelEntry:
     weights: str | None = None  # file in assets/weights loaded when no --weights is given
     evaluates: bool = False  # `picksim eval` has rows (Tables II and III) for it
     # The model picks its grasps itself, from the images (no masks, no planner): `build`
-    # gives a policy called as `harness.SegmentationPolicy` is.
+    # gives a `picksim.bench.policy.Policy`.
     plans: bool = False
 
     @property
@@ -107,7 +109,8 @@ def _perturbed(kind: str) -> Callable[[RunSpec], Segmenter]:
         from picksim.bench.perturb import PerturbedOracle
 
         # MergeOptions, BleedOptions or none (split): their fields are its arguments
-        return PerturbedOracle(kind, seed=spec.seed, **dataclasses.asdict(spec.options))
+        options = spec.resolved().options
+        return PerturbedOracle(kind, seed=spec.seed, **dataclasses.asdict(options))
     return build
 
 
@@ -164,7 +167,7 @@ def latent_segmenter(name: str, spec: RunSpec, rule: Any = None) -> Segmenter:
 
     model, config = _load_with_config(name, spec, "latent")
     check_form(name, config)
-    o = spec.options
+    o = spec.resolved().options
     return LatentSegmenter(model, o.mode, o.p, o.samples, seed=spec.seed,
                            rule=latent_rule(name) if rule is None else rule)
 
@@ -175,7 +178,7 @@ def _latent(name: str) -> Callable[[RunSpec], Segmenter]:
 
 def _latent_label(name: str) -> Callable[[RunSpec], str]:
     def label(spec: RunSpec) -> str:
-        o = spec.options
+        o = spec.resolved().options
         text = f"{name} {o.mode}" + (f" p={o.p:g}" if o.mode == "confidence" else "")
         return text + f" K={o.samples}"
     return label
@@ -213,10 +216,12 @@ BUILTINS: dict[str, ModelEntry] = {e.name: e for e in (
                "net on colour and height that picks the grasp itself", _grasp_fcn,
                weights="grasp_fcn.pt", plans=True),
     ModelEntry("oracle-merge", "ground truth with touching pairs merged (probability "
-               "--merge)", _perturbed("merge"), lambda s: f"oracle-merge q={s.options.merge:g}",
+               "--merge)", _perturbed("merge"),
+               lambda s: f"oracle-merge q={s.resolved().options.merge:g}",
                options=MergeOptions),
     ModelEntry("oracle-bleed", "ground truth grown --px pixels over its neighbours",
-               _perturbed("bleed"), lambda s: f"oracle-bleed {s.options.bleed}px",
+               _perturbed("bleed"),
+               lambda s: f"oracle-bleed {s.resolved().options.bleed}px",
                options=BleedOptions),
     ModelEntry("oracle-split", "ground truth with every bag cut in two",
                _perturbed("split")),
@@ -282,6 +287,29 @@ def _plugin(name: str) -> ModelEntry:
                          " or give pkg.module:factory")
     return ModelEntry(name, "a user's model", _checked(factory, name),
                       options=PluginOptions)
+
+
+def make_segmenter(spec: RunSpec, threads: int | None = None) -> Segmenter:
+    """The segmenter a run asks for, its torch threads in this process set first
+    (`threads`, else OMP_NUM_THREADS, else 1: `picksim.threads`); a missing checkpoint or a
+    broken plug-in is a usage error."""
+    from picksim.threads import set_torch_threads
+
+    set_torch_threads(threads)
+    spec = spec.resolved()
+    return resolve(spec.model).build(spec)
+
+
+def make_policy(spec: RunSpec, threads: int | None = None) -> Policy:
+    """What picks a run's grasps: the planner on the model's masks (eroded by the run's
+    `erode`), or a model that plans itself (`ModelEntry.plans`)."""
+    from picksim.bench.policies import SegmentationPolicy
+    from picksim.robot.planner import GraspPlanner, PlannerConfig
+
+    built = make_segmenter(spec, threads)
+    if resolve(spec.model).plans:
+        return built
+    return SegmentationPolicy(built, GraspPlanner(PlannerConfig(erode_px=spec.erode)))
 
 
 def builtin_help() -> str:

@@ -149,7 +149,7 @@ def run_spec(name: str, fields: dict[str, Any], seed: int, grasps: int) -> RunSp
 def baseline_fields(spec: RunSpec) -> dict[str, Any]:
     """A spec as a baseline entry writes it: the model and, by flat name, what differs from
     the defaults (its options' and the run's), less the set's seed and length."""
-    default = RunSpec(model=spec.model)
+    spec, default = spec.resolved(), RunSpec(model=spec.model).resolved()
     changed = {f.name: getattr(spec.options, f.name) for f in dataclasses.fields(spec.options)
                if getattr(spec.options, f.name) != getattr(default.options, f.name)}
     changed.update({k: v for k, v in spec.to_dict().items()

@@ -16,13 +16,16 @@ import numpy as np
 
 from picksim.bench.env import TotePickEnv
 from picksim.bench.figures import draw_footprint, overlay_instances
-from picksim.bench.harness import RunSpec, episode_seed, grasp_action, make_segmenter
-from picksim.bench.registry import resolve
+from picksim.bench.harness import episode_seed
+from picksim.bench.policy import grasp_action
+from picksim.bench.registry import make_segmenter, resolve
 from picksim.bench.results import read_records
+from picksim.bench.runspec import RunSpec
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
-from picksim.robot.cell import CellConfig, Leaks, split_stored_scene
+from picksim.robot.cell import CellConfig, split_stored_scene
 from picksim.robot.gripper import Grasp
+from picksim.robot.seal import Leaks
 from picksim.sim.observation import Observation
 from segmentation.metrics import label_map
 from segmentation.prediction import Prediction

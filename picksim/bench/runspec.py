@@ -2,8 +2,11 @@
 
 A `RunSpec` names the model, holds the options that model reads (its registry entry's
 class, `picksim.bench.run_options`) and what every run has (erosion, weights, seed,
-length). run.json stores it nested (`to_dict`); `from_dict` also reads the flat form of
-protocol 2.4 and older, so their folders resume and compare as before.
+length). It is a plain value: making one imports nothing; options left None are the
+model's defaults, filled in by `resolved` (which looks the model up, and so may import a
+user's plug-in) when a run, a policy or run.json needs them. run.json stores it nested
+(`to_dict`); `from_dict` also reads the flat form of protocol 2.4 and older, so their
+folders resume and compare as before.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from picksim.bench.policy import Rules
 from picksim.bench.registry import resolve
 from picksim.bench.run_options import split_fields
 from picksim.errors import UsageError
@@ -31,9 +35,17 @@ class RunSpec:
     max_picks: int = 30  # per episode
     max_misses_in_a_row: int = 3
 
-    def __post_init__(self) -> None:
-        if self.options is None:  # an unknown name or a broken plug-in is a usage error
-            object.__setattr__(self, "options", resolve(self.model).options())
+    def resolved(self) -> RunSpec:
+        """This spec with its options filled: the model's defaults where none were given
+        (an unknown name or a broken plug-in is a usage error)."""
+        if self.options is not None:
+            return self
+        return dataclasses.replace(self, options=resolve(self.model).options())
+
+    @property
+    def rules(self) -> Rules:
+        """How its episodes are played (`picksim.bench.harness.play_episode`)."""
+        return Rules(self.seed, self.max_picks, self.max_misses_in_a_row)
 
     @classmethod
     def from_fields(cls, refuse_stray: bool = True, **fields: Any) -> RunSpec:
@@ -63,16 +75,17 @@ class RunSpec:
 
     def to_dict(self) -> dict[str, Any]:
         """The run.json form: the model, its options nested, then the run's settings."""
-        return {"model": self.model, "options": dataclasses.asdict(self.options),
+        return {"model": self.model, "options": dataclasses.asdict(self.resolved().options),
                 **{f.name: getattr(self, f.name) for f in dataclasses.fields(self)
                    if f.name not in ("model", "options")}}
 
     def validate(self) -> None:
         entry = resolve(self.model)
-        if type(self.options) is not entry.options:  # exact: a plug-in's class extends the latent's
+        options = self.resolved().options
+        if type(options) is not entry.options:  # exact: a plug-in's class extends the latent's
             raise UsageError(f"--model {self.model} reads {entry.options.__name__}, not "
-                             f"{type(self.options).__name__}")
-        self.options.validate()
+                             f"{type(options).__name__}")
+        options.validate()
         if self.erode and entry.plans:
             raise UsageError(f"--erode applies to masks, and --model {self.model} plans "
                              "without masks")

@@ -9,14 +9,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
+from picksim.assets import ARM_URDF
 from picksim.robot.gripper import CUP_PITCH
 from picksim.sim.bullet import BulletSim
-
-ARM_URDF = Path(__file__).resolve().parents[2] / "assets" / "irb1300_suction.urdf"
 
 
 @dataclass(frozen=True)

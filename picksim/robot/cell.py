@@ -6,37 +6,12 @@ cell"). Scenes and observations never depend on it: only what holds does.
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass, field
 from typing import Any, ClassVar
 
 from picksim.config import Overridable
 from picksim.errors import UsageError
-from picksim.robot.seal import SealLimits
-
-EDGE_LEAK_MAX = 0.05  # metres: a border wider than a bag's half width is no edge effect
-
-
-@dataclass(frozen=True)
-class Leaks:
-    """Where sealed film still leaks (docs/PROTOCOL.md, "The cell": leaks). Both are
-    invisible to the cameras, drawn from streams of their own."""
-
-    # Creases crossing a metre of line drawn across a bag (picksim.robot.creases): a lip
-    # across one leaks through the channel beside it. Protocol 2.4's 9 per metre is fitted
-    # to the paper's cell (4.76 sealed cups per lift under MaskRCNN), not measured.
-    film_crease_density: float = 9.0
-    # Metres: the mean width of a bag's border of loose film (picksim.robot.outline): a lip
-    # reaching into it leaks; 0, no border.
-    edge_leak_length: float = 0.0
-
-    def __post_init__(self) -> None:
-        if not (math.isfinite(self.film_crease_density) and self.film_crease_density >= 0):
-            raise UsageError("invalid cell: film_crease_density must be a non-negative "
-                             f"number of creases per metre, got {self.film_crease_density}")
-        if not 0.0 <= self.edge_leak_length <= EDGE_LEAK_MAX:
-            raise UsageError(f"invalid cell: edge_leak_length must lie in [0, {EDGE_LEAK_MAX}]"
-                             f" metres, got {self.edge_leak_length}")
+from picksim.robot.seal import Leaks, SealLimits
 
 
 @dataclass(frozen=True)

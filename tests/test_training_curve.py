@@ -1,0 +1,64 @@
+"""experiments/training_curve.py: its intervals, the kept steps it finds, its cache, and
+the one line it ends with when a folder holds no kept models."""
+
+import importlib.util
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from picksim.provenance import ROOT
+
+spec = importlib.util.spec_from_file_location("training_curve",
+                                              ROOT / "experiments" / "training_curve.py")
+curve = importlib.util.module_from_spec(spec)
+sys.path.insert(0, str(ROOT / "experiments"))
+spec.loader.exec_module(curve)
+
+
+def test_an_interval_holds_its_mean_and_narrows_with_more_scenes():
+    values = np.array([1.0, 2.0, 3.0, 4.0])
+    few = curve.interval(values, seed=0)
+    assert few["mean"] == 2.5 and few["low"] < 2.5 < few["high"]
+    many = curve.interval(np.tile(values, 25), seed=0)
+    assert many["high"] - many["low"] < few["high"] - few["low"]
+    same = curve.interval(np.full(8, 0.3), seed=0)
+    assert same["low"] == pytest.approx(0.3) and same["high"] == pytest.approx(0.3)
+
+
+def test_a_pooled_share_weighs_scenes_by_their_pixels():
+    """Two scenes: 10 pixels all split, 30 pixels none: the pooled share is 0.25, not the
+    mean of the scenes' shares (0.5)."""
+    pooled = curve.interval(np.array([10.0, 0.0]), seed=0, weights=np.array([10.0, 30.0]))
+    assert pooled["mean"] == pytest.approx(0.25)
+    assert np.isnan(curve.interval(np.zeros(3), 0, weights=np.zeros(3))["mean"])
+
+
+def test_kept_steps_are_found_in_step_order(tmp_path):
+    (tmp_path / "steps").mkdir()
+    for name in ("model-1000.pt", "model-500.pt", "model-x.pt", "notes.txt"):
+        (tmp_path / "steps" / name).write_text("")
+    assert list(curve.kept_steps(tmp_path)) == [500, 1000]
+    assert curve.kept_steps(tmp_path / "none") == {}
+
+
+def test_the_cache_skips_a_torn_line(tmp_path):
+    path = tmp_path / "c.jsonl"
+    path.write_text(json.dumps({"arm": "a", "step": 500, "x": 1}) + "\n" + '{"arm": "a", "st')
+    assert list(curve.read_cache(path)) == [("a", 500)]
+
+
+def test_arms_are_name_equals_folder():
+    assert curve.arms(["a=runs/x"]) == {"a": curve.Path("runs/x")}
+    with pytest.raises(curve.UsageError, match="NAME=FOLDER"):
+        curve.arms(["runs/x"])
+
+
+def test_a_folder_without_kept_models_is_one_line_and_exit_2(tmp_path):
+    done = subprocess.run([sys.executable, "experiments/training_curve.py", "--arm",
+                           f"a={tmp_path}", "--baseline", str(tmp_path)], cwd=ROOT,
+                          capture_output=True, text=True)
+    assert done.returncode == 2
+    assert done.stderr.strip().count("\n") == 0 and "holds no kept models" in done.stderr
