@@ -154,10 +154,12 @@ def test_learned_records_do_not_depend_on_the_worker_count(small_config):
     from picksim.bench.harness import play
     from picksim.bench.policy import Rules
 
-    one = [r for tote in play(LearnedGraspPolicy, 10, Rules(seed=4), scene=small_config)
-           for r in tote]
-    two = [r for tote in play(LearnedGraspPolicy, 10, Rules(seed=4), scene=small_config,
-                              workers=2) for r in tote]
+    def timeless(episodes):
+        return [{k: v for k, v in r.items() if k != "timings"} for tote in episodes
+                for r in tote]
+
+    one = timeless(play(LearnedGraspPolicy, 10, Rules(seed=4), scene=small_config))
+    two = timeless(play(LearnedGraspPolicy, 10, Rules(seed=4), scene=small_config, workers=2))
     assert one == two and len(one) >= 10
 
 

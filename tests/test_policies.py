@@ -11,7 +11,9 @@ from picksim.bench.policy import Rules
 
 
 def flat(episodes):
-    return [r for records in episodes for r in records]
+    """The records of played episodes, less their wall times."""
+    return [{k: v for k, v in r.items() if k != "timings"} for records in episodes
+            for r in records]
 
 
 @pytest.mark.slow
