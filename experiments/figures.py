@@ -304,7 +304,7 @@ def sensitivity_table() -> tuple[str, set[str]]:
     return format_sheet(result("sensitivity")["rows"]), {results_file("sensitivity")}
 
 
-BASELINE = "experiments/baselines/dpr.json"
+BASELINE = "assets/baselines/dpr.json"
 
 
 def baseline_table() -> tuple[str, set[str]]:

@@ -22,6 +22,14 @@ from picksim.bench.run_options import BleedOptions, MergeOptions, SampleOptions
 from picksim.bench.runspec import RunSpec
 from picksim.config import SceneConfig
 from picksim.errors import UsageError
+from picksim_assets import (
+    BASELINE,
+    CELLS_DIR,
+    TOTES_DIR,
+    shipped_names,
+    shipped_or_path,
+    shipped_path,
+)
 from segmentation.modes import LATENT_MODES
 from segmentation.recipes import recipe_names
 
@@ -56,14 +64,14 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"picksim: error: {message}\n")
 
 
-def _load_config(path: str | None) -> SceneConfig:
-    return SceneConfig() if path is None else SceneConfig.load(path)
+def _load_config(text: str | None) -> SceneConfig:
+    return SceneConfig() if text is None else SceneConfig.load(shipped_or_path(text, TOTES_DIR))
 
 
-def _load_cell(path: str | None) -> CellConfig | None:
+def _load_cell(text: str | None) -> CellConfig | None:
     from picksim.robot.cell import CellConfig
 
-    return None if path is None else CellConfig.load(path)
+    return None if text is None else CellConfig.load(shipped_or_path(text, CELLS_DIR))
 
 
 def _backend(args: argparse.Namespace) -> Backend:
@@ -79,9 +87,10 @@ def _add_backend(parser: argparse.ArgumentParser) -> None:
                         "(default: start Ray on this machine)")
 
 
-CONFIG_HELP = "JSON file of SceneConfig overrides (default: the protocol's tote)"
-CELL_HELP = ("JSON file of CellConfig overrides, e.g. assets/cells/no_leak.json (default: the "
-             "protocol's cell)")
+CONFIG_HELP = (f"a shipped tote ({', '.join(shipped_names(TOTES_DIR))}) or a JSON file of "
+               "SceneConfig overrides (default: the protocol's tote)")
+CELL_HELP = (f"a shipped cell ({', '.join(shipped_names(CELLS_DIR))}) or a JSON file of "
+             "CellConfig overrides (default: the protocol's cell)")
 SEED_HELP = "the one seed every random choice follows"
 WORKERS_HELP = "worker processes (the records do not depend on it)"
 
@@ -215,9 +224,12 @@ def cmd_sensitivity(args: argparse.Namespace) -> int:
 
 
 def cmd_regress(args: argparse.Namespace) -> int:
-    from picksim.bench.regress import DEFAULT_BASELINE, format_verdicts, regress
+    from picksim.bench.regress import format_verdicts, regress
 
-    baseline = Path(args.baseline) if args.baseline else DEFAULT_BASELINE
+    if args.update and not args.baseline:  # the shipped file is package data, not the user's
+        raise UsageError("--update rewrites a baseline: name it with --baseline FILE (the "
+                         "shipped one, in a clone: assets/baselines/dpr.json)")
+    baseline = Path(args.baseline) if args.baseline else BASELINE
     verdicts, _ = regress(baseline, Path(args.out), _names(args.only), args.update,
                           _names(args.models), args.workers, args.resume,
                           backend=_backend(args), threads=args.threads,
@@ -284,7 +296,7 @@ def cmd_train(args: argparse.Namespace) -> int:
     first = names.index(args.stage) if args.stage else 0
     folders = [out if i == len(names) - 1 else out / f"stage-{n}" for i, n in enumerate(names)]
     init = args.init or (recipe.init if first == 0 else folders[first - 1] / "model.pt")
-    previous = Path(init) if init else None
+    previous = shipped_path(str(init)) if init else None
     try:
         for index, stage in enumerate(recipe.stages):
             if index < first or (args.stage and index > first):
@@ -463,9 +475,9 @@ def build_parser() -> argparse.ArgumentParser:
     reg = sub.add_parser("regress", help="CI check: double-pick rate and sealed cups against a "
                          "baseline; exit 1 on a regression")
     reg.add_argument("--baseline", help="baseline file (default: the shipped "
-                     "experiments/baselines/dpr.json)")
+                     "assets/baselines/dpr.json)")
     reg.add_argument("--update", action="store_true",
-                     help="rewrite the baseline from this run (atomically)")
+                     help="rewrite the --baseline file from this run (atomically)")
     reg.add_argument("--only", help="comma-separated baseline models to check (default: "
                      "all of them)")
     reg.add_argument("--models", help="with --update: the models a new baseline holds, "

@@ -26,7 +26,7 @@ def commit() -> str:
         return subprocess.run(["git", *args], cwd=ROOT, capture_output=True, text=True).stdout
     sha = git("rev-parse", "HEAD").strip() or "unknown"
     changed = git("status", "--porcelain", "--untracked-files=no", "--", ".",
-                  ":!experiments/results", ":!experiments/baselines", ":!docs/img").strip()
+                  ":!experiments/results", ":!assets/baselines", ":!docs/img").strip()
     return sha + ("+dirty" if changed else "")
 
 

@@ -6,7 +6,7 @@ A recipe is JSON (the shipped ones in assets/recipes/NAME.json):
 
     {"name": "latent-placed", "version": 1, "kind": "latent", "description": "...",
      "model": {LatentConfig fields that differ from the defaults},
-     "init": "assets/weights/maskrcnn.pt" or null,
+     "init": "assets/weights/maskrcnn.pt" (assets/... names a shipped file) or null,
      "stages": [{"name": "decoder", "iters": 600, ...TrainConfig fields},
                 {"name": "prior", "prior_only": true, "prior": "placed", ...}]}
 
@@ -23,7 +23,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-RECIPES_DIR = Path(__file__).resolve().parents[1] / "assets" / "recipes"
+from picksim_assets import RECIPES_DIR
+
 KINDS = ("maskrcnn", "latent")
 # What a recipe stage may set: the training schedule. Threads and seed are the run's.
 STAGE_FIELDS = ("iters", "batch", "lr", "weight_decay", "optimiser", "momentum", "warmup",

@@ -95,4 +95,4 @@ def test_no_module_imports_back_up():
 def test_segmentation_never_imports_picksim():
     graph = import_graph()
     assert not {(m, d) for m, deps in graph.items() if m.startswith("segmentation")
-                for d in deps if d.startswith("picksim")}
+                for d in deps if d == "picksim" or d.startswith("picksim.")}

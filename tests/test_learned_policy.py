@@ -133,9 +133,10 @@ def test_picksim_run_records_the_learned_policy_without_masks(tmp_path, small_co
 
     spec = RunSpec(model="grasp-fcn", grasps=6, seed=2)
     run(spec, tmp_path, workers=1, scene_config=small_config, progress=False)
-    recorded = [json.loads(line) for line in (tmp_path / "records.jsonl").read_text().splitlines()]
-    assert len(recorded) >= 6 and all(r["truth"] == {} and (r["grasp"] is None or r["grasp"]["mask"] == -1)
-               for r in recorded)
+    lines = (tmp_path / "records.jsonl").read_text().splitlines()
+    recorded = [json.loads(line) for line in lines]
+    assert len(recorded) >= 6 and all(
+        r["truth"] == {} and (r["grasp"] is None or r["grasp"]["mask"] == -1) for r in recorded)
     from picksim.bench.replay import replay
 
     with pytest.raises(UsageError, match="plans without masks"):

@@ -1,5 +1,5 @@
 """The project's own double-pick regression, as a user's CI would run `picksim regress`:
-the shipped baseline (experiments/baselines/dpr.json) for the oracle, whose counts rest on
+the shipped baseline (assets/baselines/dpr.json) for the oracle, whose counts rest on
 the simulator, the cell and the planner that every model's counts rest on.
 
 The learned models' rows (12 of the 15 minutes of all three on a 2-core Xeon at

@@ -21,7 +21,6 @@ import cv2
 import numpy as np
 import torch
 
-from picksim.assets import WEIGHTS_DIR
 from picksim.bench.env import MAX_HEIGHT, TotePickEnv
 from picksim.bench.grasp_labels import PLANNER, STRIDE, placement_yaws, plate_masks
 from picksim.bench.grasp_net import GraspQualityNet, image_tensor
@@ -32,6 +31,7 @@ from picksim.robot.planner import PlannerConfig, pixel_offsets
 from picksim.sim.fusion import TopDownGrid
 from picksim.sim.observation import Observation
 from picksim.threads import set_torch_threads
+from picksim_assets import WEIGHTS_DIR
 from segmentation.checkpoint import quiet_load
 
 SHIPPED = WEIGHTS_DIR / "grasp_fcn.pt"

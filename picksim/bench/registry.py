@@ -32,7 +32,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from picksim.assets import WEIGHTS_DIR
 from picksim.bench.run_options import (
     BleedOptions,
     MergeOptions,
@@ -41,6 +40,7 @@ from picksim.bench.run_options import (
     SampleOptions,
 )
 from picksim.errors import UsageError
+from picksim_assets import WEIGHTS_DIR
 
 if TYPE_CHECKING:
     from picksim.bench.policy import Policy

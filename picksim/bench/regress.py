@@ -34,11 +34,10 @@ from picksim.config import SceneConfig
 from picksim.errors import UsageError
 from picksim.outdir import write_atomic
 from picksim.protocol import NAMED_RUNS, PROTOCOL_VERSION
-from picksim.provenance import ROOT, commit, machine
+from picksim.provenance import commit, machine
 from picksim.robot.cell import CellConfig, split_stored_scene
 from picksim.workers import LOCAL, Backend
 
-DEFAULT_BASELINE = ROOT / "experiments" / "baselines" / "dpr.json"
 SET_VERSION = 1  # bump when the fixed set (seed, attempts) is chosen anew
 ALPHA = 0.05
 MAX_CUPS_DROP = 0.3  # mean sealed cups per lifted grasp may fall by at most this much

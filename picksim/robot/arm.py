@@ -12,9 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from picksim.assets import ARM_URDF
 from picksim.robot.gripper import CUP_PITCH
 from picksim.sim.bullet import BulletSim
+from picksim_assets import ARM_URDF
 
 
 @dataclass(frozen=True)
