@@ -7,7 +7,7 @@ regions of the height map bounded by height steps and colour edges.
 
 It separates bags that lie at different heights and bags whose rims show in colour, and
 merges flush bags of one product whose rims are faint: the case the protocol's totes hold
-often and a learned model must resolve (README "Regression-test your own model").
+often and a learned model must resolve (docs/USAGE.md, "Regression-test your own model").
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Every picture in docs/img and every table README quotes, made anew from the result
+"""Every picture in docs/img and every table the documents quote, made anew from the result
 files, so that no document shows numbers its results do not hold.
 
     python experiments/figures.py [--only NAME,NAME] [--report-grasps 40]
@@ -8,9 +8,9 @@ rendered here: the protocol's scene, the mixed tote, the ambiguity
 knobs and a page of the failure report (from a small MaskRCNN run in runs/figures,
 resumable). Each picture is stamped, in view and in its PNG text, with the protocol it
 shows and what it was made from; tests/test_figures.py checks the stamps against
-`PROTOCOL_VERSION`. README's quoted tables stand between `<!-- figures.py: NAME -->` and
-`<!-- /figures.py -->` and are rewritten from their result files; the same test renders
-them again and compares. A table whose result file is of an earlier protocol
+`PROTOCOL_VERSION`. The quoted tables (README.md and docs/*.md, each table in one of them)
+stand between `<!-- figures.py: NAME -->` and `<!-- /figures.py -->` and are rewritten
+from their result files; the same test renders them again and compares. A table whose result file is of an earlier protocol
 (results/history) is quoted with that protocol named, until it is remade; pictures of
 earlier protocols live in docs/img/history/.
 """
@@ -40,6 +40,11 @@ from picksim.provenance import RESULTS, ROOT
 
 IMG = ROOT / "docs" / "img"
 README = ROOT / "README.md"
+
+
+def documents() -> list[Path]:
+    """The documents that quote tables: README and docs/*.md."""
+    return [README, *sorted((ROOT / "docs").glob("*.md"))]
 STAMP_KEY = "picksim-protocol"
 SOURCE_KEY = "picksim-source"
 FOOTER_PX = 22
@@ -204,7 +209,7 @@ REPRODUCTION_ROWS = (
     ("MaskRCNN (`--model maskrcnn`)", "maskrcnn"),
     ("MaskRCNN, masks eroded 2 px", "maskrcnn-erode2"),
     ("MaskRCNN, masks eroded 3 px", "maskrcnn-erode3"),
-    ("Latent-MaskRCNN as its authors' implementation builds it (`--model latent`), "
+    ("Latent-MaskRCNN, the reference's injection in a budget form (`--model latent`), "
      "0.9-confidence masks", "latent-p0.9"),
 )
 EXTENSION_ROWS = (
@@ -385,7 +390,7 @@ def table_block(name: str) -> str:
 
 
 def readme_blocks(text: str) -> dict[str, str]:
-    """README's quoted tables by name, as they stand."""
+    """A document's quoted tables by name, as they stand."""
     return {m["name"]: m["body"] for m in BLOCK.finditer(text)}
 
 
@@ -393,7 +398,7 @@ def rewrite_readme(text: str) -> str:
     def fill(match: re.Match) -> str:
         name = match["name"]
         if name not in TABLES:
-            raise ValueError(f"README names an unknown table {name!r}")
+            raise ValueError(f"a document names an unknown table {name!r}")
         return f"<!-- figures.py: {name} -->\n{table_block(name)}\n<!-- /figures.py -->"
     return BLOCK.sub(fill, text)
 
@@ -418,11 +423,13 @@ def main() -> int:
         path = IMG / name
         stamp(path, protocol, make(path))
         print(f"figures: docs/img/{name} (protocol {protocol})", flush=True)
-    text = README.read_text()
-    new = rewrite_readme(text)
-    if new != text:
-        README.write_text(new)
-        print("figures: README's quoted tables rewritten from their result files")
+    for document in documents():
+        text = document.read_text()
+        new = rewrite_readme(text)
+        if new != text:
+            document.write_text(new)
+            print(f"figures: {document.relative_to(ROOT)}'s quoted tables rewritten from "
+                  "their result files")
     return 0
 
 

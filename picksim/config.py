@@ -1,6 +1,6 @@
 """Scene configuration: every knob of the tote generator, with the calibrated defaults.
 
-The defaults are the protocol's (docs/PROTOCOL.md, "The tote"; README, "The ambiguity knobs"). A
+The defaults are the protocol's (docs/PROTOCOL.md, "The tote"; docs/SCENES.md, "The ambiguity knobs"). A
 change to one of them needs a measured reason, written next to the field.
 """
 
@@ -65,7 +65,7 @@ class SceneConfig(Overridable):
     hinge_limit_deg: float = 80.0
     friction: float = 0.6  # plastic on plastic
 
-    # Ambiguity knobs (README, "The ambiguity knobs"). The defaults are the protocol's
+    # Ambiguity knobs (docs/SCENES.md, "The ambiguity knobs"). The defaults are the protocol's
     # tote (docs/PROTOCOL.md, "The tote"): one product, laid flat in flush rows and whole
     # layers, faint rims, folds as bright as rims: a replenishment tote of apparel, and
     # the case where a model must tell two flush bags of one look apart. On the mixed tote

@@ -152,7 +152,7 @@ def double_pick_sites(pred_masks: np.ndarray, gt_instances: np.ndarray, radius_p
 def circle_double_pick_rate(pred_masks: np.ndarray, gt_instances: np.ndarray,
                             radius_px: float, samples: int = 5000, seed: int = 0
                             ) -> CircleDPR:
-    """Simulated double picks by circle sampling (the paper's Section IV; README,
+    """Simulated double picks by circle sampling (the paper's Section IV; docs/SEGMENTATION.md,
     "Data-set evaluation").
 
     pred_masks: (N, H, W) bool; gt_instances: (H, W) int, 0 background.

@@ -1,5 +1,5 @@
-"""Documents that cannot go stale: README's quoted tables are what their result files
-render to, and every picture in docs/img is stamped with the current protocol."""
+"""Documents that cannot go stale: the quoted tables (README and docs/) are what their
+result files render to, and every picture in docs/img is stamped with the current protocol."""
 
 from __future__ import annotations
 
@@ -17,18 +17,20 @@ spec = importlib.util.spec_from_file_location("figures", ROOT / "experiments" / 
 figures = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(figures)
 
-README = (ROOT / "README.md").read_text()
-BLOCKS = figures.readme_blocks(README)
+QUOTED = [(doc.relative_to(ROOT).as_posix(), name, body) for doc in figures.documents()
+          for name, body in figures.readme_blocks(doc.read_text()).items()]
+BLOCKS = {name: body for _, name, body in QUOTED}
 
 
-def test_readme_quotes_every_table_the_script_makes():
-    assert set(BLOCKS) == set(figures.TABLES)
+def test_the_documents_quote_every_table_the_script_makes_once():
+    names = [name for _, name, _ in QUOTED]
+    assert sorted(names) == sorted(figures.TABLES), names
 
 
 @pytest.mark.parametrize("name", sorted(figures.TABLES))
 def test_a_quoted_table_is_what_its_result_file_renders_to(name):
     assert BLOCKS[name] == figures.table_block(name), \
-        f"README's {name} table is stale: run python experiments/figures.py"
+        f"the quoted {name} table is stale: run python experiments/figures.py"
 
 
 def test_every_picture_in_docs_img_is_made_by_the_script():
@@ -49,10 +51,10 @@ def test_a_picture_is_stamped_with_the_current_protocol(name):
 
 
 def test_every_picture_a_document_shows_exists():
-    for doc in ("README.md", "docs/PROTOCOL.md", "docs/HISTORY.md", "docs/PAPER.md"):
-        text = (ROOT / doc).read_text()
+    for doc in figures.documents():
+        text = doc.read_text()
         for link in re.findall(r"!\[[^\]]*\]\(([^)]+\.png)\)", text):
-            assert ((ROOT / doc).parent / link).is_file(), f"{doc} shows a missing {link}"
+            assert (doc.parent / link).is_file(), f"{doc.name} shows a missing {link}"
 
 
 def test_a_stamp_reads_back_and_an_unstamped_picture_has_none(tmp_path):

@@ -90,7 +90,7 @@ def test_a_real_forward_pass_gives_an_action_with_the_plate_inside(tmp_path):
 def test_the_choice_counts_the_cups_left_after_the_depth_rule(tmp_path, monkeypatch):
     """The placement of most expected cups straddles a 40 mm step, where the depth rule
     leaves 3 of its 9 cups; the runner-up lies flat and keeps all 9: the policy takes it
-    (a lone cup under 2.4's creases mostly leaks: README, "A learned grasp policy")."""
+    (a lone cup under 2.4's creases mostly leaks: docs/ENV.md, "A learned grasp policy")."""
     policy = LearnedGraspPolicy(weights(tmp_path), threads=1)
     height = np.full((GRID.rows, GRID.cols), 0.05, np.float32)
     height[:, :120] = 0.01

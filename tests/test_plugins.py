@@ -1,4 +1,4 @@
-"""A user's model enters the benchmark by import path or entry point (README "Regression-test
+"""A user's model enters the benchmark by import path or entry point (docs/USAGE.md, "Regression-test
 your own model"); the worked example is examples/height_edges.py."""
 
 import importlib.metadata

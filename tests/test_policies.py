@@ -1,5 +1,5 @@
 """The baseline policies played by the one episode loop: the random policy's records do
-not depend on the worker count, the score is counted right, and README's own policy runs."""
+not depend on the worker count, the score is counted right, and the documented policy example runs."""
 
 import functools
 
@@ -38,9 +38,9 @@ def test_the_score_counts_outcomes_and_rewards():
 
 
 def test_readmes_policy_example_runs(capsys):
-    """README's "adding yours" example, as written but for its length."""
+    """docs/ENV.md's "adding yours" example, as written but for its length."""
     from picksim.provenance import ROOT
-    text = (ROOT / "README.md").read_text()
+    text = (ROOT / "docs" / "ENV.md").read_text()
     start = text.index("from picksim.bench.harness import play, score")
     code = text[start:text.index("```", start)]
     assert "play(CentrePolicy, 100," in code

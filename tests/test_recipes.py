@@ -116,12 +116,12 @@ def test_train_follows_a_two_stage_recipe_and_resumes_past_a_finished_stage(tmp_
     assert (out / "stage-decoder" / "model.pt").stat().st_mtime_ns == stamp  # skipped
 
 
-def test_readmes_example_recipe_is_a_recipe():
+def test_the_documented_example_recipe_is_a_recipe():
     import re
 
-    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    text = (Path(__file__).resolve().parents[1] / "docs" / "SEGMENTATION.md").read_text()
     block = re.search(r"A recipe of your own.*?```json\n(.*?)```", text, re.DOTALL)
-    recipe = parse_recipe(json.loads(block[1]), "README")
+    recipe = parse_recipe(json.loads(block[1]), "docs/SEGMENTATION.md")
     assert recipe.model_config().injection == "bias" and len(recipe.stages) == 2
 
 

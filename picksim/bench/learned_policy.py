@@ -7,7 +7,7 @@ the planner's depth rule trims them: the highest open cup touches first, and a c
 surface lies more than `height_band` below it cannot reach (`PlannerConfig.height_band`).
 The 16 placements of most expected cups are ranked again by the expected cups of those
 that open after the trim: the best by all nine's can straddle a step and keep one cup,
-and a lone cup under protocol 2.4's creases mostly leaks (README, "A learned grasp
+and a lone cup under protocol 2.4's creases mostly leaks (docs/ENV.md, "A learned grasp
 policy"). After a miss the tote is unchanged, so placements within one cup pitch of the
 grasps that failed since the last pick are skipped, as the planner skips their masks.
 """

@@ -189,9 +189,10 @@ BUILTINS: dict[str, ModelEntry] = {e.name: e for e in (
                _oracle, evaluates=True),
     ModelEntry("maskrcnn", "MaskRCNN, the deterministic baseline", _maskrcnn,
                weights="maskrcnn.pt", evaluates=True),
-    ModelEntry("latent", "Latent-MaskRCNN as its authors' implementation builds it (a 1 x 1 "
-               "conv over [features, z] replacing the features, their inference "
-               "constants); --mode and --p choose how its K samples become masks",
+    ModelEntry("latent", "Latent-MaskRCNN with the reference implementation's injection "
+               "and inference constants, in a budget form: one 1 x 1 conv over [features, z] "
+               "shared by the FPN levels, started quiet, 1200 steps (docs/LATENT.md); "
+               "--mode and --p choose how its K samples become masks",
                _latent("latent"), _latent_label("latent"),
                weights="latent.pt", evaluates=True, options=SampleOptions),
     ModelEntry("latent-conv", "Latent-MaskRCNN as the paper's text words it (two 3 x 3 convs "

@@ -2,7 +2,7 @@
 
 A bag is cut larger than the folded garment it holds, and the slack lies in creases: a
 doubled ridge of film with an open channel along each side. A cup lip laid across a
-crease leaks through the channel, whatever the bellows takes up (README, "The robot":
+crease leaks through the channel, whatever the bellows takes up (docs/ROBOT.md, "The robot":
 sealed cups). The film and its creases do not show in the cameras' geometry (the mesh is
 1.5 cm coarse and a crease is a fraction of a millimetre high), so they are drawn here,
 where the seal is decided, from their own stream: a scene is the same with or without

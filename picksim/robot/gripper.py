@@ -1,6 +1,6 @@
 """The suction tool as data, and the grasp sent to it.
 
-Nine cups on a 3 x 3 grid under a square plate, each with its own valve (README, "The
+Nine cups on a 3 x 3 grid under a square plate, each with its own valve (docs/ROBOT.md, "The
 robot"). The arm, the planner, picking, the env, the
 harness, diagnosis and the figures read the tool from here; the data-set evaluation gets
 the cup's radius in pixels from `cup_radius_px`, passed in.
