@@ -10,9 +10,9 @@ resumable). Each picture is stamped, in view and in its PNG text, with the proto
 shows and what it was made from; tests/test_figures.py checks the stamps against
 `PROTOCOL_VERSION`. The quoted tables (README.md and docs/*.md, each table in one of them)
 stand between `<!-- figures.py: NAME -->` and `<!-- /figures.py -->` and are rewritten
-from their result files; the same test renders them again and compares. A table whose result file is of an earlier protocol
-(results/history) is quoted with that protocol named, until it is remade; pictures of
-earlier protocols live in docs/img/history/.
+from their result files; the same test renders them again and compares. A table whose
+result file is of an earlier protocol (results/history) is quoted with that protocol
+named, until it is remade; pictures of earlier protocols live in docs/img/history/.
 """
 
 from __future__ import annotations

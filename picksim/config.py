@@ -1,7 +1,7 @@
 """Scene configuration: every knob of the tote generator, with the calibrated defaults.
 
-The defaults are the protocol's (docs/PROTOCOL.md, "The tote"; docs/SCENES.md, "The ambiguity knobs"). A
-change to one of them needs a measured reason, written next to the field.
+The defaults are the protocol's (docs/PROTOCOL.md, "The tote"; docs/SCENES.md, "The
+ambiguity knobs"). A change to one of them needs a measured reason, written next to the field.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""A user's model enters the benchmark by import path or entry point (docs/USAGE.md, "Regression-test
-your own model"); the worked example is examples/height_edges.py."""
+"""A user's model enters the benchmark by import path or entry point (docs/USAGE.md,
+"Regression-test your own model"); the worked example is examples/height_edges.py."""
 
 import importlib.metadata
 import json

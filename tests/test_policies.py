@@ -1,5 +1,6 @@
 """The baseline policies played by the one episode loop: the random policy's records do
-not depend on the worker count, the score is counted right, and the documented policy example runs."""
+not depend on the worker count, the score is counted right, and the documented policy
+example runs."""
 
 import functools
 
