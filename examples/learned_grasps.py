@@ -6,7 +6,7 @@ training never saw (it was trained on seed 101's; these are seed 0's).
 The learned policy reads only the colour and height images: a fully convolutional net
 scores every placement of the cup grid, and the policy takes the one with the most cups
 expected to open (`picksim.bench.learned_policy`). Train your own with
-`python experiments/train_grasp_policy.py --data DIR --out DIR` and pass its weights:
+`python experiments/release/train_grasp_policy.py --data DIR --out DIR` and pass its weights:
 `functools.partial(LearnedGraspPolicy, "OUT/weights.pt")`.
 """
 

@@ -1,5 +1,9 @@
 """experiments/README.md, the index of the lab: per script, the question it answers, how to
 run it, and the result files it wrote, each marked current (this protocol) or history.
+The lab has three rooms: the benchmark's standing tools (experiments/*.py), the speed and
+memory benchmarks (experiments/bench/) and the release tools (experiments/release/); an
+investigation whose question is answered leaves the tree (docs/HISTORY.md names the
+commit that held it) and its result files stay.
 
     python experiments/index.py
 
@@ -24,7 +28,12 @@ from picksim.provenance import RESULTS, ROOT
 
 EXPERIMENTS = ROOT / "experiments"
 INDEX = EXPERIMENTS / "README.md"
-OTHER = "(no script: written by hand or by a command of the CLI)"
+OTHER = ("(no script in the tree: written by hand, by a command of the CLI, or by an "
+         "investigation that left the tree, docs/HISTORY.md \"Investigations that left the "
+         "tree\")")
+# (folder under experiments/, heading): the rooms, standing tools first.
+ROOMS = (("", "The benchmark's standing tools"), ("bench", "Speed and memory benchmarks"),
+         ("release", "Release tools: shipping weights, training the grasp policy"))
 
 
 def question(script: Path) -> str:
@@ -37,7 +46,7 @@ def usage(script: Path) -> str:
     doc = ast.get_docstring(ast.parse(script.read_text())) or ""
     lines = [line.strip() for line in doc.splitlines() if line.startswith("    python ")
              or (line.startswith("        ") and line.strip().startswith("["))]
-    return " ".join(lines) if lines else f"python experiments/{script.name}"
+    return " ".join(lines) if lines else f"python {script.relative_to(ROOT).as_posix()}"
 
 
 HISTORY = RESULTS / "history"  # result files of older protocols
@@ -63,7 +72,7 @@ def result_owner(path: Path, scripts: set[str]) -> tuple[str, str | None]:
             doc = loaded if isinstance(loaded, dict) else {}
         except (json.JSONDecodeError, UnicodeDecodeError):
             doc = {}
-    found = re.search(r"experiments/([a-z_0-9]+)\.py", str(doc.get("command", "")))
+    found = re.search(r"experiments/(?:[a-z]+/)?([a-z_0-9]+)\.py", str(doc.get("command", "")))
     owner = found[1] if found and found[1] in scripts else OTHER
     return owner, protocol_of(doc)
 
@@ -75,12 +84,15 @@ def protocol_of(doc: dict) -> str | None:
         return "several"
 
 
+def scripts_of(room: str) -> list[Path]:
+    return sorted((EXPERIMENTS / room).glob("*.py"))
+
+
 def names_of_scripts() -> set[str]:
-    return {p.stem for p in EXPERIMENTS.glob("*.py")}
+    return {p.stem for room, _ in ROOMS for p in scripts_of(room)}
 
 
 def index_text() -> str:
-    scripts = sorted(p for p in EXPERIMENTS.glob("*.py"))
     names = names_of_scripts()
     files: dict[str, list[tuple[str, str | None]]] = {}
     for path in result_files():
@@ -92,12 +104,15 @@ def index_text() -> str:
              f"file is **current** when made under protocol {PROTOCOL_VERSION}; files of "
              "older protocols are history and live in `results/history/` (their protocol "
              "named; what changed is in docs/HISTORY.md). The "
-             "figures README quotes are made by `python experiments/figures.py`; the "
+             "figures the documents quote are made by `python experiments/figures.py`; the "
              "narrative of the results is experiments/results/README.md. Lab-only code the "
              "scripts share is in `experiments/lab/`.", ""]
-    for script in scripts:
-        lines += [f"## {script.name}", "", question(script), "", f"`{usage(script)}`", ""]
-        lines += _file_lines(files.get(script.stem, []))
+    for room, heading in ROOMS:
+        lines += [f"## {heading}", ""]
+        for script in scripts_of(room):
+            lines += [f"### {script.relative_to(EXPERIMENTS).as_posix()}", "", question(script),
+                      "", f"`{usage(script)}`", ""]
+            lines += _file_lines(files.get(script.stem, []))
     if OTHER in files:
         lines += ["## Other result files", "", OTHER, ""] + _file_lines(files[OTHER])
     return "\n".join(lines).rstrip("\n") + "\n"

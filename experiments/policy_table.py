@@ -6,7 +6,7 @@ mean reward, single-pick, double-pick (Wilson) and miss rates.
 
 `random`: a uniform pose over the action space, every cup open; `learned`: the shipped
 grasp-quality net (`picksim.bench.learned_policy`, trained by
-experiments/train_grasp_policy.py on seed 101's totes, so seed 0's are held out), which
+experiments/release/train_grasp_policy.py on seed 101's totes, so seed 0's are held out), which
 never sees a mask; the others the benchmark's planner on a segmenter's masks
 (`picksim.bench.policies.SegmentationPolicy`; the oracle's masks are the ground truth, the
 best a mask-based policy does). Each plays whole episodes by `picksim run`'s loop and

@@ -1,7 +1,7 @@
 """Exact stand-ins for two torchvision pieces that are slow on CPU, same weights, same sums.
 
 Measured on 2 cores with the latent model's 16 samples (263 detections), see
-experiments/bench_inference.py:
+experiments/bench/bench_inference.py:
 - `MaskPredictor`: the mask predictor run on chunks of RoIs (120 ms -> 70 ms).
 - `NativeTransform`: torchvision's transform whose postprocess pastes the 28 x 28 masks
   into the image with one cv2.resize per mask instead of a torch interpolate call per mask

@@ -23,8 +23,18 @@ def test_every_result_file_and_script_is_named():
     results = {p.relative_to(RESULTS).as_posix() for p in index.result_files()}
     assert len(results) > 100 and any(n.startswith("history/") for n in results)
     assert {n for n in results if f"`results/{n}`" not in TEXT} == set()
-    scripts = {p.name for p in (ROOT / "experiments").glob("*.py")}
-    assert {s for s in scripts if f"## {s}\n" not in TEXT} == set()
+    experiments = ROOT / "experiments"
+    scripts = {p.relative_to(experiments).as_posix() for room in ("", "bench", "release")
+               for p in (experiments / room).glob("*.py")}
+    assert len(scripts) > 20
+    assert {s for s in scripts if f"### {s}\n" not in TEXT} == set()
+
+
+def test_every_script_lives_in_a_room():
+    """A script outside the three rooms (a new folder under experiments/) would go
+    unindexed: the lab's only other folders are its shared code and its results."""
+    folders = {p.name for p in (ROOT / "experiments").iterdir() if p.is_dir()}
+    assert folders - {"bench", "release", "lab", "recipes", "results", "__pycache__"} == set()
 
 
 def test_current_results_are_of_this_protocol_and_history_of_older_ones():

@@ -1,38 +1,14 @@
-"""What experiment scripts do with a bad data set or checkpoint: a UsageError naming it,
+"""What experiment scripts do with a bad data set or cell file: a UsageError naming it,
 which `run_script` ends as one line and exit 2."""
 
 import subprocess
 import sys
 
 import pytest
-import torch
 from lab import inputs
 
-from picksim.bench.registry import WEIGHTS_DIR
 from picksim.errors import UsageError
 from picksim.provenance import ROOT
-
-
-def test_a_missing_or_corrupt_checkpoint_is_a_usage_error(tmp_path):
-    with pytest.raises(UsageError, match="none.pt does not exist"):
-        inputs.open_model(str(tmp_path / "none.pt"), "latent")
-    corrupt = tmp_path / "corrupt.pt"
-    corrupt.write_bytes(b"not a checkpoint")
-    with pytest.raises(UsageError, match="corrupt or not a torch file"):
-        inputs.open_model(str(corrupt), "maskrcnn")
-
-
-def test_a_checkpoint_of_another_kind_is_a_usage_error():
-    with pytest.raises(UsageError, match="holds a maskrcnn model, not latent"):
-        inputs.open_model(str(WEIGHTS_DIR / "maskrcnn.pt"), "latent")
-
-
-def test_a_spatial_latent_is_no_global_one_and_the_paper_form_is():
-    with pytest.raises(UsageError, match="no global z"):
-        inputs.open_global_latent(str(WEIGHTS_DIR / "latent_spatial.pt"))
-    model = inputs.open_global_latent(str(WEIGHTS_DIR / "latent.pt"))
-    assert isinstance(model, torch.nn.Module) and not model.training
-    assert model.latent_dim == 64
 
 
 def test_a_missing_data_set_names_the_command_that_makes_it(tmp_path):

@@ -5,7 +5,7 @@ equals one run, and one real rollout's shard."""
 import numpy as np
 import pytest
 import torch
-from train_grasp_policy import _collect, _init, batch, masked_bce, regret, train
+from release.train_grasp_policy import _collect, _init, batch, masked_bce, regret, train
 
 from picksim.bench.grasp_labels import cup_labels
 
@@ -61,7 +61,7 @@ def test_a_net_that_knows_the_labels_has_no_regret():
 
 
 def test_a_resumed_training_is_the_training_in_one_go(tmp_path, monkeypatch):
-    monkeypatch.setattr("train_grasp_policy.CHECKPOINT_EVERY", 2)
+    monkeypatch.setattr("release.train_grasp_policy.CHECKPOINT_EVERY", 2)
     steps, _ = steps_of()
     once = train(steps, tmp_path / "once", 3, 4, 2, 1e-3, seed=5)
     train(steps, tmp_path / "split", 3, 2, 2, 1e-3, seed=5)
@@ -81,7 +81,7 @@ def test_a_rollout_shard_holds_the_observations_and_their_labels(tmp_path):
         assert shard["color"].shape[1:] == (160, 240, 3)
         labels = np.unpackbits(shard["labels"][0], count=int(np.prod((12, 9, 80, 120))))
         tote_seed = int(shard["tote_seed"])
-    from train_grasp_policy import _worker
+    from release.train_grasp_policy import _worker
     env = _worker["env"]
     env.reset(seed=tote_seed)
     truth = env.observation
@@ -90,7 +90,7 @@ def test_a_rollout_shard_holds_the_observations_and_their_labels(tmp_path):
 
 
 def test_the_learning_rate_holds_then_falls_to_nothing():
-    from train_grasp_policy import lr_share
+    from release.train_grasp_policy import lr_share
 
     assert [lr_share(s, 8) for s in (0, 5, 6, 7, 8)] == [1.0, 1.0, 1.0, 0.5, 0.0]
     # a run extended from 3000 to 4000 steps had the longer run's rate all along

@@ -40,7 +40,7 @@ CANDIDATES = 16  # placements of most expected cups, ranked again by the cups th
 
 
 def load_net(path: str | Path) -> GraspQualityNet:
-    """A trained net from a checkpoint written by experiments/train_grasp_policy.py."""
+    """A trained net from a checkpoint written by experiments/release/train_grasp_policy.py."""
     path = Path(path)
     if not path.is_file():
         raise UsageError(f"grasp policy weights not found: {path}")

@@ -1,6 +1,6 @@
 """Wall time of the main job, `picksim run --model latent --p 0.9`, as a newcomer runs it.
 
-    python experiments/bench_main_job.py [--repeats 3] [--name bench_main_job]
+    python experiments/bench/bench_main_job.py [--repeats 3] [--name bench_main_job]
 
 Goal (issue 35): at most 120 s on 2 cores after the install. Each repeat runs the README's
 command, unchanged (200 attempts, 2 workers, seed 0, the shipped weights), as a fresh

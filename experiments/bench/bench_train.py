@@ -1,6 +1,6 @@
 """Training speed (images per second) of each recipe's model on this machine.
 
-    python experiments/bench_train.py [--data data/a23] [--recipes maskrcnn latent ...]
+    python experiments/bench/bench_train.py [--data data/a23] [--recipes maskrcnn latent ...]
         [--steps 20] [--batch 4] [--threads T] [--json experiments/results/bench_train.json]
 
 Times `steps` optimiser steps per recipe (after 2 warm-up steps) on real batches of the
@@ -13,11 +13,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 import time
 from pathlib import Path
 
 import torch
-from lab.inputs import DATA_SET, open_data_set
 
 from picksim.errors import run_script
 from picksim.provenance import provenance
@@ -25,6 +25,9 @@ from segmentation.checkpoint import KINDS
 from segmentation.data import ToteDataset
 from segmentation.recipes import Recipe, named_recipe
 from segmentation.train import batch_plan, kl_beta, make_optimiser
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # experiments/, for its lab/
+from lab.inputs import DATA_SET, open_data_set  # noqa: E402
 
 WARM_UP = 2
 

@@ -1,6 +1,6 @@
 """Train the learned grasp policy (`picksim.bench.learned_policy`) from env rollouts.
 
-    python experiments/train_grasp_policy.py --data DIR --out DIR [--episodes 150]
+    python experiments/release/train_grasp_policy.py --data DIR --out DIR [--episodes 150]
         [--iters 4000] [--batch 4] [--lr 1e-3] [--seed 101] [--workers 2] [--threads 2]
         [--ship]
 

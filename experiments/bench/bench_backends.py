@@ -1,7 +1,7 @@
 """Throughput of the worker backends: scenes and grasp attempts per second with 1 and 2
 local workers and 2 Ray workers, and what Ray adds per task.
 
-    python experiments/bench_backends.py [--scenes 24] [--grasps 60] [--tasks 400]
+    python experiments/bench/bench_backends.py [--scenes 24] [--grasps 60] [--tasks 400]
 
 Scenes: `picksim generate` of the protocol's tote into a scratch folder; attempts: an
 oracle run (no model, so the simulator and planner are what is timed); overhead: an

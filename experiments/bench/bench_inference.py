@@ -1,6 +1,6 @@
 """Inference time of MaskRCNN and Latent-MaskRCNN on one 240 x 160 observation.
 
-    python experiments/bench_inference.py [--data data/a23] [--maskrcnn FILE] [--latent FILE]
+    python experiments/bench/bench_inference.py [--data data/a23] [--maskrcnn FILE] [--latent FILE]
         [--repeats 10] [--threads T] [--device cpu|cuda] [--json FILE]
 
 Median wall time of repeated runs (after one warm-up) of the segmenters `picksim run`

@@ -2,7 +2,7 @@
 and with one core kept busy by another process, at 1 torch thread (the default) and at 2
 (what a worker took before, the core count over the workers).
 
-    python experiments/bench_threads.py [--grasps 30]
+    python experiments/bench/bench_threads.py [--grasps 30]
 
 Two threads on a machine whose other core is busy fight that core's process: torch's
 threads spin-wait for each other. Writes experiments/results/bench_threads.{json,md}.

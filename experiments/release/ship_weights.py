@@ -1,8 +1,8 @@
 """Ship a trained model: fp16 weights in assets/weights/<kind>.pt plus its JSON model card.
 
-    python experiments/ship_weights.py --train runs/train-latent --kind latent [--machine M]
+    python experiments/release/ship_weights.py --train runs/train-latent --kind latent [--machine M]
         [--name latent_spatial]   # an ablation's file beside the shipped one
-    python experiments/ship_weights.py --kind latent --eval runs/eval   # add the metrics
+    python experiments/release/ship_weights.py --kind latent --eval runs/eval   # add the metrics
 
 The card records the data set (its generate.json: scene config, seed, splits), the
 iterations, training wall time (from train.jsonl), the init checkpoint, the machine, the

@@ -2,7 +2,7 @@
 in two (gymnasium.make_vec(..., vectorization_mode="async"), an AsyncVectorEnv), and the
 share of the time one process spends in reset (building and settling a tote).
 
-    python experiments/bench_env.py [--steps 120] [--seed 0]
+    python experiments/bench/bench_env.py [--steps 120] [--seed 0]
 
 The policy is random and seeded: a pose drawn uniformly over the tote, every cup open.
 Writes experiments/results/bench_env.{json,md}.
