@@ -1,6 +1,7 @@
 """Grasp attempts per second with the oracle, on one core: simulation, rendering, planning.
 
-    python experiments/bench/bench_pick.py [--grasps 100] [--json experiments/results/bench_pick.json]
+    python experiments/bench/bench_pick.py [--grasps 100]
+        [--json experiments/results/bench_pick.json]
 
 Goal (issue 3): at least 2 attempts per second per core (no model in the loop). Runs the
 `picksim run` harness with one worker; the wall time includes building each episode's tote.

@@ -1,6 +1,7 @@
 """Scene generation speed: settle + render + fuse + write, with 1 and 2 worker processes.
 
-    python experiments/bench/bench_scene.py [--scenes 40] [--json experiments/results/bench_scene.json]
+    python experiments/bench/bench_scene.py [--scenes 40]
+        [--json experiments/results/bench_scene.json]
 
 Goal (issue 2): a 5000-scene data set in at most 20 minutes on a 2-core machine.
 Also where one scene's time goes (one process, `--phase-scenes` scenes): PyBullet steps
