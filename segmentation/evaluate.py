@@ -33,8 +33,8 @@ from segmentation.inference import (
     combine,
     detect,
     draw_samples,
-    prepare,
     sample_generator,
+    score_floor,
 )
 from segmentation.jsonl import read_jsonl
 from segmentation.maskrcnn import image_tensor
@@ -104,7 +104,7 @@ def predict_split(dataset: ToteDataset, model: str, weights: Path | None, sample
     done = read_cache(cache, shape)
     todo = [i for i, info in enumerate(dataset.images) if info["id"] not in done]
     if todo and model != "oracle":
-        network = prepare(load(weights, model)[0], floor)
+        network = load(weights, model)[0].eval()
     cache.parent.mkdir(parents=True, exist_ok=True)
     with open(cache, "a") as out:
         for index in tqdm(todo, desc=f"{model} on {len(todo)} images", unit="img",
@@ -118,10 +118,11 @@ def predict_split(dataset: ToteDataset, model: str, weights: Path | None, sample
             else:
                 color, height = dataset.arrays(index)
                 image = image_tensor(color, height)
-                found = detect(network, image)
-                if model == "latent":
-                    draws = draw_samples(network, image, samples,
-                                         sample_generator(seed, color, height), floor=floor)
+                with score_floor(network, floor):
+                    found = detect(network, image)
+                    if model == "latent":
+                        draws = draw_samples(network, image, samples,
+                                             sample_generator(seed, color, height), floor=floor)
             seconds = time.perf_counter() - start
             out.write(json.dumps({"image_id": image_id, "detections": _encode(found),
                                   "samples": [_encode(s) for s in draws],

@@ -5,9 +5,10 @@ experiments all predict through these functions, so they keep the same detection
 draw the same samples:
 
 - Score cut-off: a detection counts when its score is at least MIN_SCORE; the box head
-  drops the rest itself (`prepare`), so the mask head never runs on them. A latent
-  model's samples follow its `SampleRule`: the text's (MIN_SCORE, ceil(p K)) or the
-  reference implementation's (0.1 and int(p K) for confidence masks, 0.01 for Union-NMS).
+  drops the rest itself (`score_floor`, while it predicts), so the mask head never runs
+  on them. A latent model's samples follow its `SampleRule`: the text's (MIN_SCORE,
+  ceil(p K)) or the reference implementation's (0.1 and int(p K) for confidence masks,
+  0.01 for Union-NMS).
 - Seeding: a latent model's K samples of an image come from a generator seeded by (run
   seed, a checksum of the image's colour and height arrays), `image_seed`. The same image
   gets the same samples whichever worker segments it, in whatever order, in a robot run
@@ -16,8 +17,10 @@ draw the same samples:
 
 from __future__ import annotations
 
+import contextlib
 import math
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass
 
 import numpy as np
@@ -81,12 +84,18 @@ def sample_generator(seed: int, color: np.ndarray, height: np.ndarray,
     return torch.Generator(device=device).manual_seed(image_seed(seed, color, height))
 
 
-def prepare(model: torch.nn.Module, floor: float | None = None) -> torch.nn.Module:
-    """Eval mode, and the box head drops detections below `floor` (default MIN_SCORE)
-    itself (for K samples, K times the saving); never below the model's own threshold."""
-    floor = MIN_SCORE if floor is None else floor
-    model.roi_heads.score_thresh = max(model.roi_heads.score_thresh, floor)
-    return model.eval()
+@contextlib.contextmanager
+def score_floor(model: torch.nn.Module, floor: float | None = None) -> Iterator[None]:
+    """Inside, the box head drops detections below `floor` (default MIN_SCORE) itself (for
+    K samples, K times the saving), never below the model's own threshold; the threshold
+    is restored on leaving, so one model can serve segmenters of different floors."""
+    heads = model.roi_heads
+    own = heads.score_thresh
+    heads.score_thresh = max(own, MIN_SCORE if floor is None else floor)
+    try:
+        yield
+    finally:
+        heads.score_thresh = own
 
 
 def detection_set(detections: dict[str, torch.Tensor], floor: float | None = None

@@ -7,7 +7,7 @@ from typing import Any
 
 import torch
 
-from segmentation.inference import TEXT_RULE, SampleRule, predict, prepare, sample_generator
+from segmentation.inference import TEXT_RULE, SampleRule, predict, sample_generator, score_floor
 from segmentation.maskrcnn import image_tensor
 from segmentation.modes import check_confidence, check_mode
 from segmentation.prediction import Prediction
@@ -21,15 +21,17 @@ def observation_tensor(observation: Any, model: torch.nn.Module) -> torch.Tensor
 
 
 class MaskRCNNSegmenter:
-    """Wraps a torchvision Mask R-CNN."""
+    """Wraps a torchvision Mask R-CNN (put in eval mode; its box head's threshold is
+    raised to the prediction path's floor only while it predicts)."""
 
     name = "maskrcnn"
 
     def __init__(self, model: torch.nn.Module) -> None:
-        self.model = prepare(model)
+        self.model = model.eval()
 
     def predict(self, observation: Any) -> Prediction:
-        return predict(self.model, observation_tensor(observation, self.model))
+        with score_floor(self.model):
+            return predict(self.model, observation_tensor(observation, self.model))
 
 
 class LatentSegmenter:
@@ -43,11 +45,12 @@ class LatentSegmenter:
                  samples: int = 16, seed: int = 0, rule: SampleRule = TEXT_RULE) -> None:
         check_mode(mode)
         check_confidence(p)
-        self.model, self.mode, self.p, self.k = prepare(model, rule.floor(mode)), mode, p, samples
+        self.model, self.mode, self.p, self.k = model.eval(), mode, p, samples
         self.seed, self.rule = seed, rule
 
     def predict(self, observation: Any) -> Prediction:
         device = next(self.model.parameters()).device
         generator = sample_generator(self.seed, observation.color, observation.height, device)
-        return predict(self.model, observation_tensor(observation, self.model), self.mode,
-                       self.p, self.k, generator, self.rule)
+        with score_floor(self.model, self.rule.floor(self.mode)):
+            return predict(self.model, observation_tensor(observation, self.model), self.mode,
+                           self.p, self.k, generator, self.rule)

@@ -9,6 +9,7 @@ from segmentation.inference import (
     detection_set,
     image_seed,
     predict,
+    score_floor,
 )
 from segmentation.prediction import SampleSet
 
@@ -64,3 +65,18 @@ def test_the_reference_rule_lets_low_scoring_detections_into_the_merge():
     assert len(combine(samples, "confidence", 0.9, REFERENCE_RULE).masks) == 1
     assert len(combine(samples, "union", 0.9).masks) == 0
     assert len(combine(samples, "union", 0.9, REFERENCE_RULE).masks) == 1
+
+
+def test_a_score_floor_holds_only_while_inside_so_a_shared_model_keeps_its_own():
+    model = torch.nn.Module()
+    model.roi_heads = torch.nn.Module()
+    model.roi_heads.score_thresh = 0.05
+    with score_floor(model, 0.1):
+        assert model.roi_heads.score_thresh == 0.1
+        with score_floor(model, 0.01):  # never below what is in force
+            assert model.roi_heads.score_thresh == 0.1
+        assert model.roi_heads.score_thresh == 0.1
+    assert model.roi_heads.score_thresh == 0.05
+    with pytest.raises(RuntimeError), score_floor(model, 0.5):
+        raise RuntimeError("a failed prediction")
+    assert model.roi_heads.score_thresh == 0.05

@@ -2,6 +2,7 @@
 file, and the product run from it reads its files from the wheel, not from a source tree."""
 
 import os
+import shutil
 import subprocess
 import sys
 import tomllib
@@ -63,9 +64,15 @@ def test_regress_update_writes_only_a_baseline_the_user_names(capsys):
 
 @pytest.mark.slow
 def test_the_built_wheel_runs_the_oracle_and_the_main_job(tmp_path):
+    # Built from a copy of the tracked files: setuptools leaves build/ in the folder it
+    # builds, whose stale copies of moved or deleted modules would enter the next wheel.
+    source = tmp_path / "source"
+    for name in (n for n in tracked(".") if (ROOT / n).is_file()):
+        (source / name).parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(ROOT / name, source / name)
     wheels = tmp_path / "wheels"
     subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "-w", str(wheels),
-                    str(ROOT)], check=True, capture_output=True)
+                    str(source)], check=True, capture_output=True)
     target = tmp_path / "site"
     wheel = next(wheels.glob("picksim-*.whl"))
     subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target",
