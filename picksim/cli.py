@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import sys
 import tempfile
@@ -28,7 +27,6 @@ from picksim_assets import (
     TOTES_DIR,
     shipped_names,
     shipped_or_path,
-    shipped_path,
 )
 from segmentation.modes import LATENT_MODES
 from segmentation.recipes import recipe_names
@@ -36,7 +34,6 @@ from segmentation.recipes import recipe_names
 if TYPE_CHECKING:
     from picksim.robot.cell import CellConfig
     from picksim.workers import Backend
-    from segmentation.latent import LatentConfig
 
 
 class _Help(argparse.HelpFormatter):
@@ -245,16 +242,6 @@ def cmd_regress(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-def _fitted_config(config: LatentConfig, prior: str | None) -> LatentConfig:
-    """The config of a checkpoint a prior stage fits, with `prior` swapped in if given."""
-    if prior is None:
-        return config
-    if config.layout != "global":
-        raise UsageError(f"a {prior} prior replaces a global code's prior; the model it "
-                         f"fits is {config.layout}")
-    return dataclasses.replace(config, prior=prior)
-
-
 def _recipe(args: argparse.Namespace):
     """The recipe `picksim train` follows: a shipped one by --model, or --recipe FILE."""
     from segmentation.recipes import RecipeError, load_recipe, named_recipe
@@ -267,21 +254,11 @@ def _recipe(args: argparse.Namespace):
         raise UsageError(str(exc)) from None
 
 
-def _finished(path: Path, iters: int) -> bool:
-    """Whether a stage's model.pt is there with all of its steps (a rerun skips it)."""
-    from segmentation.checkpoint import CheckpointError, read
-
-    try:
-        return path.is_file() and read(path)["meta"].get("iterations", 0) >= iters
-    except CheckpointError:
-        return False
-
-
 def cmd_train(args: argparse.Namespace) -> int:
-    from segmentation.checkpoint import CheckpointError, load
+    from segmentation.checkpoint import CheckpointError
     from segmentation.data import DataError
-    from segmentation.recipes import check_stage
-    from segmentation.train import train
+    from segmentation.recipe_run import train_recipe
+    from segmentation.recipes import RecipeError
 
     recipe = _recipe(args)
     if args.threads is not None and args.threads < 1:
@@ -289,46 +266,13 @@ def cmd_train(args: argparse.Namespace) -> int:
     overrides = {k: getattr(args, k) for k in ("iters", "batch", "lr")
                  if getattr(args, k) is not None}
     out = Path(args.out)
-    names = [s.name for s in recipe.stages]
-    if args.stage is not None and args.stage not in names:
-        raise UsageError(f"--stage {args.stage}: recipe {recipe.name} has the stages "
-                         f"{', '.join(names)}")
-    first = names.index(args.stage) if args.stage else 0
-    folders = [out if i == len(names) - 1 else out / f"stage-{n}" for i, n in enumerate(names)]
-    init = args.init or (recipe.init if first == 0 else folders[first - 1] / "model.pt")
-    previous = shipped_path(str(init)) if init else None
     try:
-        for index, stage in enumerate(recipe.stages):
-            if index < first or (args.stage and index > first):
-                continue
-            last = index == len(recipe.stages) - 1
-            folder = folders[index]
-            config = stage.config(threads=args.threads, seed=args.seed, **overrides)
-            try:
-                check_stage(config)
-            except ValueError as exc:
-                raise UsageError(f"--iters, --batch, --lr: {exc}") from None
-            if not last and args.resume and _finished(folder / "model.pt", config.iters):
-                previous = folder / "model.pt"
-                continue
-            if stage.train.get("prior_only"):
-                if previous is None:
-                    raise UsageError(f"recipe {recipe.name}'s stage {stage.name} fits the prior "
-                                     "of a trained latent model: it needs --init")
-                model_config = _fitted_config(load(previous, "latent")[1], stage.prior)
-            else:
-                model_config = recipe.model_config()
-            if len(recipe.stages) > 1:
-                print(f"train: recipe {recipe.name} v{recipe.version}, stage {index + 1} of "
-                      f"{len(recipe.stages)}: {stage.name} ({config.iters} steps) -> {folder}",
-                      flush=True)
-            previous = train(recipe.kind, Path(args.data), folder, config, init=previous,
-                             resume=args.resume, model_config=model_config,
-                             recipe={"name": recipe.name, "version": recipe.version,
-                                     "stage": stage.name})
-    except (DataError, CheckpointError) as exc:
+        model = train_recipe(recipe, Path(args.data), out, stage=args.stage, init=args.init,
+                             overrides=overrides, threads=args.threads, seed=args.seed,
+                             resume=args.resume, report=lambda line: print(line, flush=True))
+    except (RecipeError, DataError, CheckpointError) as exc:
         raise UsageError(str(exc)) from None
-    print(f"wrote {previous} (log: {out / 'train.jsonl'})")
+    print(f"wrote {model} (log: {out / 'train.jsonl'})")
     return 0
 
 
