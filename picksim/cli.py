@@ -10,13 +10,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, NoReturn
 
-from picksim.bench.registry import (
-    BUILTINS,
-    LATENT_FORMS,
-    builtin_help,
-    check_form,
-    latent_rule,
-)
+from picksim.bench.registry import BUILTINS, builtin_help, eval_target
 from picksim.bench.run_options import BleedOptions, MergeOptions, SampleOptions
 from picksim.bench.runspec import RunSpec
 from picksim.config import SceneConfig
@@ -280,7 +274,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
     import torch
 
     from picksim.robot.gripper import CUP_RADIUS
-    from segmentation.checkpoint import CheckpointError, load
+    from segmentation.checkpoint import CheckpointError
     from segmentation.data import DataError
     from segmentation.eval_figures import write_report
     from segmentation.evaluate import evaluate
@@ -294,15 +288,7 @@ def cmd_eval(args: argparse.Namespace) -> int:
             raise UsageError(f"--threads must be at least 1, got {args.threads}")
         torch.set_num_threads(args.threads)
     keep_freed_memory()
-    entry = BUILTINS[args.model]
-    weights = entry.weights_path(args.weights) if entry.weights else None
-    kind, rule = args.model, None
-    if args.model in LATENT_FORMS:  # every latent name is one kind of checkpoint
-        kind, rule = "latent", latent_rule(args.model)
-        try:
-            check_form(args.model, load(weights, "latent")[1])
-        except CheckpointError as exc:
-            raise UsageError(str(exc)) from None
+    kind, weights, rule = eval_target(args.model, args.weights)
     out = Path(args.out)
     try:
         out.mkdir(parents=True, exist_ok=True)

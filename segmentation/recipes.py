@@ -7,6 +7,8 @@ A recipe is JSON (the shipped ones in assets/recipes/NAME.json):
     {"name": "latent-placed", "version": 1, "kind": "latent", "description": "...",
      "model": {LatentConfig fields that differ from the defaults},
      "init": "assets/weights/maskrcnn.pt" (assets/... names a shipped file) or null,
+     "weights": "latent_placed.pt", "summary": "...", "form": "placed",
+     "sample_rule": "text", "evaluates": false,   (a shipped model's: segmentation.zoo)
      "stages": [{"name": "decoder", "iters": 600, ...TrainConfig fields},
                 {"name": "prior", "prior_only": true, "prior": "placed", ...}]}
 
@@ -24,6 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from picksim_assets import RECIPES_DIR
+from segmentation.zoo import ZOO_KEYS, check_zoo_fields
 
 KINDS = ("maskrcnn", "latent")
 # What a recipe stage may set: the training schedule. Threads and seed are the run's.
@@ -92,9 +95,14 @@ def parse_recipe(doc: Any, where: str) -> Recipe:
     bad one."""
     if not isinstance(doc, dict):
         raise _fail(where, "must be a JSON object")
-    unknown = set(doc) - {"name", "version", "kind", "description", "model", "init", "stages"}
+    unknown = set(doc) - {"name", "version", "kind", "description", "model", "init",
+                          "stages", *ZOO_KEYS}
     if unknown:
         raise _fail(where, f"unknown keys {sorted(unknown)}")
+    try:
+        check_zoo_fields(doc, where)
+    except ValueError as exc:
+        raise RecipeError(str(exc)) from None
     kind = doc.get("kind")
     if kind not in KINDS:
         raise _fail(where, f"kind must be one of {', '.join(KINDS)}, got {kind!r}")

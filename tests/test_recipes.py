@@ -20,16 +20,16 @@ from segmentation.recipes import (
     recipe_names,
 )
 from segmentation.train import TrainConfig
+from segmentation.zoo import zoo
 
 # recipe -> the shipped file it makes
-SHIPPED = {"maskrcnn": "maskrcnn", "maskrcnn-2200": "maskrcnn_2200", "latent": "latent",
-           "latent-conv": "latent_conv", "latent-conv-zero": "latent_conv_zero",
-           "latent-coords": "latent_coords", "latent-placed": "latent_placed",
-           "latent-spatial": "latent_spatial"}
+SHIPPED = {name: Path(entry.weights).stem for name, entry in zoo().items()}
 
 
-def test_every_shipped_model_has_its_recipe():
+def test_every_shipped_weights_file_has_its_recipe_and_every_recipe_its_weights():
     assert set(recipe_names()) == set(SHIPPED)
+    shipped = {p.stem for p in WEIGHTS_DIR.glob("*.pt")} - {"grasp_fcn"}  # not a segmenter
+    assert set(SHIPPED.values()) == shipped
 
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))
@@ -66,6 +66,16 @@ def good() -> dict:
                                                   "prior_only": True}]),
      "prior_only is for a latent model"),
     (lambda d: d["stages"].append({"name": "a", "iters": 1}), "stage names must differ"),
+    (lambda d: d.update(summary="a model"), "name the weights file too"),
+    (lambda d: d.update(weights="r.bin"), "weights must name a .pt file"),
+    (lambda d: d.update(weights="r.pt", form="text", sample_rule="text"),
+     "needs a summary"),
+    (lambda d: d.update(weights="r.pt", summary="s", sample_rule="text"),
+     "needs the form of its checkpoints"),
+    (lambda d: d.update(weights="r.pt", summary="s", form="text", sample_rule="mine"),
+     "sample_rule must be one of reference, text"),
+    (lambda d: d.update(kind="maskrcnn", weights="r.pt", summary="s", form="text"),
+     "form and sample_rule are a latent model's"),
 ])
 def test_a_bad_recipe_is_refused_naming_the_problem(change, message):
     doc = good()
@@ -135,3 +145,23 @@ def test_every_lab_recipe_parses_and_builds_its_model(path):
     KINDS[recipe.kind][1](recipe.final_model_config())
     for stage in recipe.stages:
         stage.config()
+
+
+def test_the_registry_runs_every_shipped_model_of_the_zoo_by_its_name():
+    from picksim.bench.registry import BUILTINS, LATENT_FORMS, eval_target
+
+    for name, entry in zoo().items():
+        assert BUILTINS[name].weights == entry.weights and BUILTINS[name].help == entry.summary
+        assert (name in LATENT_FORMS) == (entry.kind == "latent")
+        if entry.evaluates:
+            kind, path, rule = eval_target(name, None)
+            assert kind == entry.kind and path == WEIGHTS_DIR / entry.weights
+            assert (rule is None) == (entry.kind == "maskrcnn")
+
+
+def test_readme_lists_every_model_by_its_one_name():
+    from picksim.bench.registry import BUILTINS
+
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    models = text[text.index("## The models"):text.index("## Commands")]
+    assert [name for name in BUILTINS if f"`{name}`" not in models] == []

@@ -41,6 +41,7 @@ from picksim.bench.run_options import (
 )
 from picksim.errors import UsageError
 from picksim_assets import WEIGHTS_DIR
+from segmentation.zoo import zoo
 
 if TYPE_CHECKING:
     from picksim.bench.policy import Policy
@@ -114,10 +115,12 @@ def _perturbed(kind: str) -> Callable[[RunSpec], Segmenter]:
     return build
 
 
-def _maskrcnn(spec: RunSpec) -> Segmenter:
-    from segmentation.segmenter import MaskRCNNSegmenter
+def _maskrcnn(name: str) -> Callable[[RunSpec], Segmenter]:
+    def build(spec: RunSpec) -> Segmenter:
+        from segmentation.segmenter import MaskRCNNSegmenter
 
-    return MaskRCNNSegmenter(_load("maskrcnn", spec))
+        return MaskRCNNSegmenter(_load(name, spec, "maskrcnn"))
+    return build
 
 
 def _grasp_fcn(spec: RunSpec) -> Any:
@@ -129,13 +132,11 @@ def _grasp_fcn(spec: RunSpec) -> Any:
                               threads=torch.get_num_threads())  # as make_segmenter set them
 
 
-# Each latent model of the registry: the form its checkpoint must be
+# Each latent model of the zoo: the form its checkpoint must be
 # (segmentation.latent_build.form_of) and the rule its samples are merged by
 # (segmentation.inference: "reference" the authors' implementation's, "text" this
 # project's reading of the paper).
-LATENT_FORMS = {"latent": ("shared", "reference"), "latent-conv": ("text", "text"),
-                "latent-placed": ("placed", "text"), "latent-spatial": ("spatial", "text"),
-                "latent-conv-zero": ("text", "text"), "latent-coords": ("coords", "reference")}
+LATENT_FORMS = {e.name: (e.form, e.sample_rule) for e in zoo().values() if e.kind == "latent"}
 # The model that runs each form: the first name of that form above.
 FORM_OWNERS = {form: name for name, (form, _) in reversed(LATENT_FORMS.items())}
 
@@ -157,6 +158,25 @@ def check_form(name: str, config: Any) -> None:
         raise UsageError(f"--weights holds a latent model of the {found} form, not the {form} "
                          f"form of --model {name}" + (f"; run it as --model {owner}"
                                                       if owner else ""))
+
+
+def eval_target(name: str, weights: str | None) -> tuple[str, Path | None, Any]:
+    """What `picksim eval --model NAME` evaluates: the checkpoint kind ("oracle",
+    "maskrcnn" or "latent"), the checkpoint (its shipped weights, or `weights`) and a
+    latent model's sample rule; a usage error when the file is missing or of another form."""
+    from segmentation.checkpoint import CheckpointError, load
+
+    entry = BUILTINS[name]
+    if not entry.weights:
+        return name, None, None
+    path = entry.weights_path(weights)
+    if name not in LATENT_FORMS:
+        return zoo()[name].kind, path, None
+    try:
+        check_form(name, load(path, "latent")[1])
+    except CheckpointError as exc:
+        raise UsageError(str(exc)) from None
+    return "latent", path, latent_rule(name)
 
 
 def latent_segmenter(name: str, spec: RunSpec, rule: Any = None) -> Segmenter:
@@ -184,35 +204,16 @@ def _latent_label(name: str) -> Callable[[RunSpec], str]:
     return label
 
 
+# The zoo's trained models (segmentation.zoo, one file per model), the baseline first.
+ZOO_ORDER = sorted(zoo().values(), key=lambda e: (e.kind != "maskrcnn", e.name))
 BUILTINS: dict[str, ModelEntry] = {e.name: e for e in (
     ModelEntry("oracle", "ground-truth masks of the visible surface (the physics floor)",
                _oracle, evaluates=True),
-    ModelEntry("maskrcnn", "MaskRCNN, the deterministic baseline", _maskrcnn,
-               weights="maskrcnn.pt", evaluates=True),
-    ModelEntry("latent", "Latent-MaskRCNN with the reference implementation's injection "
-               "and inference constants, in a budget form: one 1 x 1 conv over [features, z] "
-               "shared by the FPN levels, started quiet, 1200 steps (docs/LATENT.md); "
-               "--mode and --p choose how its K samples become masks",
-               _latent("latent"), _latent_label("latent"),
-               weights="latent.pt", evaluates=True, options=SampleOptions),
-    ModelEntry("latent-conv", "Latent-MaskRCNN as the paper's text words it (two 3 x 3 convs "
-               "add z to the features)", _latent("latent-conv"), _latent_label("latent-conv"),
-               weights="latent_conv.pt", evaluates=True, options=SampleOptions),
-    ModelEntry("latent-placed", "an extension, not the paper's model: one global z read by "
-               "place, with a prior that sees where", _latent("latent-placed"),
-               _latent_label("latent-placed"), weights="latent_placed.pt",
-               options=SampleOptions),
-    ModelEntry("latent-spatial", "an extension, not the paper's model: a z per 16 px cell",
-               _latent("latent-spatial"), _latent_label("latent-spatial"),
-               weights="latent_spatial.pt", options=SampleOptions),
-    ModelEntry("latent-conv-zero", "a control: latent-conv with its weights on z started at "
-               "zero, trained on latent-placed's schedule", _latent("latent-conv-zero"),
-               _latent_label("latent-conv-zero"), weights="latent_conv_zero.pt",
-               options=SampleOptions),
-    ModelEntry("latent-coords", "a control: latent with two coordinate channels beside z, so "
-               "one global code can address places", _latent("latent-coords"),
-               _latent_label("latent-coords"), weights="latent_coords.pt",
-               options=SampleOptions),
+    *(ModelEntry(e.name, e.summary, _maskrcnn(e.name), weights=e.weights,
+                 evaluates=e.evaluates) for e in ZOO_ORDER if e.kind == "maskrcnn"),
+    *(ModelEntry(e.name, e.summary, _latent(e.name), _latent_label(e.name), weights=e.weights,
+                 evaluates=e.evaluates, options=SampleOptions)
+      for e in ZOO_ORDER if e.kind == "latent"),
     ModelEntry("grasp-fcn", "not a segmenter: the learned grasp policy, a grasp-quality "
                "net on colour and height that picks the grasp itself", _grasp_fcn,
                weights="grasp_fcn.pt", plans=True),
