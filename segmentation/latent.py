@@ -242,7 +242,10 @@ def resized_conv(maps: Tensor, weight: Tensor, shape: tuple[int, int]) -> Tensor
 
 
 class BiasInjection(nn.Module):
-    """The ablation: tile z, concatenate, 1 x 1 conv back to the FPN width."""
+    """One 1 x 1 conv over [features, tiled z] back to the FPN width, shared by every level,
+    started as the identity on the features with z's weights at `injection_init_std`: the
+    shipped `latent`, a budget form of the reference's injection (whose own form, a conv
+    per level at the framework's default init, is latent_reference.LevelInjection)."""
 
     def __init__(self, channels: int, config: LatentConfig) -> None:
         super().__init__()

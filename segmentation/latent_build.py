@@ -98,17 +98,7 @@ def latent_parts(config: LatentConfig) -> tuple[nn.Module, nn.Module, nn.Module]
             encoder = TruthPathEncoder(c, config)
         else:
             encoder = LatentEncoder(c, config)
-            _draw_the_unused_truth_layer(config)
     return prior, encoder, INJECTIONS[config.injection](c, config)
-
-
-def _draw_the_unused_truth_layer(config: LatentConfig) -> None:
-    """Before the parts were split apart, every global encoder drew a truth layer's
-    weights and dropped them where the gain was 0 (a grid path draws none). Drawn and
-    dropped here too, so that a seeded build of any config starts from the weights it
-    started from then: the experiments' and tests' seeded runs stay as they were."""
-    if config.encoder_truth_statistic != "grid":
-        nn.Linear(2, config.latent_dim)
 
 
 def build_latent(config: LatentConfig | None = None) -> LatentMaskRCNN:

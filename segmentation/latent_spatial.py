@@ -12,7 +12,7 @@ from torch import Tensor, nn
 
 from segmentation.latent import LatentConfig, gaussian_head, prior_convs, split_gaussian
 from segmentation.latent_cells import SPATIAL_LEVEL
-from segmentation.latent_truth import _truth_path, cell_truth
+from segmentation.latent_truth import cell_truth, truth_path
 
 
 class SpatialPrior(nn.Module):
@@ -41,7 +41,7 @@ class SpatialEncoder(nn.Module):
             nn.Conv2d(w, w, 3, padding=1), nn.ReLU())
         self.head = gaussian_head(w, config.latent_dim, config.posterior_logvar_init,
                                    spread_means=True, per_cell=True)
-        self.truth = _truth_path(nn.Conv2d(2, config.latent_dim, 1), config.encoder_truth_gain)
+        self.truth = truth_path(nn.Conv2d(2, config.latent_dim, 1), config.encoder_truth_gain)
 
     def forward(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],
                 image_sizes: list[tuple[int, int]]) -> tuple[Tensor, Tensor]:

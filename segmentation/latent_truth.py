@@ -17,7 +17,7 @@ from segmentation.latent_cells import GRID_STRIDE, SPATIAL_LEVEL, SPATIAL_STRIDE
 
 TOUCH_PX = 3  # pixels within which two instances count as meeting (the film gap is ~2 px)
 
-def _truth_path(path: nn.Linear | nn.Conv2d, gain: float) -> nn.Linear | nn.Conv2d | None:
+def truth_path(path: nn.Linear | nn.Conv2d, gain: float) -> nn.Linear | nn.Conv2d | None:
     """`path` started as gain x (input 1: the share on a meeting line, or the global area
     statistic) in dimension 0 and nothing elsewhere; None where the gain is 0 (no path, as
     checkpoints made before)."""
@@ -122,7 +122,7 @@ class TruthPathEncoder(LatentEncoder):
             self.truth = _grid_path(grid_cells(config.image_size), config.latent_dim,
                                     config.encoder_truth_gain)
         else:
-            self.truth = _truth_path(nn.Linear(2, config.latent_dim),
+            self.truth = truth_path(nn.Linear(2, config.latent_dim),
                                      config.encoder_truth_gain)
 
     def forward(self, features: OrderedDict[str, Tensor], targets: list[dict[str, Tensor]],

@@ -115,7 +115,7 @@ def test_fitted_alone_the_prior_closes_most_of_its_kl():
     assert float(loss.detach()) < 0.3 * first
 
 
-def test_a_maskrcnn_checkpoint_starts_the_bias_ablations_decoder_unchanged(tmp_path):
+def test_a_maskrcnn_checkpoint_starts_the_shared_injections_decoder_unchanged(tmp_path):
     torch.manual_seed(1)
     baseline = build_maskrcnn(TINY).eval()
     save(tmp_path / "m.pt", "maskrcnn", TINY, baseline)
