@@ -3,7 +3,8 @@ beside their matched MaskRCNN, measured at every kept step (`steps/model-N.pt`).
 
     python experiments/training_curve.py --arm latent-reference=DIR [--arm NAME=DIR ...]
         --baseline DIR [--data data/a23] [--split val] [--images 32] [--ap-images 100]
-        [--samples 16] [--threads 1] [--cache runs/training-curve] [--name training_curve]
+        [--samples 16] [--threads 1] [--every 1] [--cache runs/training-curve]
+        [--name training_curve]
 
 DIR is a `picksim train` folder (its `steps/` hold the kept models), named as given (a
 relative path, as runs/NAME linked to a folder outside the work tree). At each kept step of
@@ -199,6 +200,8 @@ def arms(specs: list[str]) -> dict[str, Path]:
         name, _, folder = spec.partition("=")
         if not name or not folder:
             raise UsageError(f"--arm {spec!r}: write NAME=FOLDER")
+        if name == "maskrcnn":
+            raise UsageError("--arm maskrcnn: that name is the matched baseline's (--baseline)")
         out[name] = Path(folder)
     return out
 
@@ -300,24 +303,27 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--cache", default="runs/training-curve")
     parser.add_argument("--name", default="training_curve")
+    parser.add_argument("--every", type=int, default=1, help="measure the kept steps that "
+                        "are multiples of this (default: every kept step)")
     args = parser.parse_args()
+    if args.every < 1:
+        raise UsageError(f"--every must be at least 1, got {args.every}")
     torch.set_num_threads(args.threads)
     keep_freed_memory()
     folders = arms(args.arm)
     baseline = Path(args.baseline)
-    for folder in (*folders.values(), baseline):
-        if not kept_steps(folder):
-            raise UsageError(f"{folder} holds no kept models (steps/model-N.pt): train with "
+    for folder in (*folders.values(), baseline):  # a training under way may keep none yet
+        if not (folder / "train.jsonl").is_file():
+            raise UsageError(f"{folder} is no training folder (no train.jsonl): train with "
                              "a recipe whose stage sets keep_every")
     dataset = open_data_set(args.data, args.split)
     cache = Path(args.cache)
     cache.mkdir(parents=True, exist_ok=True)
     log_path = cache / f"{args.name}.jsonl"
     done = read_cache(log_path)
-    todo = [(arm, step, path) for arm, folder in folders.items()
-            for step, path in kept_steps(folder).items() if (arm, step) not in done]
-    todo += [("maskrcnn", step, path) for step, path in kept_steps(baseline).items()
-             if ("maskrcnn", step) not in done]
+    todo = [(arm, step, path) for arm, folder in [*folders.items(), ("maskrcnn", baseline)]
+            for step, path in kept_steps(folder).items()
+            if step % args.every == 0 and (arm, step) not in done]
     if todo:
         scenes = Scenes(dataset, args.images, args.ap_images)
         with open(log_path, "a") as log:

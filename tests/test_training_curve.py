@@ -1,5 +1,5 @@
 """experiments/training_curve.py: its intervals, the kept steps it finds, its cache, and
-the one line it ends with when a folder holds no kept models."""
+the one line it ends with when a folder is no training folder."""
 
 import importlib.util
 import json
@@ -54,11 +54,13 @@ def test_arms_are_name_equals_folder():
     assert curve.arms(["a=runs/x"]) == {"a": curve.Path("runs/x")}
     with pytest.raises(curve.UsageError, match="NAME=FOLDER"):
         curve.arms(["runs/x"])
+    with pytest.raises(curve.UsageError, match="the matched baseline's"):
+        curve.arms(["maskrcnn=runs/x"])
 
 
-def test_a_folder_without_kept_models_is_one_line_and_exit_2(tmp_path):
+def test_a_folder_that_is_no_training_is_one_line_and_exit_2(tmp_path):
     done = subprocess.run([sys.executable, "experiments/training_curve.py", "--arm",
                            f"a={tmp_path}", "--baseline", str(tmp_path)], cwd=ROOT,
                           capture_output=True, text=True)
     assert done.returncode == 2
-    assert done.stderr.strip().count("\n") == 0 and "holds no kept models" in done.stderr
+    assert done.stderr.strip().count("\n") == 0 and "no training folder" in done.stderr
