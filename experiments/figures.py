@@ -146,6 +146,11 @@ def sensitivity_picture(path: Path) -> str:
     return "experiments/results/sensitivity.json"
 
 
+def training_curve_picture(path: Path) -> str:
+    _script("training_curve").curve_figure(result("training_curve"), path)
+    return "experiments/results/training_curve.json"
+
+
 def report_picture(grasps: int) -> Callable[[Path], str]:
     """The first page of `picksim report` on a small MaskRCNN run: its table line and the
     first gallery entries (every double pick first), drawn as the report draws them."""
@@ -187,6 +192,7 @@ def pictures(report_grasps: int) -> dict[str, tuple[str | None, Callable[[Path],
         "knobs.png": (None, knobs_picture),
         "report.png": (None, report_picture(report_grasps)),
         "sensitivity.png": ("sensitivity", sensitivity_picture),
+        "training_curve.png": ("training_curve", training_curve_picture),
     }
 
 

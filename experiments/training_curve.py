@@ -3,7 +3,7 @@ beside their matched MaskRCNN, measured at every kept step (`steps/model-N.pt`).
 
     python experiments/training_curve.py --arm latent-reference=DIR [--arm NAME=DIR ...]
         --baseline DIR [--data data/a23] [--split val] [--images 32] [--ap-images 100]
-        [--samples 16] [--threads 1] [--every 1] [--cache runs/training-curve]
+        [--samples 16] [--threads 1] [--start CKPT] [--every 1] [--cache runs/training-curve]
         [--name training_curve]
 
 DIR is a `picksim train` folder (its `steps/` hold the kept models), named as given (a
@@ -285,6 +285,12 @@ def markdown(result: dict[str, Any]) -> str:
                                             f"{b['seams']['seal']['split']['mean']:.3f} / "
                                             f"{b['seams']['flush_end']['split']['mean']:.3f} |"
                                             if b else "not kept | |"))
+    lines += ["", "The matched MaskRCNN (step 0: the checkpoint every arm started from):", "",
+              "| step | images seen | mask AP | split at seals | split at end-to-end gaps |",
+              "|---|---|---|---|---|"]
+    lines += [f"| {r['step']} | {r['images_seen']} | {r['mask_ap']:.3f} | "
+              f"{share(r['seams']['seal']['split'])} | {share(r['seams']['flush_end']['split'])} |"
+              for r in result["maskrcnn"]]
     return "\n".join(lines) + "\n"
 
 
@@ -303,6 +309,9 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--cache", default="runs/training-curve")
     parser.add_argument("--name", default="training_curve")
+    parser.add_argument("--start", help="the checkpoint the arms started from (the shipped "
+                        "MaskRCNN, assets/weights/maskrcnn.pt), measured as the baseline's "
+                        "step 0")
     parser.add_argument("--every", type=int, default=1, help="measure the kept steps that "
                         "are multiples of this (default: every kept step)")
     args = parser.parse_args()
@@ -324,6 +333,8 @@ def main() -> None:
     todo = [(arm, step, path) for arm, folder in [*folders.items(), ("maskrcnn", baseline)]
             for step, path in kept_steps(folder).items()
             if step % args.every == 0 and (arm, step) not in done]
+    if args.start and ("maskrcnn", 0) not in done:
+        todo.insert(0, ("maskrcnn", 0, Path(args.start)))
     if todo:
         scenes = Scenes(dataset, args.images, args.ap_images)
         with open(log_path, "a") as log:
@@ -346,7 +357,8 @@ def main() -> None:
                   [f"--arm {a}={f.as_posix()}" for a, f in folders.items()]
                   + [f"--baseline {baseline.as_posix()}", f"--split {args.split}",
                      f"--images {args.images}", f"--ap-images {args.ap_images}",
-                     f"--samples {args.samples}", f"--name {args.name}"]),
+                     f"--samples {args.samples}", f"--name {args.name}"]
+                  + ([f"--start {args.start}"] if args.start else [])),
               "split": args.split, "images": args.images, "ap_images": args.ap_images,
               "samples": args.samples,
               "arms": {arm: [{**r, "baseline": baselines.get(r["step"])}
