@@ -14,6 +14,7 @@ from segmentation.checkpoint import load, save
 from segmentation.data import ToteDataset
 from segmentation.eval_figures import tables, write_report
 from segmentation.evaluate import evaluate, predict_split
+from segmentation.inference import SampleRule
 from segmentation.latent import LatentConfig
 from segmentation.latent_build import build_latent
 from segmentation.maskrcnn import ModelConfig, build_maskrcnn
@@ -80,15 +81,18 @@ def test_eval_command_errors(data, tmp_path):
         assert message in result.stderr and "Traceback" not in result.stderr
 
 
-def test_eval_draws_the_samples_the_robots_segmenter_draws(data, tmp_path, monkeypatch):
-    monkeypatch.setattr("segmentation.inference.MIN_SCORE", 0.0)  # an untrained model's scores
-    torch.manual_seed(0)
+def test_eval_draws_the_samples_the_robots_segmenter_draws(data, tmp_path):
+    # An untrained model scores below the text rule's 0.5: both sides keep every detection
+    # the box head passes (its own 0.05), and this seed's model has some.
+    torch.manual_seed(3)
     save(tmp_path / "l.pt", "latent", LatentConfig(), build_latent(LatentConfig()))
     dataset = ToteDataset(data, "val")
     cached = predict_split(dataset, "latent", tmp_path / "l.pt", 2, 7, tmp_path / "c.jsonl",
-                           progress=False)
+                           progress=False, floor=0.0)
     color, height = dataset.arrays(0)
-    segmenter = LatentSegmenter(load(tmp_path / "l.pt", "latent")[0], "union", samples=2, seed=7)
+    keep_all = SampleRule(confidence_floor=0.0, union_floor=0.0)
+    segmenter = LatentSegmenter(load(tmp_path / "l.pt", "latent")[0], "union", samples=2, seed=7,
+                                rule=keep_all)
     robot = segmenter.predict(SimpleNamespace(color=color, height=height)).samples
     assert sum(len(s.masks) for s in robot) > 0
     for ours, theirs in zip(cached[0].samples, robot, strict=True):
