@@ -425,8 +425,9 @@ def build_parser() -> argparse.ArgumentParser:
 
     tr = sub.add_parser("train", help="train a model by its recipe on a generated data set")
     tr.add_argument("--model", choices=recipe_names(), help="a shipped recipe "
-                    "(assets/recipes/NAME.json): the architecture and the training stages "
-                    "its shipped weights were made with (default: none; this or --recipe)")
+                    "(assets/recipes/NAME.json): the model's architecture and training stages, "
+                    "from what a clone holds (its card's history says how the shipped file "
+                    "was made; default: none; this or --recipe)")
     tr.add_argument("--recipe", help="a recipe file of your own, in place of --model "
                     "(default: none)")
     tr.add_argument("--data", required=True, help="data set folder from picksim generate")

@@ -193,7 +193,9 @@ def load_recipe(path: str | Path) -> Recipe:
 
 
 def recipe_names() -> list[str]:
-    return sorted(p.stem for p in RECIPES_DIR.glob("*.json"))
+    """The shipped segmentation recipes (the zoo's other files train other models)."""
+    return sorted(p.stem for p in RECIPES_DIR.glob("*.json")
+                  if json.loads(p.read_text()).get("kind") in KINDS)
 
 
 def named_recipe(name: str) -> Recipe:

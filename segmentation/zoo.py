@@ -6,9 +6,11 @@ summary the command line shows, the form its checkpoints must be (latent models)
 rule its samples are merged by, and whether `picksim eval` has rows for it.
 
 The registry of runnable models, `picksim eval`'s resolution and the tests' table of
-shipped models read it from here. Reading the zoo is JSON alone (no torch), so the
-command line can list the names before anything heavy is loaded; `recipes.parse_recipe`
-checks the same files in full.
+shipped models read it from here. The learned grasp policy has its file here too (kind
+`grasp_fcn`, trained by experiments/release/train_grasp_policy.py, which reads it): a
+model of the benchmark, though not a segmenter, so `segmentation.recipes` leaves it out.
+Reading the zoo is JSON alone (no torch), so the command line can list the names before
+anything heavy is loaded; `recipes.parse_recipe` checks the same files in full.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ class ZooEntry:
     """A shipped model: its name, what it is and where its weights lie."""
 
     name: str
-    kind: str  # "maskrcnn" or "latent"
+    kind: str  # "maskrcnn" or "latent", or "grasp_fcn" (picksim's learned grasp policy)
     summary: str
     weights: str  # a file in assets/weights; its card is the .json of the same stem
     form: str | None = None  # latent: segmentation.latent_build.form_of of its checkpoints

@@ -22,14 +22,15 @@ from segmentation.recipes import (
 from segmentation.train import TrainConfig
 from segmentation.zoo import zoo
 
-# recipe -> the shipped file it makes
-SHIPPED = {name: Path(entry.weights).stem for name, entry in zoo().items()}
+# segmentation recipe -> the shipped file it makes
+SHIPPED = {name: Path(entry.weights).stem for name, entry in zoo().items()
+           if entry.kind != "grasp_fcn"}  # the grasp policy's: tests/test_train_grasp_policy
 
 
-def test_every_shipped_weights_file_has_its_recipe_and_every_recipe_its_weights():
+def test_every_shipped_weights_file_has_its_zoo_file_and_every_zoo_file_its_weights():
     assert set(recipe_names()) == set(SHIPPED)
-    shipped = {p.stem for p in WEIGHTS_DIR.glob("*.pt")} - {"grasp_fcn"}  # not a segmenter
-    assert set(SHIPPED.values()) == shipped
+    assert {Path(e.weights).stem for e in zoo().values()} == {
+        p.stem for p in WEIGHTS_DIR.glob("*.pt")}
 
 
 @pytest.mark.parametrize("name", sorted(SHIPPED))
@@ -43,8 +44,23 @@ def test_a_recipe_makes_the_model_its_card_describes(name):
     # a card made before a field existed was trained with that field's default
     made_with = {k: card["train_config"].get(k, getattr(TrainConfig(), k)) for k in STAGE_FIELDS}
     assert {k: getattr(last, k) for k in STAGE_FIELDS} == made_with
-    if len(recipe.stages) == 1:
+    if "history" in card:  # made across protocols: the recipe takes its steps on one data set
+        assert card["history"][-1]["iters"] == last.iters
+        assert sum(h["iters"] for h in card["history"]) == recipe_steps(recipe)
+    elif len(recipe.stages) == 1:  # a later stage starts from the stage before
         assert Path(card["init"]["checkpoint"]).name == Path(recipe.init).name
+
+
+def recipe_steps(recipe) -> int:
+    return sum(stage.config().iters for stage in recipe.stages)
+
+
+@pytest.mark.parametrize("name", sorted(SHIPPED))
+def test_every_shipped_recipe_starts_from_what_a_clone_holds(name):
+    from picksim_assets import shipped_path
+
+    init = named_recipe(name).init
+    assert init is None or shipped_path(init).is_file()
 
 
 def good() -> dict:

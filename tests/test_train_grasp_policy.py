@@ -95,3 +95,40 @@ def test_the_learning_rate_holds_then_falls_to_nothing():
     assert [lr_share(s, 8) for s in (0, 5, 6, 7, 8)] == [1.0, 1.0, 1.0, 0.5, 0.0]
     # a run extended from 3000 to 4000 steps had the longer run's rate all along
     assert all(lr_share(s, 3000) == lr_share(s, 4000) == 1.0 for s in range(0, 2250, 50))
+
+
+def test_the_zoo_file_of_the_policy_is_the_schedule_its_card_was_made_with():
+    import json
+
+    from release.train_grasp_policy import RECIPE, read_recipe
+
+    from picksim_assets import WEIGHTS_DIR
+
+    recipe = read_recipe(RECIPE)
+    card = json.loads((WEIGHTS_DIR / "grasp_fcn.json").read_text())
+    assert recipe.model == card["model_config"]
+    assert (recipe.episodes, recipe.seed) == (card["data_set"]["episodes"],
+                                              card["data_set"]["seed"])
+    assert (recipe.iters, recipe.batch, recipe.lr) == (card["iterations"], card["batch"],
+                                                       card["lr"])
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    (lambda d: d.update(kind="latent"), "kind 'latent' is not grasp_fcn"),
+    (lambda d: d["stages"].append(d["stages"][0]), "not a grasp recipe"),
+    (lambda d: d.pop("rollouts"), "not a grasp recipe"),
+    (lambda d: d["model"].update(depth=3), "model takes yaws, cups and width"),
+])
+def test_a_bad_grasp_recipe_is_refused_naming_the_problem(tmp_path, change, message):
+    import json
+
+    from release.train_grasp_policy import RECIPE, read_recipe
+
+    from picksim.errors import UsageError
+
+    doc = json.loads(RECIPE.read_text())
+    change(doc)
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(UsageError, match=message):
+        read_recipe(path)

@@ -1,8 +1,11 @@
 """Train the learned grasp policy (`picksim.bench.learned_policy`) from env rollouts.
 
-    python experiments/release/train_grasp_policy.py --data DIR --out DIR [--episodes 150]
-        [--iters 4000] [--batch 4] [--lr 1e-3] [--seed 101] [--workers 2] [--threads 2]
-        [--ship]
+    python experiments/release/train_grasp_policy.py --data DIR --out DIR
+        [--recipe assets/recipes/grasp-fcn.json] [--episodes N] [--iters N] [--batch N]
+        [--lr X] [--seed N] [--workers 2] [--threads 2] [--ship]
+
+The schedule is the zoo's file of the policy, `assets/recipes/grasp-fcn.json` (150
+rollouts of seed 101; 4000 steps of 4 at 1e-3; the net 32 wide): the flags override it.
 
 Three stages, each resumable (a rerun skips what is on disk):
 1. Rollouts: the benchmark's planner on the oracle's masks plays `--episodes` totes of
@@ -27,6 +30,7 @@ import argparse
 import json
 import os
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -50,10 +54,44 @@ from picksim.sim.fusion import TopDownGrid
 from picksim.sim.observation import Observation
 from picksim.threads import set_torch_threads
 from picksim.workers import ordered_map
+from picksim_assets import RECIPES_DIR
 
+RECIPE = RECIPES_DIR / "grasp-fcn.json"
 CHECKPOINT_EVERY = 200
 VAL_SHARE = 0.1
 DECAY_FROM = 0.75
+
+
+@dataclass(frozen=True)
+class GraspRecipe:
+    """The policy's zoo file: the net's shape, the rollouts, and its one training stage."""
+
+    model: dict[str, int]  # GraspQualityNet's yaws, cups, width
+    episodes: int
+    seed: int  # the rollouts' totes and the batches
+    iters: int
+    batch: int
+    lr: float
+
+
+def read_recipe(path: Path) -> GraspRecipe:
+    """The grasp recipe at `path`; a UsageError naming the first problem."""
+    try:
+        doc = json.loads(path.read_text())
+        (stage,) = doc["stages"]
+        recipe = GraspRecipe(dict(doc["model"]), doc["rollouts"]["episodes"],
+                             doc["rollouts"]["seed"], stage["iters"], stage["batch"],
+                             float(stage["lr"]))
+    except OSError as exc:
+        raise UsageError(f"--recipe {path}: cannot read it ({exc.strerror})") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise UsageError(f"--recipe {path}: not a grasp recipe (model, rollouts and one "
+                         f"stage of iters, batch, lr): {exc!r}") from None
+    if doc.get("kind") != "grasp_fcn":
+        raise UsageError(f"--recipe {path}: kind {doc.get('kind')!r} is not grasp_fcn")
+    if set(recipe.model) - {"yaws", "cups", "width"}:
+        raise UsageError(f"--recipe {path}: model takes yaws, cups and width")
+    return recipe
 
 
 class Recorder:
@@ -181,11 +219,12 @@ def lr_share(step: int, iters: int) -> float:
 
 
 def train(steps: dict[str, Any], out: Path, episodes: int, iters: int, batch_size: int,
-          lr: float, seed: int) -> dict[str, Any]:
-    """Stage 2, resumable from OUT/last.pt: the net and its validation history."""
+          lr: float, seed: int, model: dict[str, int] | None = None) -> dict[str, Any]:
+    """Stage 2, resumable from OUT/last.pt: the net (GraspQualityNet(**model)) and its
+    validation history."""
     out.mkdir(parents=True, exist_ok=True)
     torch.manual_seed(seed)
-    net = GraspQualityNet()
+    net = GraspQualityNet(**(model or {}))
     optimiser = torch.optim.AdamW(net.parameters(), lr=lr, weight_decay=1e-4)
     held_out = steps["episode"] >= episodes - max(1, int(round(episodes * VAL_SHARE)))
     train_index, val_index = np.flatnonzero(~held_out), np.flatnonzero(held_out)
@@ -250,24 +289,30 @@ def main() -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--data", required=True, help="rollout folder (made if missing)")
     parser.add_argument("--out", required=True, help="training folder: OUT/last.pt resumes")
-    parser.add_argument("--episodes", type=int, default=150)
-    parser.add_argument("--iters", type=int, default=4000)
-    parser.add_argument("--batch", type=int, default=4)
-    parser.add_argument("--lr", type=float, default=1e-3)
-    parser.add_argument("--seed", type=int, default=101,
-                        help="rollout and batch seed (the tables play seed 0)")
+    parser.add_argument("--recipe", type=Path, default=RECIPE,
+                        help="the schedule (default: the shipped grasp-fcn recipe)")
+    parser.add_argument("--episodes", type=int, help="rollouts (default: the recipe's)")
+    parser.add_argument("--iters", type=int, help="steps (default: the recipe's)")
+    parser.add_argument("--batch", type=int, help="images a step (default: the recipe's)")
+    parser.add_argument("--lr", type=float, help="peak rate (default: the recipe's)")
+    parser.add_argument("--seed", type=int, help="rollout and batch seed (default: the "
+                        "recipe's; the tables play seed 0)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--threads", type=int, help="torch threads (default: picksim.threads)")
     parser.add_argument("--ship", action="store_true",
                         help="write assets/weights/grasp_fcn.{pt,json} at the end")
     args = parser.parse_args()
+    recipe = read_recipe(args.recipe)
+    for key in ("episodes", "iters", "batch", "lr", "seed"):
+        if getattr(args, key) is None:
+            setattr(args, key, getattr(recipe, key))
     if min(args.episodes, args.iters, args.batch) < 1:
         raise UsageError("--episodes, --iters and --batch must be at least 1")
     collect(Path(args.data), args.episodes, args.seed, args.workers)
     args.threads = set_torch_threads(args.threads)
     steps = load(Path(args.data), args.episodes, TopDownGrid.from_config(SceneConfig()))
     trained = train(steps, Path(args.out), args.episodes, args.iters, args.batch, args.lr,
-                    args.seed)
+                    args.seed, recipe.model)
     print(json.dumps(trained["final"]))
     if args.ship:
         ship(trained, args)

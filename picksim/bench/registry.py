@@ -214,9 +214,8 @@ BUILTINS: dict[str, ModelEntry] = {e.name: e for e in (
     *(ModelEntry(e.name, e.summary, _latent(e.name), _latent_label(e.name), weights=e.weights,
                  evaluates=e.evaluates, options=SampleOptions)
       for e in ZOO_ORDER if e.kind == "latent"),
-    ModelEntry("grasp-fcn", "not a segmenter: the learned grasp policy, a grasp-quality "
-               "net on colour and height that picks the grasp itself", _grasp_fcn,
-               weights="grasp_fcn.pt", plans=True),
+    *(ModelEntry(e.name, e.summary, _grasp_fcn, weights=e.weights, plans=True)
+      for e in ZOO_ORDER if e.kind == "grasp_fcn"),
     ModelEntry("oracle-merge", "ground truth with touching pairs merged (probability "
                "--merge)", _perturbed("merge"),
                lambda s: f"oracle-merge q={s.resolved().options.merge:g}",
