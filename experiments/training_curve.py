@@ -2,7 +2,7 @@
 beside their matched MaskRCNN, measured at every kept step (`steps/model-N.pt`).
 
     python experiments/training_curve.py --arm latent-reference=DIR [--arm NAME=DIR ...]
-        --baseline DIR [--data data/a23] [--split val] [--images 32] [--ap-images 100]
+        [--baseline DIR] [--data data/a23] [--split val] [--images 32] [--ap-images 100]
         [--samples 16] [--threads 1] [--start CKPT] [--every 1] [--cache runs/training-curve]
         [--name training_curve]
 
@@ -299,7 +299,8 @@ def main() -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--arm", action="append", required=True, help="NAME=FOLDER of a "
                         "latent training (repeatable)")
-    parser.add_argument("--baseline", required=True, help="the matched MaskRCNN's folder")
+    parser.add_argument("--baseline", help="the matched MaskRCNN's folder (default: none "
+                        "yet; the arms' steps show its records where the cache has them)")
     parser.add_argument("--data", default=DATA_SET)
     parser.add_argument("--split", default="val")
     parser.add_argument("--images", type=int, default=32)
@@ -320,8 +321,9 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     keep_freed_memory()
     folders = arms(args.arm)
-    baseline = Path(args.baseline)
-    for folder in (*folders.values(), baseline):  # a training under way may keep none yet
+    baseline = Path(args.baseline) if args.baseline else None
+    for folder in (*folders.values(), *([baseline] if baseline else [])):
+        # a training under way may keep none yet
         if not (folder / "train.jsonl").is_file():
             raise UsageError(f"{folder} is no training folder (no train.jsonl): train with "
                              "a recipe whose stage sets keep_every")
@@ -330,7 +332,8 @@ def main() -> None:
     cache.mkdir(parents=True, exist_ok=True)
     log_path = cache / f"{args.name}.jsonl"
     done = read_cache(log_path)
-    todo = [(arm, step, path) for arm, folder in [*folders.items(), ("maskrcnn", baseline)]
+    measured_folders = [*folders.items(), *([("maskrcnn", baseline)] if baseline else [])]
+    todo = [(arm, step, path) for arm, folder in measured_folders
             for step, path in kept_steps(folder).items()
             if step % args.every == 0 and (arm, step) not in done]
     if args.start and ("maskrcnn", 0) not in done:
@@ -355,7 +358,8 @@ def main() -> None:
     baselines = {step: r for (arm, step), r in done.items() if arm == "maskrcnn"}
     result = {**provenance(), "command": "python experiments/training_curve.py " + " ".join(
                   [f"--arm {a}={f.as_posix()}" for a, f in folders.items()]
-                  + [f"--baseline {baseline.as_posix()}", f"--split {args.split}",
+                  + ([f"--baseline {baseline.as_posix()}"] if baseline else [])
+                  + [f"--split {args.split}",
                      f"--images {args.images}", f"--ap-images {args.ap_images}",
                      f"--samples {args.samples}", f"--name {args.name}"]
                   + ([f"--start {args.start}"] if args.start else [])),

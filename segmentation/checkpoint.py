@@ -11,7 +11,7 @@ from typing import Any
 import torch
 
 from segmentation.latent import LatentConfig
-from segmentation.latent_build import build_latent
+from segmentation.latent_build import build_latent, latent_config, unformed_config
 from segmentation.maskrcnn import ModelConfig, build_maskrcnn
 
 FORMAT = "picksim-segmentation/1"
@@ -32,6 +32,7 @@ def save(path: str | Path, kind: str, config: ModelConfig, model: torch.nn.Modul
     weights = {name: t.half() if half and t.is_floating_point() else t
                for name, t in model.state_dict().items()}
     payload = {"format": FORMAT, "kind": kind, "config": dataclasses.asdict(config),
+               **({"form": config.form} if isinstance(config, LatentConfig) else {}),
                "state_dict": weights, "meta": {**(meta or {}), "stored_as": "fp16" if half
                                                else "fp32"}}
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
@@ -48,7 +49,8 @@ def quiet_load(path: str | Path) -> Any:
 
 
 def read(path: str | Path) -> dict[str, Any]:
-    """The checked payload of a checkpoint file (format, kind, config, state_dict, meta)."""
+    """The checked payload of a checkpoint file (format, kind, config, state_dict, meta;
+    a latent model's form, in files written since forms were stored)."""
     path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"checkpoint {path} does not exist")
@@ -74,8 +76,13 @@ def load(path: str | Path, kind: str) -> tuple[torch.nn.Module, ModelConfig, dic
     config_class, builder = KINDS[kind]
     try:
         stored = {**STORED_BEFORE.get(kind, {}), **payload["config"]}
-        config = config_class(**{k: tuple(v) if isinstance(v, list) else v
-                                 for k, v in stored.items()})
+        if kind != "latent":
+            config = config_class(**{k: tuple(v) if isinstance(v, list) else v
+                                     for k, v in stored.items()})
+        elif "form" in payload:
+            config = latent_config(stored, payload["form"])
+        else:
+            config = unformed_config(stored)
         model = builder(config)
     except (TypeError, ValueError) as exc:
         raise CheckpointError(f"{path} has an unusable model config: {exc}") from None

@@ -36,35 +36,43 @@ from segmentation.maskrcnn import ModelConfig
 LOGVAR_RANGE = (-10.0, 6.0)  # clamped: exp() of a runaway log-variance overflows
 
 
+# The paper's forms, by the injection: its public implementation's (segmentation.
+# latent_reference), the shared budget form of that injection (today's `latent`), its text's.
+PAPER_FORMS = {"levels": "reference", "bias": "shared", "convs": "text"}
+
+
 @dataclass(frozen=True)
 class LatentConfig(ModelConfig):
-    """The latent model's settings, stored in every checkpoint. The paper's first; the
-    extensions' fields keep the paper's model where left at their defaults."""
+    """The paper's latent model, stored in every checkpoint: one global z, put into the
+    features by one of the paper's injections, with the prior and encoder of its text
+    (pooled, graph) or of its public implementation (levels, attention). An extension's
+    config subclasses this and adds its own fields (segmentation.latent_truth, _placed,
+    _spatial, _coords)."""
 
     latent_dim: int = 64  # the reference's z size
     encoder_width: int = 64
     graph_layers: int = 2
     prior_width: int = 128
-    # "levels" (the reference: a 1 x 1 conv per level), "bias" (one shared 1 x 1 conv, the
-    # control `latent-shared`), "convs" (the text), "placed" (an extension)
-    injection: str = "convs"
+    injection: str = "convs"  # a key of PAPER_FORMS
     injection_start: str = "default"  # "levels": torch's default init or "identity"
     injection_width: int = 64  # channels between the two 3 x 3 convs
     injection_gain: float = 0.3  # the residual branch starts small (docs/LATENT.md)
     injection_z_std: float = 1.0  # init std of the convs' weights on z (docs/LATENT.md)
     injection_tiled_z_std: float | None = None  # of the tiled z's weights alone, if set
     injection_init_std: float = 0.01  # "bias": init std of the z part of its 1 x 1 conv
-    place_channels: int = 8  # "placed": maps z is spread into (segmentation.latent_placed)
-    place_start: str = "random"  # "placed": "random" or "grid", how that map starts
-    prior: str = "pooled"  # "pooled": the text's; "levels": the reference's; "placed": ext.
+    prior: str = "pooled"  # "pooled": the text's; "levels": the reference's
     encoder: str = "graph"  # "graph": the text's; "attention": the reference's
     encoder_roi: int = 32  # "attention": crop size (the reference's 64; docs/LATENT.md)
     encoder_node: int = 512  # "attention": node width
     attention_layers: int = 8  # "attention": layers over the image's nodes
     posterior_logvar_init: float = -4.0  # at 0 the posterior collapsed (docs/LATENT.md)
-    layout: str = "global"  # "global": one z per image; "spatial": a z per cell (ext.)
-    encoder_truth_gain: float = 0.0  # > 0: the truth path (segmentation.latent_truth)
-    encoder_truth_statistic: str = "meeting"  # its statistic: "meeting", "area", "grid"
+
+    @property
+    def form(self) -> str:
+        """Which latent model this config builds: one of PAPER_FORMS' values here, an
+        extension's own name in a subclass (checkpoints store it; the registry checks a
+        checkpoint against the name it is run under by it)."""
+        return PAPER_FORMS.get(self.injection, "unknown")
 
 
 def gaussian_kl(mu_q: Tensor, logvar_q: Tensor, mu_p: Tensor, logvar_p: Tensor) -> Tensor:
@@ -183,12 +191,11 @@ class LatentEncoder(nn.Module):
 class ConvInjection(nn.Module):
     """[f, tiled z] -> two 3 x 3 convs with a ReLU between -> added to f, on every level."""
 
-    def __init__(self, channels: int, config: LatentConfig, placed: int = 0) -> None:
-        """`placed`: input maps of a subclass's, between f and z in the first conv."""
+    def __init__(self, channels: int, config: LatentConfig) -> None:
         super().__init__()
         width = config.injection_width
         self.channels, self.z_dim = channels, config.latent_dim
-        self.first = nn.Conv2d(channels + placed + config.latent_dim, width, 3, padding=1)
+        self.first = nn.Conv2d(self.first_inputs(channels, config), width, 3, padding=1)
         self.last = nn.Conv2d(width, channels, 3, padding=1)
         with torch.no_grad():
             nn.init.normal_(self.first.weight[:, channels:], std=config.injection_z_std)
@@ -197,6 +204,12 @@ class ConvInjection(nn.Module):
                                 std=config.injection_tiled_z_std)
             self.last.weight.mul_(config.injection_gain)
             self.last.bias.zero_()
+
+    @staticmethod
+    def first_inputs(channels: int, config: LatentConfig) -> int:
+        """The first conv's input maps: the level's, then the tiled z's (a subclass may put
+        maps of its own between them)."""
+        return channels + config.latent_dim
 
     def zero_z(self) -> None:
         """Make the maps independent of z (tests start from a model that ignores it)."""
@@ -212,13 +225,10 @@ class ConvInjection(nn.Module):
         return self.tiled_part(z, shape)
 
     def tiled_part(self, z: Tensor, shape: tuple[int, int]) -> Tensor:
-        """The first conv's z part, (k, width, h, w). A spatial z (k, d, rows, cols) is
-        resized to the level bilinearly; a global one (k, d) is z everywhere, done without
-        tiling: each of the 9 taps adds W_tap z where the tap falls inside the map."""
+        """The first conv's part from z (k, d) tiled over the map, (k, width, h, w), done
+        without tiling: each of the 9 taps adds W_tap z where the tap falls inside it."""
         h, w = shape
         weight = self.first.weight[:, -self.z_dim:]  # (width, d, 3, 3)
-        if z.dim() == 4:
-            return resized_conv(z, weight, shape)
         taps = torch.einsum("kd,odt->kto", z, weight.flatten(2))  # (k, 9, width)
         inside = F.pad(z.new_ones(1, 1, h, w), (1, 1, 1, 1))
         reach = torch.stack([inside[0, 0, dy:dy + h, dx:dx + w] for dy in range(3)
@@ -226,8 +236,8 @@ class ConvInjection(nn.Module):
         return torch.einsum("kto,thw->kohw", taps, reach)
 
     def forward(self, features: OrderedDict[str, Tensor], z: Tensor) -> OrderedDict[str, Tensor]:
-        """(B, d) or (B, d, rows, cols) latents on (B or 1, C, h, w) maps; one image's maps
-        are convolved once for all of its k samples (`sample`)."""
+        """(B, d) latents on (B or 1, C, h, w) maps; one image's maps are convolved once
+        for all of its k samples (`sample`)."""
         out = OrderedDict()
         for name, f in features.items():
             hidden = F.relu(self.image_part(f) + self.code_part(z, f.shape[-2:]))

@@ -1,22 +1,26 @@
 """A Latent-MaskRCNN from its config: MaskRCNN's parts, then a prior, an encoder and an
-injection, the paper's or an extension's, each chosen and checked here once.
+injection, each form's own, chosen by the config's class.
 
-The paper's model is `prior="pooled"`, `encoder_truth_gain=0`, `layout="global"` with the
-injection "bias" (its public implementation's 1 x 1 conv over [features, z]) or "convs"
-(its text's "a few convolutional layers"). A control: "bias-coords", the reference's
-injection with two coordinate channels (`segmentation.latent_coords`). Extensions: the
-placed injection and prior
-(`segmentation.latent_placed`), the truth path (`segmentation.latent_truth`), a spatial z
-(`segmentation.latent_spatial`). The parts are made in the order the checkpoints were
-trained in (MaskRCNN's, then prior, encoder, injection), so a seeded build gives the same
-starting weights as before the parts were split apart.
+The paper's model is `LatentConfig` (segmentation.latent), in three forms by its
+injection: "reference" (its public implementation's parts, segmentation.latent_reference),
+"shared" (that injection as one quietly started conv shared by the levels) and "text" (its
+words). A control and the extensions each have a config class and a builder of their own:
+"coords" (segmentation.latent_coords), "truth" (segmentation.latent_truth), "placed"
+(segmentation.latent_placed), "spatial" (segmentation.latent_spatial). The parts are made
+in the order the checkpoints were trained in (MaskRCNN's, then prior, encoder, injection),
+so a seeded build gives the starting weights it always gave.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
 from torch import nn
 
 from segmentation.latent import (
+    PAPER_FORMS,
     BiasInjection,
     ConvInjection,
     LatentConfig,
@@ -24,85 +28,73 @@ from segmentation.latent import (
     LatentMaskRCNN,
     LatentPrior,
 )
-from segmentation.latent_coords import CoordInjection
-from segmentation.latent_placed import PlacedInjection, PlacedPrior
+from segmentation.latent_coords import CoordsConfig, check_coords, coords_parts
+from segmentation.latent_placed import PlacedConfig, check_placed, placed_parts
 from segmentation.latent_reference import AttentionEncoder, LevelInjection, LevelPrior
-from segmentation.latent_spatial import SpatialEncoder, SpatialPrior
-from segmentation.latent_truth import TRUTH_STATISTICS, TruthPathEncoder
+from segmentation.latent_spatial import SpatialConfig, check_spatial, spatial_parts
+from segmentation.latent_truth import TruthConfig, check_truth, truth_parts
 from segmentation.maskrcnn import maskrcnn_parts
 
-INJECTIONS = {"convs": ConvInjection, "bias": BiasInjection, "placed": PlacedInjection,
-              "bias-coords": CoordInjection, "levels": LevelInjection}
-LAYOUTS = ("global", "spatial")
-PRIORS = ("pooled", "placed", "levels")
-ENCODERS = ("graph", "attention")
+Parts = tuple[nn.Module, nn.Module, nn.Module]
 # The reference implementation's parts: each needs the others (docs/LATENT.md).
 REFERENCE = {"injection": "levels", "prior": "levels", "encoder": "attention"}
+# The priors a prior-fitting stage may swap in (segmentation.recipes).
+PRIORS = ("pooled", "placed", "levels")
+# Each form's config class (the paper's three share one).
+CONFIGS: dict[str, type[LatentConfig]] = {
+    **dict.fromkeys(PAPER_FORMS.values(), LatentConfig), "coords": CoordsConfig,
+    "truth": TruthConfig, "placed": PlacedConfig, "spatial": SpatialConfig}
 
 
-def _choice(name: str, value: str, allowed) -> None:
-    if value not in allowed:
-        raise ValueError(f"{name} must be one of {', '.join(allowed)}, got {value!r}")
-
-
-def check_config(config: LatentConfig) -> None:
-    """Every rule of how the paper's parts and the extensions combine; ValueError names
-    the first one broken."""
-    _choice("injection", config.injection, INJECTIONS)
-    _choice("layout", config.layout, LAYOUTS)
-    _choice("prior", config.prior, PRIORS)
-    _choice("encoder", config.encoder, ENCODERS)
-    reference = {k: getattr(config, k) == v for k, v in REFERENCE.items()}
-    if any(reference.values()) and not all(reference.values()):
+def check_paper(config: LatentConfig) -> None:
+    """The paper's parts: its injections, its text's or its reference's prior and encoder,
+    the reference's three together."""
+    for name, allowed in (("injection", PAPER_FORMS), ("prior", ("pooled", "levels")),
+                          ("encoder", ("graph", "attention"))):
+        if getattr(config, name) not in allowed:
+            raise ValueError(f"{name} must be one of {', '.join(allowed)}, got "
+                             f"{getattr(config, name)!r}")
+    reference = [getattr(config, k) == v for k, v in REFERENCE.items()]
+    if any(reference) and not all(reference):
         raise ValueError("the reference's parts come together: injection 'levels', prior "
                          "'levels' and encoder 'attention'")
-    if all(reference.values()) and (config.layout != "global" or config.encoder_truth_gain):
-        raise ValueError("the reference form has one global z and no truth path")
-    _choice("encoder_truth_statistic", config.encoder_truth_statistic, TRUTH_STATISTICS)
-    if config.injection_tiled_z_std is not None and config.injection_tiled_z_std < 0:
-        raise ValueError(f"injection_tiled_z_std must be >= 0, got "
-                         f"{config.injection_tiled_z_std}")
-    if config.place_channels < 1:
-        raise ValueError(f"place_channels must be at least 1, got {config.place_channels}")
-    if config.encoder_truth_gain < 0:
-        raise ValueError(f"encoder_truth_gain must be >= 0, got {config.encoder_truth_gain}")
-    if config.layout == "spatial":
-        _check_spatial(config)
 
 
-def _check_spatial(config: LatentConfig) -> None:
-    """A spatial z is a map read by the convs injection, with a prior per cell."""
-    if config.injection != "convs":
-        raise ValueError("a spatial z needs the convs injection (a bias is one shift "
-                         "everywhere; placing is for a global z)")
-    if config.encoder_truth_statistic != "meeting":
-        raise ValueError("a spatial truth path reads each cell's meeting map; the area "
-                         "and grid statistics are one code per image (global layout)")
-    if config.prior != "pooled":
-        raise ValueError("a spatial z has a prior per cell already; a placed prior is for "
-                         "a global z")
-
-
-def latent_parts(config: LatentConfig) -> tuple[nn.Module, nn.Module, nn.Module]:
-    """(prior, encoder, injection) of a checked config, made in that order."""
+def paper_parts(config: LatentConfig) -> Parts:
+    """(prior, encoder, injection) of the paper's model, made in that order."""
     c, levels = config.fpn_channels, config.body_layers + 1
     if config.injection == "levels":
         return (LevelPrior(c, levels, config), AttentionEncoder(c, config),
                 LevelInjection(c, levels, config))
-    if config.layout == "spatial":
-        prior, encoder = SpatialPrior(c, config), SpatialEncoder(c, config)
-    else:
-        prior = (PlacedPrior(c, config) if config.prior == "placed"
-                 else LatentPrior(c, levels, config))
-        if config.encoder_truth_gain > 0:
-            encoder = TruthPathEncoder(c, config)
-        else:
-            encoder = LatentEncoder(c, config)
-    return prior, encoder, INJECTIONS[config.injection](c, config)
+    injection = {"convs": ConvInjection, "bias": BiasInjection}[config.injection]
+    return LatentPrior(c, levels, config), LatentEncoder(c, config), injection(c, config)
+
+
+# Each config class's rules and builder.
+FORMS: dict[type[LatentConfig], tuple[Callable[[Any], None], Callable[[Any], Parts]]] = {
+    LatentConfig: (check_paper, paper_parts), CoordsConfig: (check_coords, coords_parts),
+    TruthConfig: (check_truth, truth_parts), PlacedConfig: (check_placed, placed_parts),
+    SpatialConfig: (check_spatial, spatial_parts)}
+
+
+def check_config(config: LatentConfig) -> None:
+    """Every rule of the config's form; ValueError names the first one broken."""
+    if type(config) not in FORMS:
+        raise ValueError(f"no latent form has the config {type(config).__name__}")
+    if config.injection_tiled_z_std is not None and config.injection_tiled_z_std < 0:
+        raise ValueError(f"injection_tiled_z_std must be >= 0, got "
+                         f"{config.injection_tiled_z_std}")
+    FORMS[type(config)][0](config)
+
+
+def latent_parts(config: LatentConfig) -> Parts:
+    """(prior, encoder, injection) of a checked config, made in that order."""
+    return FORMS[type(config)][1](config)
 
 
 def build_latent(config: LatentConfig | None = None) -> LatentMaskRCNN:
-    """The model of `config` (default: the paper's, `LatentConfig()`), newly initialised."""
+    """The model of `config` (default: `LatentConfig()`, the paper's text form), newly
+    initialised."""
     config = config or LatentConfig()
     check_config(config)
     parts = maskrcnn_parts(config)  # first: the order the shipped models were made in
@@ -110,19 +102,58 @@ def build_latent(config: LatentConfig | None = None) -> LatentMaskRCNN:
     return LatentMaskRCNN(prior, encoder, injection, config.latent_dim, **parts)
 
 
-FORMS = {"levels": "reference", "bias": "shared", "convs": "text", "bias-coords": "coords"}
-
-
 def form_of(config: LatentConfig) -> str:
-    """Which latent model a config builds: "reference" (the authors' implementation),
-    "shared" (one shared, quietly started 1 x 1 conv: the control today's `latent` is),
-    "text" (the paper's words), the control "coords", or an extension ("placed",
-    "spatial", "truth"). The registry checks that a checkpoint is the model its name
-    promises by this."""
-    if config.layout == "spatial":
-        return "spatial"
-    if config.injection == "placed" or config.prior == "placed":
-        return "placed"
-    if config.encoder_truth_gain > 0:
-        return "truth"
-    return FORMS[config.injection]
+    """Which latent model a config builds (the registry checks a checkpoint against the
+    name it is run under by this)."""
+    return config.form
+
+
+def latent_config(fields: dict[str, Any], form: str | None = None) -> LatentConfig:
+    """The config of `form` with `fields`, checked: a recipe's model (form None: the
+    paper's, its form by the injection) or a checkpoint's stored config. ValueError
+    names a form or field that does not fit."""
+    if form is not None and form not in CONFIGS:
+        raise ValueError(f"form must be one of {', '.join(CONFIGS)}, got {form!r}")
+    config_class = CONFIGS[form] if form else LatentConfig
+    names = {f.name for f in dataclasses.fields(config_class)}
+    if set(fields) - names:
+        raise ValueError(f"{sorted(set(fields) - names)} are not fields of the "
+                         f"{form or 'paper'}'s config {config_class.__name__}")
+    config = config_class(**{k: tuple(v) if isinstance(v, list) else v
+                             for k, v in fields.items()})
+    if form is not None and config.form != form:
+        raise ValueError(f"its fields build the {config.form} form, not {form}")
+    check_config(config)
+    return config
+
+
+# What a checkpoint written before forms were stored holds for the fields that chose its
+# form then (one config held them all): the values at which they were off.
+UNFORMED_OFF = {"layout": "global", "place_channels": 8, "place_start": "random",
+                "encoder_truth_gain": 0.0, "encoder_truth_statistic": "meeting"}
+
+
+def unformed_config(fields: dict[str, Any]) -> LatentConfig:
+    """The config of a checkpoint written before forms were stored: its form by the rule
+    that held then (a spatial layout, else a placed part, else a truth path, else the
+    injection), and its fields less those the form's config has no place for, each of
+    which must be at its off value."""
+    fields = {**UNFORMED_OFF, **fields}
+    if fields["layout"] == "spatial":
+        form = "spatial"
+    elif "placed" in (fields.get("injection"), fields.get("prior")):
+        form = "placed"
+    elif fields["encoder_truth_gain"] > 0:
+        form = "truth"
+    elif fields.get("injection") == "bias-coords":
+        form = "coords"
+    else:
+        form = None
+    names = {f.name for f in dataclasses.fields(CONFIGS[form] if form else LatentConfig)}
+    dropped = {k: fields.pop(k) for k in list(fields) if k not in names and k in UNFORMED_OFF}
+    dropped.pop("layout")
+    live = {k: v for k, v in dropped.items() if v != UNFORMED_OFF[k]}
+    if live:
+        raise ValueError(f"it sets {sorted(live)}, which its {form or 'paper'} form has "
+                         "no place for")
+    return latent_config(fields, form)

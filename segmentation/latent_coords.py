@@ -7,20 +7,45 @@ a ramp over the map from the coordinates: each output channel gains a x + b y, t
 every image. What z does then depends on place only through the nonlinear layers after the
 injection (the RPN's and heads' convolutions), which see z's shift beside the ramp. The
 coordinate weights start small as z's do (`injection_init_std`): the features pass as
-they are at the start.
+they are at the start. `CoordsConfig` names the form, `coords_parts` builds the model.
 """
 
 from __future__ import annotations
 
 from collections import OrderedDict
+from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from segmentation.latent import LatentConfig
+from segmentation.latent import LatentConfig, LatentEncoder, LatentPrior
 
 COORDS = 2  # x and y, each in [-1, 1] across a feature map
+
+
+@dataclass(frozen=True)
+class CoordsConfig(LatentConfig):
+    """The text's prior and encoder with the coordinate injection."""
+
+    injection: str = "bias-coords"
+
+    @property
+    def form(self) -> str:
+        return "coords"
+
+
+def check_coords(config: CoordsConfig) -> None:
+    if (config.injection, config.prior, config.encoder) != ("bias-coords", "pooled", "graph"):
+        raise ValueError("the coords control is the bias-coords injection on the text's "
+                         "pooled prior and graph encoder")
+
+
+def coords_parts(config: CoordsConfig) -> tuple[nn.Module, nn.Module, nn.Module]:
+    """(prior, encoder, injection) of the coords control, made in that order."""
+    c, levels = config.fpn_channels, config.body_layers + 1
+    return (LatentPrior(c, levels, config), LatentEncoder(c, config),
+            CoordInjection(c, config))
 
 
 def coordinate_maps(h: int, w: int, like: Tensor) -> Tensor:

@@ -1,21 +1,74 @@
 """The truth path, an extension (not the paper's): the posterior mean also starts from a
 statistic of the ground truth, where two bags meet, so that a decoder has a code that
 answers a tote's seal-or-gap question to learn from (the learned encoder alone never
-passed it on). `TruthPathEncoder` is the paper's encoder plus that path; its weights are
-`encoder.truth.*`, so checkpoints with and without a path load as they were made."""
+passed it on). `TruthConfig` holds the path's two fields, `TruthPathEncoder` is the
+paper's encoder plus that path (its weights `encoder.truth.*`), `truth_parts` builds the
+model. The placed and spatial extensions carry the same fields (a gain of 0: no path)."""
 
 from __future__ import annotations
 
 from collections import OrderedDict
+from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor, nn
 
-from segmentation.latent import LatentConfig, LatentEncoder
+from segmentation.latent import (
+    BiasInjection,
+    ConvInjection,
+    LatentConfig,
+    LatentEncoder,
+    LatentPrior,
+)
 from segmentation.latent_cells import GRID_STRIDE, SPATIAL_LEVEL, SPATIAL_STRIDE, grid_cells
 
 TOUCH_PX = 3  # pixels within which two instances count as meeting (the film gap is ~2 px)
+TRUTH_STATISTICS = ("meeting", "area", "grid")
+
+
+@dataclass(frozen=True)
+class TruthConfig(LatentConfig):
+    """The paper's model with the truth path in its encoder (the form "truth", where the
+    gain must be > 0); the base of the placed and spatial configs, where 0 means no path."""
+
+    encoder_truth_gain: float = 3.0  # the path's start: gain x the statistic in z's dim 0
+    encoder_truth_statistic: str = "meeting"  # one of TRUTH_STATISTICS
+
+    @property
+    def form(self) -> str:
+        return "truth"
+
+
+def check_truth(config: TruthConfig) -> None:
+    """The truth path's fields; ValueError names the first bad one."""
+    if config.encoder_truth_statistic not in TRUTH_STATISTICS:
+        raise ValueError(f"encoder_truth_statistic must be one of {', '.join(TRUTH_STATISTICS)}"
+                         f", got {config.encoder_truth_statistic!r}")
+    if config.encoder_truth_gain < 0:
+        raise ValueError(f"encoder_truth_gain must be >= 0, got {config.encoder_truth_gain}")
+    if type(config) is TruthConfig:
+        if config.encoder_truth_gain == 0:
+            raise ValueError("the truth form needs encoder_truth_gain > 0 (at 0 it is the "
+                             "paper's model)")
+        if config.injection not in ("convs", "bias") or config.prior != "pooled" \
+                or config.encoder != "graph":
+            raise ValueError("the truth path goes on the text's encoder and prior, with the "
+                             "convs or bias injection")
+
+
+def truth_encoder(channels: int, config: TruthConfig) -> LatentEncoder:
+    """The paper's encoder with the path, or without one where the gain is 0."""
+    if config.encoder_truth_gain > 0:
+        return TruthPathEncoder(channels, config)
+    return LatentEncoder(channels, config)
+
+
+def truth_parts(config: TruthConfig) -> tuple[nn.Module, nn.Module, nn.Module]:
+    """(prior, encoder, injection) of the truth form, made in that order."""
+    c, levels = config.fpn_channels, config.body_layers + 1
+    injection = {"convs": ConvInjection, "bias": BiasInjection}[config.injection]
+    return LatentPrior(c, levels, config), truth_encoder(c, config), injection(c, config)
 
 def truth_path(path: nn.Linear | nn.Conv2d, gain: float) -> nn.Linear | nn.Conv2d | None:
     """`path` started as gain x (input 1: the share on a meeting line, or the global area
@@ -55,7 +108,6 @@ def grid_truth(features: OrderedDict[str, Tensor], targets: list[dict[str, Tenso
     return cells * (GRID_STRIDE / SPATIAL_STRIDE)
 
 
-TRUTH_STATISTICS = ("meeting", "area", "grid")
 # The geometric mean of the two kinds' mean instance shares of the image on data/a23t's val
 # totes (0.0704 for singles, 0.1262 for two-packs: 2705 and 4845 of 240 x 160 px): the
 # area statistic's zero.
@@ -115,7 +167,7 @@ class TruthPathEncoder(LatentEncoder):
     image's truth statistic (`encoder_truth_statistic`: the meeting share, the mean area,
     or the meeting map on a grid of cells, one dimension each)."""
 
-    def __init__(self, channels: int, config: LatentConfig) -> None:
+    def __init__(self, channels: int, config: TruthConfig) -> None:
         super().__init__(channels, config)
         self.truth_statistic = config.encoder_truth_statistic
         if self.truth_statistic == "grid":

@@ -5,14 +5,13 @@ stopped. `picksim train` parses its flags and calls `train_recipe`."""
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
 from picksim_assets import shipped_path
 from segmentation.checkpoint import CheckpointError, load, read
-from segmentation.recipes import Recipe, RecipeError, check_stage
+from segmentation.recipes import Recipe, RecipeError, check_stage, fitted_config
 from segmentation.train import train
 
 
@@ -28,16 +27,6 @@ def finished(path: Path, iters: int) -> bool:
         return path.is_file() and read(path)["meta"].get("iterations", 0) >= iters
     except CheckpointError:
         return False
-
-
-def fitted_config(config: Any, prior: str | None) -> Any:
-    """The LatentConfig of a checkpoint a prior stage fits, with `prior` swapped in."""
-    if prior is None:
-        return config
-    if config.layout != "global":
-        raise RecipeError(f"a {prior} prior replaces a global code's prior; the model it "
-                          f"fits is {config.layout}")
-    return dataclasses.replace(config, prior=prior)
 
 
 def train_recipe(recipe: Recipe, data: Path, out: Path, *, stage: str | None = None,

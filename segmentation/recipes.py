@@ -61,9 +61,15 @@ class Recipe:
     model: dict[str, Any] = field(default_factory=dict)
     init: str | None = None
     stages: tuple[Stage, ...] = ()
+    form: str | None = None  # latent: the model's form (None: the paper's, by its injection)
 
     def model_config(self):
-        """The ModelConfig (maskrcnn) or LatentConfig (latent) of the recipe's model."""
+        """The ModelConfig (maskrcnn) or the form's LatentConfig (latent) of the recipe's
+        model."""
+        if self.kind == "latent":
+            from segmentation.latent_build import latent_config
+
+            return latent_config(self.model, self.form)
         return config_class(self.kind)(**{k: tuple(v) if isinstance(v, list) else v
                                           for k, v in self.model.items()})
 
@@ -73,8 +79,7 @@ class Recipe:
         a later stage swapped in."""
         config = self.model_config()
         for stage in self.stages:
-            if stage.prior is not None:
-                config = dataclasses.replace(config, prior=stage.prior)
+            config = fitted_config(config, stage.prior)
         return config
 
 
@@ -84,6 +89,24 @@ def config_class(kind: str) -> type:
     from segmentation.maskrcnn import ModelConfig
 
     return {"maskrcnn": ModelConfig, "latent": LatentConfig}[kind]
+
+
+def fitted_config(config: Any, prior: str | None) -> Any:
+    """The LatentConfig of a checkpoint a prior stage fits, with `prior` swapped in (the
+    placed prior makes it a PlacedConfig); None keeps it."""
+    from segmentation.latent_build import check_config
+    from segmentation.latent_placed import with_placed_prior
+    from segmentation.latent_spatial import SpatialConfig
+
+    if prior is None:
+        return config
+    if isinstance(config, SpatialConfig):
+        raise RecipeError(f"a {prior} prior replaces a global code's prior; the model it "
+                          "fits is spatial")
+    fitted = (with_placed_prior(config) if prior == "placed"
+              else dataclasses.replace(config, prior=prior))
+    check_config(fitted)
+    return fitted
 
 
 def _fail(where: str, message: str) -> RecipeError:
@@ -109,10 +132,13 @@ def parse_recipe(doc: Any, where: str) -> Recipe:
     if not isinstance(doc.get("name"), str) or not isinstance(doc.get("version"), int):
         raise _fail(where, "needs a name (text) and a version (a whole number)")
     model = doc.get("model", {})
-    names = {f.name for f in dataclasses.fields(config_class(kind))}
-    if not isinstance(model, dict) or set(model) - names:
-        raise _fail(where, f"model fields must be {config_class(kind).__name__} fields; unknown: "
-                           f"{sorted(set(model) - names) if isinstance(model, dict) else model}")
+    if not isinstance(model, dict):
+        raise _fail(where, f"model must be an object of config fields, got {model!r}")
+    if kind == "maskrcnn":
+        names = {f.name for f in dataclasses.fields(config_class(kind))}
+        if set(model) - names:
+            raise _fail(where, f"model fields must be ModelConfig fields; unknown: "
+                               f"{sorted(set(model) - names)}")
     init = doc.get("init")
     if init is not None and not isinstance(init, str):
         raise _fail(where, "init must be a checkpoint path or null")
@@ -123,13 +149,9 @@ def parse_recipe(doc: Any, where: str) -> Recipe:
     if len({s.name for s in stages}) != len(stages):
         raise _fail(where, "stage names must differ")
     recipe = Recipe(doc["name"], doc["version"], kind, str(doc.get("description", "")),
-                    model, init, stages)
+                    model, init, stages, doc.get("form"))
     try:
-        config = recipe.model_config()
-        if kind == "latent":
-            from segmentation.latent_build import check_config
-
-            check_config(config)
+        recipe.final_model_config()
     except (TypeError, ValueError) as exc:
         raise _fail(where, f"its model does not fit: {exc}") from None
     return recipe

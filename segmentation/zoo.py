@@ -2,7 +2,8 @@
 model zoo keeps one config per model. The file names the model once, and holds all that
 is known of it: its architecture (`model`), how it is trained (`init`, `stages`), and, for
 a shipped model, its weights file (a JSON card beside it in assets/weights), the one-line
-summary the command line shows, the form its checkpoints must be (latent models), the
+summary the command line shows, the form of its model (latent models: the config class
+its fields belong to, which its checkpoints store), the
 rule its samples are merged by, and whether `picksim eval` has rows for it.
 
 The registry of runnable models, `picksim eval`'s resolution and the tests' table of
@@ -34,7 +35,7 @@ class ZooEntry:
     kind: str  # "maskrcnn" or "latent", or "grasp_fcn" (picksim's learned grasp policy)
     summary: str
     weights: str  # a file in assets/weights; its card is the .json of the same stem
-    form: str | None = None  # latent: segmentation.latent_build.form_of of its checkpoints
+    form: str | None = None  # latent: its checkpoints' form (segmentation.latent_build)
     sample_rule: str | None = None  # latent: one of SAMPLE_RULES
     evaluates: bool = False  # `picksim eval` has rows (Tables II and III) for it
 
@@ -43,7 +44,7 @@ def check_zoo_fields(doc: dict, where: str) -> None:
     """A ValueError naming the first bad zoo key of a recipe document: a shipped model
     needs a summary, and a latent one its form and sample rule."""
     if doc.get("weights") is None:
-        extra = [k for k in ZOO_KEYS if k in doc and k != "weights"]
+        extra = [k for k in ZOO_KEYS if k in doc and k not in ("weights", "form")]
         if extra:
             raise ValueError(f"recipe {where}: {', '.join(extra)} describe shipped weights; "
                              "name the weights file too")

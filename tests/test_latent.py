@@ -7,13 +7,14 @@ import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from tiny import TINY, TINY_LATENT, posteriors_with_a_truth_path, tiny_batch
+from tiny import TINY, TINY_LATENT, posteriors_with_a_truth_path, tiny_as, tiny_batch
 
 from segmentation.checkpoint import CheckpointError, load, save
 from segmentation.latent import BiasInjection, LatentEncoder, LatentPrior, gaussian_kl
 from segmentation.latent_build import build_latent
-from segmentation.latent_placed import PlacedPrior
-from segmentation.latent_truth import grid_truth
+from segmentation.latent_placed import PlacedConfig, PlacedPrior
+from segmentation.latent_spatial import SpatialConfig
+from segmentation.latent_truth import TruthConfig, grid_truth
 from segmentation.maskrcnn import build_maskrcnn
 from segmentation.segmenter import LatentSegmenter
 from segmentation.train import initialise
@@ -294,7 +295,7 @@ def test_a_global_truth_path_adds_gain_times_the_meeting_share():
 
     gain = 10.0
     _, _, targets, _, (mu_plain, logvar_plain), (mu, logvar) = posteriors_with_a_truth_path(
-        TINY_LATENT, gain, n=2)
+        tiny_as(TruthConfig), gain, n=2)
     share = image_truth(targets)[:, 1]
     assert (share > 0).all()  # the tiny scenes' bags meet
     assert torch.allclose(mu[:, 0], mu_plain[:, 0] + gain * share, atol=1e-5)
@@ -321,7 +322,7 @@ def test_the_area_statistic_is_zero_at_the_midpoint_and_doubles_to_tanh_2():
 def test_a_global_truth_path_can_start_from_the_area_statistic():
     from segmentation.latent_truth import image_truth
 
-    config = dataclasses.replace(TINY_LATENT, encoder_truth_statistic="area")
+    config = tiny_as(TruthConfig, encoder_truth_statistic="area")
     _, _, targets, _, (mu_plain, _), (mu, _) = posteriors_with_a_truth_path(config, 3.0, n=2)
     area = image_truth(targets, "area")[:, 1]
     assert torch.allclose(mu[:, 0], mu_plain[:, 0] + 3.0 * area, atol=1e-5)
@@ -329,10 +330,9 @@ def test_a_global_truth_path_can_start_from_the_area_statistic():
 
 
 def test_the_area_statistic_is_refused_for_a_spatial_z_or_a_bad_name():
-    for layout, statistic in (("spatial", "area"), ("global", "volume")):
+    for form, statistic in ((SpatialConfig, "area"), (TruthConfig, "volume")):
         with pytest.raises(ValueError, match="statistic"):
-            build_latent(dataclasses.replace(TINY_LATENT, layout=layout,
-                                             encoder_truth_statistic=statistic))
+            build_latent(tiny_as(form, encoder_truth_statistic=statistic))
 
 
 def test_the_grid_truth_marks_the_cell_where_two_bags_meet():
@@ -352,7 +352,7 @@ def test_the_grid_truth_marks_the_cell_where_two_bags_meet():
 def test_a_grid_truth_path_starts_each_cell_in_its_own_dimension():
     from segmentation.latent_truth import grid_truth
 
-    config = dataclasses.replace(TINY_LATENT, encoder_truth_statistic="grid")
+    config = tiny_as(TruthConfig, encoder_truth_statistic="grid")
     _, _, targets, features, (mu_plain, _), (mu, _) = posteriors_with_a_truth_path(config, 3.0,
                                                                                    n=2)
     cells = grid_truth(features, targets)
@@ -362,17 +362,17 @@ def test_a_grid_truth_path_starts_each_cell_in_its_own_dimension():
 
 
 def test_a_grid_with_more_cells_than_the_code_has_dimensions_is_refused():
-    config = dataclasses.replace(TINY_LATENT, encoder_truth_statistic="grid", latent_dim=4,
-                                 encoder_truth_gain=1.0)
+    config = tiny_as(TruthConfig, encoder_truth_statistic="grid", latent_dim=4,
+                     encoder_truth_gain=1.0)
     with pytest.raises(ValueError, match="latent_dim >= 6"):
         build_latent(config)
-    plain = build_latent(dataclasses.replace(config, encoder_truth_gain=0.0))
+    plain = build_latent(dataclasses.replace(TINY_LATENT, latent_dim=4))
     assert type(plain.encoder) is LatentEncoder  # the paper's: no path, no cells to fit
 
 
 def placed_model():
     torch.manual_seed(0)
-    return build_latent(dataclasses.replace(TINY_LATENT, injection="placed", place_channels=2))
+    return build_latent(tiny_as(PlacedConfig, place_channels=2))
 
 
 def test_a_placed_code_moves_only_its_own_cells_maps():
@@ -398,8 +398,7 @@ def test_a_placed_code_moves_only_its_own_cells_maps():
 def test_the_cell_a_grid_truth_names_is_the_cell_a_placed_code_moves(transposed):
     """Training transposes half its batches: the truth's cells and the injection's must be
     the same cells on either canvas."""
-    model = build_latent(dataclasses.replace(TINY_LATENT, injection="placed", place_channels=2,
-                                             place_start="grid"))
+    model = build_latent(tiny_as(PlacedConfig, place_channels=2, place_start="grid"))
     injection = model.injection
     with torch.no_grad():
         injection.zero_z()
@@ -432,12 +431,11 @@ def test_a_placed_injection_trains_its_place_and_samples():
 
 def test_a_placed_injection_is_refused_for_a_spatial_z():
     with pytest.raises(ValueError, match="spatial z needs the convs injection"):
-        build_latent(dataclasses.replace(TINY_LATENT, injection="placed", layout="spatial"))
+        build_latent(tiny_as(SpatialConfig, injection="placed"))
 
 
 def test_a_grid_place_start_reads_cell_k_from_dimension_k():
-    config = dataclasses.replace(TINY_LATENT, injection="placed", place_channels=2,
-                                 place_start="grid")
+    config = tiny_as(PlacedConfig, place_channels=2, place_start="grid")
     place = build_latent(config).injection.place  # tiny canvas: 6 cells, 8 dimensions
     z = torch.arange(1.0, 9.0)[None]
     maps = place(z).view(2, 6)
@@ -449,8 +447,7 @@ def test_a_grid_place_start_reads_cell_k_from_dimension_k():
 
 
 def test_the_tiled_z_weights_can_start_apart_from_the_placed_ones():
-    config = dataclasses.replace(TINY_LATENT, injection="placed", place_channels=2,
-                                 injection_tiled_z_std=0.0)
+    config = tiny_as(PlacedConfig, place_channels=2, injection_tiled_z_std=0.0)
     injection = build_latent(config).injection
     weight = injection.first.weight
     assert weight[:, -config.latent_dim:].abs().max() == 0  # the tiled z: nothing at first
@@ -473,8 +470,7 @@ def test_the_pooled_prior_cannot_tell_where_a_spot_is_and_the_placed_one_can():
         torch.nn.init.normal_(pooled.mlp[-1].weight)
         a, b = (pooled(one_spot((32, 32), at))[0] for at in ((8, 8), (20, 20)))
     assert torch.allclose(a, b, atol=1e-5)  # the same spot, far from the border, moved
-    placed = PlacedPrior(TINY_LATENT.fpn_channels, dataclasses.replace(TINY_LATENT,
-                                                                       place_channels=2))
+    placed = PlacedPrior(TINY_LATENT.fpn_channels, tiny_as(PlacedConfig, place_channels=2))
     with torch.no_grad():
         torch.nn.init.normal_(placed.mlp[-1].weight)
         a, b = (placed(one_spot((4, 6), at))[0] for at in ((0, 0), (3, 5)))  # cells (0, 0), (1, 2)
@@ -483,14 +479,55 @@ def test_the_pooled_prior_cannot_tell_where_a_spot_is_and_the_placed_one_can():
 
 def test_a_placed_prior_trains_in_a_model_and_refuses_another_canvas_or_a_spatial_z():
     torch.manual_seed(0)
-    model = build_latent(dataclasses.replace(TINY_LATENT, prior="placed", place_channels=2))
+    model = build_latent(tiny_as(PlacedConfig, injection="convs", prior="placed",
+                                 place_channels=2))
     assert isinstance(model.prior, PlacedPrior)
     images, targets = tiny_batch(2)
     model(images, targets)["kl"].backward()
     assert model.prior.mlp[0].weight.grad.abs().sum() > 0
     with pytest.raises(ValueError, match="reads a grid of \\(2, 3\\) cells"):
         model.prior(one_spot((8, 6), (0, 0)))
-    with pytest.raises(ValueError, match="placed prior is for a global z"):
-        build_latent(dataclasses.replace(TINY_LATENT, prior="placed", layout="spatial"))
-    with pytest.raises(ValueError, match="prior must be one of pooled, placed"):
+    with pytest.raises(ValueError, match="a spatial z has a prior and an encoder per cell"):
+        build_latent(tiny_as(SpatialConfig, prior="placed"))
+    with pytest.raises(ValueError, match="prior must be one of pooled, levels"):
         build_latent(dataclasses.replace(TINY_LATENT, prior="cells"))
+    with pytest.raises(ValueError, match="places the injection, the prior or both"):
+        build_latent(tiny_as(PlacedConfig, injection="convs"))
+
+
+@pytest.mark.parametrize(("config", "form"), [
+    (TINY_LATENT, "text"), (dataclasses.replace(TINY_LATENT, injection="bias"), "shared"),
+    (tiny_as(TruthConfig), "truth"), (tiny_as(PlacedConfig, place_channels=2), "placed"),
+    (tiny_as(SpatialConfig), "spatial")])
+def test_a_checkpoint_stores_its_form_and_loads_its_config_class(tmp_path, config, form):
+    from segmentation.checkpoint import read
+
+    torch.manual_seed(0)
+    save(tmp_path / "m.pt", "latent", config, build_latent(config))
+    assert read(tmp_path / "m.pt")["form"] == form == config.form
+    _, loaded, _ = load(tmp_path / "m.pt", "latent")
+    assert type(loaded) is type(config) and loaded == config
+
+
+def test_a_checkpoint_written_before_forms_were_stored_reads_by_its_old_fields(tmp_path):
+    """One config held every form's fields then; the form followed from which were set."""
+    from segmentation.checkpoint import read
+
+    torch.manual_seed(0)
+    config = tiny_as(PlacedConfig, place_channels=2, encoder_truth_statistic="grid")
+    save(tmp_path / "m.pt", "latent", config, build_latent(config))
+    payload = read(tmp_path / "m.pt")
+    del payload["form"]
+    payload["config"]["layout"] = "global"
+    torch.save(payload, tmp_path / "old.pt")
+    assert load(tmp_path / "old.pt", "latent")[1] == config
+    plain = {**dataclasses.asdict(TINY_LATENT), "layout": "global", "place_channels": 8,
+             "place_start": "random", "encoder_truth_gain": 0.0,
+             "encoder_truth_statistic": "meeting"}
+    torch.save({**payload, "config": plain,
+                "state_dict": build_latent(TINY_LATENT).state_dict()}, tmp_path / "text.pt")
+    assert load(tmp_path / "text.pt", "latent")[1] == TINY_LATENT
+    torch.save({**payload, "config": {**plain, "encoder_truth_statistic": "area"},
+                "state_dict": build_latent(TINY_LATENT).state_dict()}, tmp_path / "odd.pt")
+    with pytest.raises(CheckpointError, match="encoder_truth_statistic.*no place for"):
+        load(tmp_path / "odd.pt", "latent")

@@ -6,14 +6,13 @@ from collections import OrderedDict
 import torch
 import torch.nn.functional as F
 
-from segmentation.latent import LatentConfig
 from segmentation.latent_build import build_latent, check_config
-from segmentation.latent_coords import CoordInjection, coordinate_maps
+from segmentation.latent_coords import CoordInjection, CoordsConfig, coordinate_maps
 
 
 def test_the_forward_is_the_conv_over_features_tiled_z_and_coordinates():
     torch.manual_seed(0)
-    config = LatentConfig(latent_dim=5, injection="bias-coords")
+    config = CoordsConfig(latent_dim=5)
     injection = CoordInjection(6, config)
     with torch.no_grad():
         injection.conv.weight.normal_()
@@ -31,7 +30,7 @@ def test_the_forward_is_the_conv_over_features_tiled_z_and_coordinates():
 
 def test_it_starts_near_the_identity_and_the_coordinates_span_the_map():
     torch.manual_seed(1)
-    injection = CoordInjection(4, LatentConfig(latent_dim=3, injection="bias-coords",
+    injection = CoordInjection(4, CoordsConfig(latent_dim=3,
                                                injection_init_std=0.0))
     f = torch.randn(2, 4, 5, 6)
     torch.testing.assert_close(injection(OrderedDict(a=f), torch.randn(2, 3))["a"], f)
@@ -40,7 +39,7 @@ def test_it_starts_near_the_identity_and_the_coordinates_span_the_map():
 
 
 def test_a_model_with_it_builds_and_samples():
-    config = LatentConfig(injection="bias-coords")
+    config = CoordsConfig()
     check_config(config)
     model = build_latent(config).eval()
     image = torch.rand(4, 64, 96)

@@ -19,6 +19,7 @@ from segmentation.latent_reference import (
     LevelPrior,
     box_coordinates,
 )
+from segmentation.latent_truth import TruthConfig
 
 REFERENCE = dataclasses.replace(TINY_LATENT, injection="levels", prior="levels",
                                 encoder="attention", encoder_roi=16, encoder_node=32,
@@ -154,8 +155,8 @@ def test_the_reference_parts_come_together():
         mixed = dataclasses.replace(REFERENCE, **{part: getattr(TINY_LATENT, part)})
         with pytest.raises(ValueError, match="come together"):
             check_config(mixed)
-    with pytest.raises(ValueError, match="global z"):
-        check_config(dataclasses.replace(REFERENCE, encoder_truth_gain=1.0))
+    with pytest.raises(ValueError, match="the truth path goes on the text's encoder"):
+        check_config(TruthConfig(**dataclasses.asdict(REFERENCE)))
 
 
 def test_the_reference_model_trains_samples_and_round_trips(tmp_path):

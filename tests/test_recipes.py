@@ -12,6 +12,7 @@ import pytest
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.cli import main
 from segmentation.checkpoint import read
+from segmentation.latent_build import UNFORMED_OFF
 from segmentation.recipes import (
     STAGE_FIELDS,
     RecipeError,
@@ -39,7 +40,10 @@ def test_a_recipe_makes_the_model_its_card_describes(name):
     card = json.loads((WEIGHTS_DIR / f"{SHIPPED[name]}.json").read_text())
     assert recipe.kind == card["kind"]
     config = json.loads(json.dumps(vars(recipe.final_model_config())))  # tuples as lists
-    assert {k: config[k] for k in card["model_config"]} == card["model_config"]
+    assert {k: config[k] for k in card["model_config"] if k in config} == {
+        k: v for k, v in card["model_config"].items() if k in config}
+    # a card of before forms were stored lists every form's fields; the rest are the form's
+    assert set(card["model_config"]) - set(config) <= set(UNFORMED_OFF)
     last = recipe.stages[-1].config()
     # a card made before a field existed was trained with that field's default
     made_with = {k: card["train_config"].get(k, getattr(TrainConfig(), k)) for k in STAGE_FIELDS}
@@ -71,9 +75,13 @@ def good() -> dict:
 @pytest.mark.parametrize(("change", "message"), [
     (lambda d: d.update(kind="yolo"), "kind must be one of maskrcnn, latent"),
     (lambda d: d.update(extra=1), "unknown keys"),
-    (lambda d: d["model"].update(no_such_field=1), "unknown: ['no_such_field']"),
-    (lambda d: d["model"].update(layout="spatial", injection="bias"),
+    (lambda d: d["model"].update(no_such_field=1), "['no_such_field'] are not fields"),
+    (lambda d: d.update(kind="maskrcnn", model={"latent_dim": 8}), "unknown: ['latent_dim']"),
+    (lambda d: (d.update(form="spatial"), d["model"].update(injection="bias")),
      "a spatial z needs the convs injection"),
+    (lambda d: d["model"].update(layout="spatial"), "['layout'] are not fields of the paper's"),
+    (lambda d: d.update(form="reference"), "its fields build the text form, not reference"),
+    (lambda d: d.update(form="cells"), "form must be one of"),
     (lambda d: d.update(stages=[]), "needs a list of stages"),
     (lambda d: d["stages"][0].update(threads=4), "unknown stage fields ['threads']"),
     (lambda d: d["stages"][0].update(posterior_share=2.0), "posterior_share must lie in"),

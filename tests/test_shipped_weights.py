@@ -43,10 +43,10 @@ def test_a_shipped_file_loads_as_its_card_says(weights):
 
 def test_the_spatial_ablation_carries_the_truth_path():
     _, config, _ = load(WEIGHTS_DIR / "latent_spatial.pt", "latent")
-    assert config.layout == "spatial" and config.encoder_truth_gain == 3.0
+    assert config.form == "spatial" and config.encoder_truth_gain == 3.0
 
 
 def test_the_placed_ablation_reads_one_global_code_by_place():
     _, config, _ = load(WEIGHTS_DIR / "latent_placed.pt", "latent")
-    assert config.layout == "global" and config.injection == "placed"
+    assert config.form == "placed" and config.injection == "placed"
     assert config.prior == "placed" and config.encoder_truth_statistic == "grid"

@@ -4,14 +4,15 @@ import dataclasses
 
 import pytest
 import torch
-from tiny import TINY_LATENT, posteriors_with_a_truth_path, tiny_batch
+from tiny import TINY_LATENT, posteriors_with_a_truth_path, tiny_as, tiny_batch
 
 from segmentation.checkpoint import load, save
 from segmentation.latent_build import build_latent
 from segmentation.latent_cells import SPATIAL_LEVEL
+from segmentation.latent_spatial import SpatialConfig
 from segmentation.latent_truth import meeting_map
 
-SPATIAL = dataclasses.replace(TINY_LATENT, layout="spatial")
+SPATIAL = tiny_as(SpatialConfig)
 
 
 def spatial_model(seed=0):
@@ -98,12 +99,12 @@ def test_spatial_checkpoint_round_trip(tmp_path):
     model = spatial_model().eval()
     save(tmp_path / "s.pt", "latent", SPATIAL, model, half=True)
     loaded, config, _ = load(tmp_path / "s.pt", "latent")
-    assert config.layout == "spatial" and type(loaded.prior) is type(model.prior)
+    assert config == SPATIAL and type(loaded.prior) is type(model.prior)
 
 
-def test_unknown_layouts_and_a_spatial_bias_are_refused():
-    with pytest.raises(ValueError, match="layout must be one of"):
-        build_latent(dataclasses.replace(TINY_LATENT, layout="local"))
+def test_a_spatial_bias_and_a_spatial_field_in_the_papers_config_are_refused():
+    with pytest.raises(TypeError, match="layout"):
+        dataclasses.replace(TINY_LATENT, layout="spatial")  # the paper's z is global
     with pytest.raises(ValueError, match="needs the convs injection"):
         build_latent(dataclasses.replace(SPATIAL, injection="bias"))
     with pytest.raises(ValueError, match="must be >= 0"):

@@ -11,7 +11,7 @@ from picksim.config import SceneConfig
 from picksim.sim.dataset import generate
 from segmentation.checkpoint import CheckpointError, load
 from segmentation.data import DataError, ToteDataset
-from segmentation.latent_placed import PlacedPrior
+from segmentation.latent_placed import PlacedPrior, with_placed_prior
 from segmentation.train import (
     TrainConfig,
     batch_plan,
@@ -210,7 +210,7 @@ def test_the_prior_stage_changes_the_prior_and_nothing_else(data, tmp_path):
     log = [json.loads(line) for line in (tmp_path / "p" / "train.jsonl").read_text().splitlines()]
     assert [r["step"] for r in log] == [1, 2, 3] and all(r["loss"] == r["kl"] for r in log)
     # A placed prior swapped in starts new and is the only part that differs.
-    swapped = dataclasses.replace(load(whole, "latent")[1], prior="placed")
+    swapped = with_placed_prior(load(whole, "latent")[1])
     placed = train("latent", data, tmp_path / "q", config, init=whole, progress=False,
                    model_config=swapped)
     after, _, meta = load(placed, "latent")

@@ -1,18 +1,18 @@
 """posterior_usage: the own-vs-other posterior loss gap that says whether the decoder uses z."""
 
-import dataclasses
 
 import pytest
 import torch
-from tiny import TINY_LATENT, TinyScenes
+from tiny import TINY_LATENT, TinyScenes, tiny_as
 
 from segmentation.latent_build import build_latent
+from segmentation.latent_spatial import SpatialConfig
 from segmentation.usage import posterior_usage
 
 
 def model_for(layout):
     torch.manual_seed(0)
-    return build_latent(dataclasses.replace(TINY_LATENT, layout=layout))
+    return build_latent(TINY_LATENT if layout == "global" else tiny_as(SpatialConfig))
 
 
 @pytest.mark.parametrize("layout", ["global", "spatial"])

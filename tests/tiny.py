@@ -1,5 +1,7 @@
 """Tiny synthetic totes: rectangles of colour and height, with their Mask R-CNN targets."""
 
+import dataclasses
+
 import numpy as np
 import torch
 
@@ -8,7 +10,14 @@ from segmentation.latent_build import build_latent
 from segmentation.maskrcnn import ModelConfig
 
 TINY = ModelConfig(image_size=(64, 96), anchor_sizes=(8, 16, 32, 64))
-TINY_LATENT = LatentConfig(image_size=(64, 96), anchor_sizes=(8, 16, 32, 64), latent_dim=8)
+TINY_FIELDS = {"image_size": (64, 96), "anchor_sizes": (8, 16, 32, 64), "latent_dim": 8}
+TINY_LATENT = LatentConfig(**TINY_FIELDS)
+
+
+def tiny_as(config_class, **fields):
+    """A tiny model of another form: its config class's defaults, TINY_LATENT's sizes,
+    and `fields`."""
+    return config_class(**{**TINY_FIELDS, **fields})
 
 
 def tiny_batch(n=4, seed=0):
@@ -49,12 +58,20 @@ class TinyScenes:
 
 def posteriors_with_a_truth_path(config, gain, n=1):
     """The posterior of `n` tiny scenes from one learned encoder, without and with a truth
-    path of `gain`: (model with the path, images, targets as transformed, FPN features,
+    path of `gain`: `config` is a truth-path config (TruthConfig, SpatialConfig), the model
+    without the path the same at gain 0 (or, for TruthConfig, the paper's of its fields).
+    Returns (model with the path, images, targets as transformed, FPN features,
     (mu, logvar) without, (mu, logvar) with)."""
-    import dataclasses
+    from segmentation.latent_truth import TruthConfig
 
+    if type(config) is TruthConfig:
+        fields = dataclasses.asdict(config)
+        del fields["encoder_truth_gain"], fields["encoder_truth_statistic"]
+        without = LatentConfig(**fields)
+    else:
+        without = dataclasses.replace(config, encoder_truth_gain=0.0)
     torch.manual_seed(0)
-    plain = build_latent(config)
+    plain = build_latent(without)
     torch.manual_seed(0)
     carried = build_latent(dataclasses.replace(config, encoder_truth_gain=gain))
     carried.load_state_dict(plain.state_dict(), strict=False)  # the same learned encoder

@@ -105,6 +105,7 @@ def main() -> None:
             "final_loss": last["loss"],
             "latent_checks": [r for r in log if "val" in r][-3:],
             "model_config": json.loads(json.dumps(config.__dict__)),
+            **({"model_form": config.form} if args.kind == "latent" else {}),
             **provenance()}
     if args.machine:
         card["machine"] = args.machine
