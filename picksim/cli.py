@@ -266,7 +266,7 @@ def cmd_train(args: argparse.Namespace) -> int:
                              resume=args.resume, report=lambda line: print(line, flush=True))
     except (RecipeError, DataError, CheckpointError) as exc:
         raise UsageError(str(exc)) from None
-    print(f"wrote {model} (log: {out / 'train.jsonl'})")
+    print(f"wrote {model} (log: {model.parent / 'train.jsonl'})")
     return 0
 
 
