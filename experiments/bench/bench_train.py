@@ -6,7 +6,7 @@
 Times `steps` optimiser steps per recipe (after 2 warm-up steps) on real batches of the
 data set, with the recipe's model, the optimiser of its first stage and the trainer's
 batches (flips, transposition) and losses. Random weights: speed does not depend on
-them. Imports only `segmentation`.
+them. Imports `segmentation` and picksim's error and provenance helpers (no pybullet).
 """
 
 from __future__ import annotations
