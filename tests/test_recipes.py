@@ -8,11 +8,11 @@ import json
 from pathlib import Path
 
 import pytest
+from card_fields import assert_card_describes
 
 from picksim.bench.registry import WEIGHTS_DIR
 from picksim.cli import main
 from segmentation.checkpoint import read
-from segmentation.latent_build import UNFORMED_OFF
 from segmentation.recipes import (
     STAGE_FIELDS,
     RecipeError,
@@ -39,11 +39,9 @@ def test_a_recipe_makes_the_model_its_card_describes(name):
     recipe = named_recipe(name)
     card = json.loads((WEIGHTS_DIR / f"{SHIPPED[name]}.json").read_text())
     assert recipe.kind == card["kind"]
-    config = json.loads(json.dumps(vars(recipe.final_model_config())))  # tuples as lists
-    assert {k: config[k] for k in card["model_config"] if k in config} == {
-        k: v for k, v in card["model_config"].items() if k in config}
-    # a card of before forms were stored lists every form's fields; the rest are the form's
-    assert set(card["model_config"]) - set(config) <= set(UNFORMED_OFF)
+    model_config = recipe.final_model_config()
+    config = json.loads(json.dumps(vars(model_config)))  # tuples as lists
+    assert_card_describes(card["model_config"], config, getattr(model_config, "form", None))
     last = recipe.stages[-1].config()
     # a card made before a field existed was trained with that field's default
     made_with = {k: card["train_config"].get(k, getattr(TrainConfig(), k)) for k in STAGE_FIELDS}

@@ -6,12 +6,12 @@ loads as its card says."""
 import json
 
 import pytest
+from card_fields import assert_card_describes
 
 from picksim.bench.learned_policy import SHIPPED as GRASP_NET
 from picksim.bench.learned_policy import load_net
 from picksim.bench.registry import WEIGHTS_DIR
 from segmentation.checkpoint import load
-from segmentation.latent_build import UNFORMED_OFF
 
 LIMIT_BYTES = 25 * 10**6
 SHIPPED = sorted(p for p in WEIGHTS_DIR.glob("*.pt") if p != GRASP_NET)
@@ -38,18 +38,7 @@ def test_a_shipped_file_loads_as_its_card_says(weights):
     assert card["bytes"] == weights.stat().st_size
     _, config, _ = load(weights, card["kind"])
     loaded = json.loads(json.dumps(vars(config)))  # tuples as the card's lists
-    written = card["model_config"]
-    # A card written before a config field existed lacks it; the loader fills its default.
-    assert {k: loaded[k] for k in written if k in loaded} == {
-        k: v for k, v in written.items() if k in loaded}
-    # A card written before forms were stored lists every form's fields: those its form has
-    # no place for are at their off values, and the layout names the spatial form.
-    unplaced = set(written) - set(loaded)
-    assert unplaced <= set(UNFORMED_OFF)
-    assert {k: written[k] for k in unplaced - {"layout"}} == {
-        k: UNFORMED_OFF[k] for k in unplaced - {"layout"}}
-    if "layout" in unplaced:
-        assert (written["layout"] == "spatial") == (config.form == "spatial")
+    assert_card_describes(card["model_config"], loaded, getattr(config, "form", None))
 
 
 def test_the_spatial_ablation_carries_the_truth_path():
