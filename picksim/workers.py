@@ -191,13 +191,20 @@ def _start_worker(parent: int, initializer: Callable[..., None], *initargs: Any)
 
 def _stop(pool: ProcessPoolExecutor) -> None:
     """Drop the tasks not started and end the workers now: a caller that stopped early
-    (it had enough) must not wait for episodes it will never read."""
+    (it had enough) must not wait for episodes it will never read. Then wait for the
+    executor's manager thread to finish its teardown: left running, it closes its wake-up
+    pipe while the interpreter's exit hook writes to that pipe without the executor's lock
+    (CPython's concurrent.futures.process._python_exit), an "OSError: Bad file descriptor"
+    traceback printed after a run that had finished."""
     processes = list((pool._processes or {}).values())  # the executor cannot kill its own
+    manager = pool._executor_manager_thread  # shutdown(wait=False) forgets it
     pool.shutdown(wait=False, cancel_futures=True)
     for process in processes:
         process.terminate()
     for process in processes:
         process.join()
+    if manager is not None:
+        manager.join()  # the workers are gone, so it finds them dead and ends
 
 
 def _check_reachable(address: str, timeout: float = 5.0) -> None:

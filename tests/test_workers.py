@@ -1,10 +1,13 @@
 import functools
+import itertools
 import os
 import signal
 import subprocess
 import sys
 import textwrap
+import threading
 import time
+from concurrent.futures.process import _ExecutorManagerThread
 
 import pytest
 from slow_task import expected, wait_for_a_later_task
@@ -68,3 +71,19 @@ def test_a_slow_task_does_not_hold_back_the_tasks_after_it(tmp_path):
     only after task 7 ended, so task 7 would time out."""
     work = functools.partial(wait_for_a_later_task, tmp_path / "marker", 12)
     assert list(ordered_map(work, range(16), print, (), workers=2)) == expected(16)
+
+
+def nap(task: int) -> int:
+    time.sleep(0.2)
+    return task
+
+
+def test_a_pool_stopped_early_leaves_no_thread_of_its_own():
+    """The executor's manager and queue-feeder threads end before ordered_map returns:
+    one still running at interpreter exit races the exit hook on its wake-up pipe."""
+    for result in ordered_map(nap, itertools.count(), print, (), workers=2):
+        if result == 3:
+            break
+    left = [t.name for t in threading.enumerate()
+            if isinstance(t, _ExecutorManagerThread) or t.name == "QueueFeederThread"]
+    assert left == []
