@@ -44,7 +44,7 @@ from pycocotools.coco import COCO
 from tqdm import tqdm
 
 from picksim.errors import UsageError, run_script
-from picksim.provenance import provenance, write_result
+from picksim.provenance import commit, provenance, write_result
 from segmentation.checkpoint import CheckpointError, load
 from segmentation.data import ToteDataset
 from segmentation.heap import keep_freed_memory
@@ -182,6 +182,12 @@ def measure_baseline(model: torch.nn.Module, scenes: Scenes, seed: int) -> dict[
             "mask_ap": scenes.mask_ap(model)}
 
 
+def measured_at(threads: int) -> dict[str, Any]:
+    """What a record was measured with: rows of one result file are measured across
+    sessions, as checkpoints land, so each row names its own commit and thread count."""
+    return {"commit": commit(), "threads": threads}
+
+
 def read_cache(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
     done = {}
     if path.exists():
@@ -265,13 +271,21 @@ def markdown(result: dict[str, Any]) -> str:
     def share(d: dict[str, float]) -> str:
         return f"{d['mean']:.3f} [{d['low']:.3f}, {d['high']:.3f}]"
 
+    def at(r: dict[str, Any]) -> str:
+        m = r.get("measured_at")
+        if m is None:
+            return "not recorded"
+        sha, plus, dirty = m["commit"].partition("+")
+        return f"{sha[:7]}{plus}{dirty}, {m['threads']} thread{'s' * (m['threads'] > 1)}"
+
     lines = [f"# The training curve ({result['images']} fixed {result['split']} scenes, "
              f"AP on {result['ap_images']}, K = {result['samples']})", "",
-             f"`{result['command']}` at {result['commit']}", "",
+             f"`{result['command']}` at {result['commit']} (its last run; each row names "
+             "the commit and threads it was measured at)", "",
              "| arm | step | images seen | own - other posterior loss | own - prior mean | "
              "diversity | split at seals | spread at seals | split at end-to-end gaps | "
              "spread at end-to-end gaps | mask AP | matched MaskRCNN AP | MaskRCNN split at "
-             "seals / end-to-end gaps |", "|" + "---|" * 13]
+             "seals / end-to-end gaps | measured at |", "|" + "---|" * 14]
     for arm, rows in result["arms"].items():
         for r in rows:
             b = r.get("baseline")
@@ -284,13 +298,13 @@ def markdown(result: dict[str, Any]) -> str:
                 f"{r['mask_ap']:.3f} | " + (f"{b['mask_ap']:.3f} | "
                                             f"{b['seams']['seal']['split']['mean']:.3f} / "
                                             f"{b['seams']['flush_end']['split']['mean']:.3f} |"
-                                            if b else "not kept | |"))
+                                            if b else "not kept | |") + f" {at(r)} |")
     lines += ["", "The matched MaskRCNN (step 0: the checkpoint every arm started from):", "",
-              "| step | images seen | mask AP | split at seals | split at end-to-end gaps |",
-              "|---|---|---|---|---|"]
+              "| step | images seen | mask AP | split at seals | split at end-to-end gaps | "
+              "measured at |", "|---|---|---|---|---|---|"]
     lines += [f"| {r['step']} | {r['images_seen']} | {r['mask_ap']:.3f} | "
-              f"{share(r['seams']['seal']['split'])} | {share(r['seams']['flush_end']['split'])} |"
-              for r in result["maskrcnn"]]
+              f"{share(r['seams']['seal']['split'])} | {share(r['seams']['flush_end']['split'])} | "
+              f"{at(r)} |" for r in result["maskrcnn"]]
     return "\n".join(lines) + "\n"
 
 
@@ -351,7 +365,8 @@ def main() -> None:
                             else measure_latent(model, scenes, args.samples, args.seed))
                 batch = meta.get("train_config", {}).get("batch", 0)
                 record = {"arm": arm, "step": step, "images_seen": step * batch,
-                          "checkpoint": path.as_posix(), **measured}
+                          "checkpoint": path.as_posix(), **measured,
+                          "measured_at": measured_at(args.threads)}
                 log.write(json.dumps(record) + "\n")
                 log.flush()
                 done[(arm, step)] = record

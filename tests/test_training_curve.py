@@ -64,3 +64,26 @@ def test_a_folder_that_is_no_training_is_one_line_and_exit_2(tmp_path):
                           capture_output=True, text=True)
     assert done.returncode == 2
     assert done.stderr.strip().count("\n") == 0 and "no training folder" in done.stderr
+
+
+def test_each_row_names_the_commit_and_threads_it_was_measured_at():
+    """Rows land across sessions: the table's last column is each record's own
+    measured_at, and a record from before the field says so rather than borrowing the
+    file's commit."""
+    ci = {"mean": 0.1, "low": 0.0, "high": 0.2}
+    seams = {"seal": {"split": ci, "spread": ci}, "flush_end": {"split": ci, "spread": ci}}
+    def row(step, at=None):
+        return {"step": step, "images_seen": 4 * step, "own_minus_other": ci,
+                "own_minus_prior": ci, "diversity": ci, "seams": seams, "mask_ap": 0.3,
+                "baseline": None, **({"measured_at": at} if at else {})}
+    result = {"images": 32, "split": "val", "ap_images": 100, "samples": 16,
+              "command": "python experiments/training_curve.py", "commit": "f" * 40,
+              "arms": {"a": [row(500), row(1000, {"commit": "a" * 40 + "+dirty",
+                                                   "threads": 2})]},
+              "maskrcnn": [{**row(0, {"commit": "b" * 40, "threads": 1})}]}
+    lines = curve.markdown(result).splitlines()
+    arm_rows = [line for line in lines if line.startswith("| a |")]
+    assert arm_rows[0].endswith("| not recorded |")
+    assert arm_rows[1].endswith("| aaaaaaa+dirty, 2 threads |")
+    assert lines[-1].endswith("| bbbbbbb, 1 thread |")
+    assert all(line.count("|") == lines[4].count("|") for line in arm_rows)
