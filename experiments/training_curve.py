@@ -41,6 +41,7 @@ from lab.inputs import DATA_SET, open_data_set
 from lab.seams import seam_pixels, split_map
 from pycocotools import mask as mask_utils
 from pycocotools.coco import COCO
+from scipy import stats
 from tqdm import tqdm
 
 from picksim.errors import UsageError, run_script
@@ -83,6 +84,32 @@ def interval(values: np.ndarray, seed: int, weights: np.ndarray | None = None
     ratios = values[picks].sum(axis=1)[totals > 0] / totals[totals > 0]
     low, high = np.percentile(ratios, [2.5, 97.5])
     return {"mean": float(values.sum() / weights.sum()), "low": float(low), "high": float(high)}
+
+
+# The issue's question is whether z's use is flat or rising past the first 1000 steps, where
+# every arm is still blind to z; the trend is fitted from there on.
+TREND_FROM_STEP = 1000
+TRENDS = {"own_minus_other": lambda r: r["own_minus_other"]["mean"],
+          "own_minus_prior": lambda r: r["own_minus_prior"]["mean"],
+          "diversity": lambda r: r["diversity"]["mean"],
+          "split_at_seals": lambda r: r["seams"]["seal"]["split"]["mean"]}
+
+
+def trend(rows: list[dict[str, Any]], measure: str) -> dict[str, float] | None:
+    """The least-squares slope of a measure's step means against images seen, per 10 k
+    images, from TREND_FROM_STEP on, with its 95 % t interval (over the checkpoints'
+    scatter about the line: the steps share their scenes, so this is the rate's
+    steadiness, not a sampling interval). None below three checkpoints."""
+    points = [(r["images_seen"] / 1e4, TRENDS[measure](r)) for r in rows
+              if r["step"] >= TREND_FROM_STEP]
+    if len(points) < 3:
+        return None
+    x, y = np.array(points).T
+    fit = stats.linregress(x, y)
+    half = stats.t.ppf(0.975, len(x) - 2) * fit.stderr
+    return {"slope_per_10k": float(fit.slope), "low": float(fit.slope - half),
+            "high": float(fit.slope + half), "checkpoints": len(x),
+            "from_step": TREND_FROM_STEP, "to_step": max(r["step"] for r in rows)}
 
 
 class Scenes:
@@ -299,6 +326,15 @@ def markdown(result: dict[str, Any]) -> str:
                                             f"{b['seams']['seal']['split']['mean']:.3f} / "
                                             f"{b['seams']['flush_end']['split']['mean']:.3f} |"
                                             if b else "not kept | |") + f" {at(r)} |")
+    lines += ["", f"Trends from step {TREND_FROM_STEP} on: the least-squares slope per 10 k "
+              "images [95 % t interval over the checkpoints' scatter]:", "",
+              "| arm | checkpoints | " + " | ".join(TRENDS) + " |",
+              "|---|---|" + "---|" * len(TRENDS)]
+    for arm, fits in result.get("trends", {}).items():
+        count = next((f["checkpoints"] for f in fits.values() if f), 0)
+        lines.append(f"| {arm} | {count} | " + " | ".join(
+            f"{f['slope_per_10k']:+.3f} [{f['low']:+.3f}, {f['high']:+.3f}]" if f
+            else "too few" for f in fits.values()) + " |")
     lines += ["", "The matched MaskRCNN (step 0: the checkpoint every arm started from):", "",
               "| step | images seen | mask AP | split at seals | split at end-to-end gaps | "
               "measured at |", "|---|---|---|---|---|---|"]
@@ -384,6 +420,8 @@ def main() -> None:
                              for (a, _), r in sorted(done.items()) if a == arm]
                        for arm in folders},
               "maskrcnn": [r for (a, _), r in sorted(done.items()) if a == "maskrcnn"]}
+    result["trends"] = {arm: {m: trend(rows, m) for m in TRENDS}
+                        for arm, rows in result["arms"].items()}
     write_result(args.name, result, markdown(result))
 
 

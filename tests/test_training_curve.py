@@ -87,3 +87,20 @@ def test_each_row_names_the_commit_and_threads_it_was_measured_at():
     assert arm_rows[1].endswith("| aaaaaaa+dirty, 2 threads |")
     assert lines[-1].endswith("| bbbbbbb, 1 thread |")
     assert all(line.count("|") == lines[4].count("|") for line in arm_rows)
+
+
+def test_a_trend_is_the_slope_per_10k_images_from_step_1000():
+    """Points on a line y = 0.1 - 0.05 x (x in 10 k images) from step 1000 give slope
+    -0.05 with a zero-width interval; the step-500 point off the line is left out; fewer
+    than three checkpoints give no trend."""
+    def row(step, value):
+        return {"step": step, "images_seen": 4 * step, "own_minus_other": {"mean": value}}
+    rows = [row(500, 9.0)] + [row(s, 0.1 - 0.05 * 4 * s / 1e4) for s in (1000, 2000, 3000)]
+    fit = curve.trend(rows, "own_minus_other")
+    assert fit["slope_per_10k"] == pytest.approx(-0.05)
+    assert fit["low"] == pytest.approx(-0.05) and fit["high"] == pytest.approx(-0.05)
+    assert fit["checkpoints"] == 3 and fit["to_step"] == 3000
+    noisy = curve.trend([row(s, v) for s, v in ((1000, 0.0), (2000, -0.1), (3000, 0.05),
+                                                (4000, -0.2))], "own_minus_other")
+    assert noisy["low"] < noisy["slope_per_10k"] < noisy["high"]
+    assert curve.trend(rows[:3], "own_minus_other") is None
