@@ -328,7 +328,8 @@ def markdown(result: dict[str, Any]) -> str:
                                             if b else "not kept | |") + f" {at(r)} |")
     lines += ["", f"Trends from step {TREND_FROM_STEP} on: the least-squares slope per 10 k "
               "images [95 % t interval over the checkpoints' scatter]:", "",
-              "| arm | checkpoints | " + " | ".join(TRENDS) + " |",
+              "| arm | checkpoints | own - other | own - prior mean | diversity | split at "
+              "seals |",
               "|---|---|" + "---|" * len(TRENDS)]
     for arm, fits in result.get("trends", {}).items():
         count = next((f["checkpoints"] for f in fits.values() if f), 0)
