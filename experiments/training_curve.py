@@ -87,7 +87,8 @@ def interval(values: np.ndarray, seed: int, weights: np.ndarray | None = None
 
 
 # The issue's question is whether z's use is flat or rising past the first 1000 steps, where
-# every arm is still blind to z; the trend is fitted from there on.
+# every arm is still blind to z: a trend is fitted from there on, and one over the second
+# half of the steps, which tells a rise that goes on from one that came early and stopped.
 TREND_FROM_STEP = 1000
 TRENDS = {"own_minus_other": lambda r: r["own_minus_other"]["mean"],
           "own_minus_prior": lambda r: r["own_minus_prior"]["mean"],
@@ -95,13 +96,14 @@ TRENDS = {"own_minus_other": lambda r: r["own_minus_other"]["mean"],
           "split_at_seals": lambda r: r["seams"]["seal"]["split"]["mean"]}
 
 
-def trend(rows: list[dict[str, Any]], measure: str) -> dict[str, float] | None:
+def trend(rows: list[dict[str, Any]], measure: str, from_step: int
+          ) -> dict[str, float] | None:
     """The least-squares slope of a measure's step means against images seen, per 10 k
-    images, from TREND_FROM_STEP on, with its 95 % t interval (over the checkpoints'
-    scatter about the line: the steps share their scenes, so this is the rate's
-    steadiness, not a sampling interval). None below three checkpoints."""
+    images, over the steps from `from_step` on, with its 95 % t interval (over the
+    checkpoints' scatter about the line: the steps share their scenes, so this is the
+    rate's steadiness, not a sampling interval). None below three checkpoints."""
     points = [(r["images_seen"] / 1e4, TRENDS[measure](r)) for r in rows
-              if r["step"] >= TREND_FROM_STEP]
+              if r["step"] >= from_step]
     if len(points) < 3:
         return None
     x, y = np.array(points).T
@@ -109,7 +111,16 @@ def trend(rows: list[dict[str, Any]], measure: str) -> dict[str, float] | None:
     half = stats.t.ppf(0.975, len(x) - 2) * fit.stderr
     return {"slope_per_10k": float(fit.slope), "low": float(fit.slope - half),
             "high": float(fit.slope + half), "checkpoints": len(x),
-            "from_step": TREND_FROM_STEP, "to_step": max(r["step"] for r in rows)}
+            "from_step": from_step, "to_step": max(r["step"] for r in rows)}
+
+
+def trends(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """An arm's trends of every measure: from TREND_FROM_STEP on, and over the second half
+    of its steps (from half its last step on)."""
+    last = max((r["step"] for r in rows), default=0)
+    windows = {"from_step_1000": TREND_FROM_STEP, "second_half": last // 2}
+    return {window: {m: trend(rows, m, start) for m in TRENDS}
+            for window, start in windows.items()}
 
 
 class Scenes:
@@ -326,16 +337,19 @@ def markdown(result: dict[str, Any]) -> str:
                                             f"{b['seams']['seal']['split']['mean']:.3f} / "
                                             f"{b['seams']['flush_end']['split']['mean']:.3f} |"
                                             if b else "not kept | |") + f" {at(r)} |")
-    lines += ["", f"Trends from step {TREND_FROM_STEP} on: the least-squares slope per 10 k "
-              "images [95 % t interval over the checkpoints' scatter]:", "",
-              "| arm | checkpoints | own - other | own - prior mean | diversity | split at "
-              "seals |",
-              "|---|---|" + "---|" * len(TRENDS)]
-    for arm, fits in result.get("trends", {}).items():
-        count = next((f["checkpoints"] for f in fits.values() if f), 0)
-        lines.append(f"| {arm} | {count} | " + " | ".join(
-            f"{f['slope_per_10k']:+.3f} [{f['low']:+.3f}, {f['high']:+.3f}]" if f
-            else "too few" for f in fits.values()) + " |")
+    lines += ["", "Trends: the least-squares slope per 10 k images [95 % t interval over the "
+              "checkpoints' scatter], from step 1000 on and over the second half of the steps:",
+              "", "| arm | steps | checkpoints | own - other | own - prior mean | diversity | "
+              "split at seals |", "|---|---|---|" + "---|" * len(TRENDS)]
+    for arm, windows in result.get("trends", {}).items():
+        for fits in windows.values():
+            fit = next((f for f in fits.values() if f), None)
+            if fit is None:
+                continue
+            lines.append(f"| {arm} | {fit['from_step']}-{fit['to_step']} | "
+                         f"{fit['checkpoints']} | " + " | ".join(
+                             f"{f['slope_per_10k']:+.3f} [{f['low']:+.3f}, {f['high']:+.3f}]"
+                             for f in fits.values()) + " |")
     lines += ["", "The matched MaskRCNN (step 0: the checkpoint every arm started from):", "",
               "| step | images seen | mask AP | split at seals | split at end-to-end gaps | "
               "measured at |", "|---|---|---|---|---|---|"]
@@ -421,8 +435,7 @@ def main() -> None:
                              for (a, _), r in sorted(done.items()) if a == arm]
                        for arm in folders},
               "maskrcnn": [r for (a, _), r in sorted(done.items()) if a == "maskrcnn"]}
-    result["trends"] = {arm: {m: trend(rows, m) for m in TRENDS}
-                        for arm, rows in result["arms"].items()}
+    result["trends"] = {arm: trends(rows) for arm, rows in result["arms"].items()}
     write_result(args.name, result, markdown(result))
 
 

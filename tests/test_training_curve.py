@@ -89,18 +89,33 @@ def test_each_row_names_the_commit_and_threads_it_was_measured_at():
     assert all(line.count("|") == lines[4].count("|") for line in arm_rows)
 
 
-def test_a_trend_is_the_slope_per_10k_images_from_step_1000():
+def test_a_trend_is_the_slope_per_10k_images_from_its_first_step():
     """Points on a line y = 0.1 - 0.05 x (x in 10 k images) from step 1000 give slope
     -0.05 with a zero-width interval; the step-500 point off the line is left out; fewer
     than three checkpoints give no trend."""
     def row(step, value):
         return {"step": step, "images_seen": 4 * step, "own_minus_other": {"mean": value}}
     rows = [row(500, 9.0)] + [row(s, 0.1 - 0.05 * 4 * s / 1e4) for s in (1000, 2000, 3000)]
-    fit = curve.trend(rows, "own_minus_other")
+    fit = curve.trend(rows, "own_minus_other", 1000)
     assert fit["slope_per_10k"] == pytest.approx(-0.05)
     assert fit["low"] == pytest.approx(-0.05) and fit["high"] == pytest.approx(-0.05)
     assert fit["checkpoints"] == 3 and fit["to_step"] == 3000
     noisy = curve.trend([row(s, v) for s, v in ((1000, 0.0), (2000, -0.1), (3000, 0.05),
-                                                (4000, -0.2))], "own_minus_other")
+                                                (4000, -0.2))], "own_minus_other", 1000)
     assert noisy["low"] < noisy["slope_per_10k"] < noisy["high"]
-    assert curve.trend(rows[:3], "own_minus_other") is None
+    assert curve.trend(rows[:3], "own_minus_other", 1000) is None
+
+
+def test_the_second_half_tells_an_early_rise_that_stopped_from_one_that_goes_on():
+    """z's use falling from 0 to -0.1 by step 2000 and flat after: a slope from step 1000
+    on, none over the second half (steps 2000-4000)."""
+    ci = {"mean": 0.0, "low": 0.0, "high": 0.0}
+    def row(step, value):
+        return {"step": step, "images_seen": 4 * step, "own_minus_other": {"mean": value},
+                "own_minus_prior": ci, "diversity": ci, "seams": {"seal": {"split": ci}}}
+    rows = [row(1000, 0.0), row(1500, -0.05), *(row(s, -0.1) for s in (2000, 2500, 3000,
+                                                                       3500, 4000))]
+    found = curve.trends(rows)
+    assert found["from_step_1000"]["own_minus_other"]["slope_per_10k"] < -0.01
+    assert found["second_half"]["own_minus_other"]["from_step"] == 2000
+    assert found["second_half"]["own_minus_other"]["slope_per_10k"] == pytest.approx(0.0)
