@@ -226,6 +226,40 @@ def measured_at(threads: int) -> dict[str, Any]:
     return {"commit": commit(), "threads": threads}
 
 
+def finite_weights(model: torch.nn.Module) -> bool:
+    """Whether every floating-point weight of a checkpoint is finite (a training whose
+    loss became NaN keeps NaN weights from that step on)."""
+    return all(bool(torch.isfinite(t).all()) for t in model.state_dict().values()
+               if t.is_floating_point())
+
+
+def measured_finite(record: dict[str, Any]) -> bool:
+    """A record of a checkpoint that had finite weights and gave finite losses (records
+    written before `finite_weights` was recorded tell it by their loss)."""
+    return (record.get("finite_weights", True)
+            and np.isfinite(record.get("loss_own_posterior", 0.0)))
+
+
+def divergence(folder: Path) -> dict[str, int | None]:
+    """Where a training's logged loss first stopped being finite, from its train.jsonl:
+    the last finite logged step and the first non-finite one."""
+    last_finite = first_nonfinite = None
+    for line in (folder / "train.jsonl").read_text().splitlines():
+        try:
+            record = json.loads(line)
+        except json.JSONDecodeError:
+            continue  # a torn last line of a training under way
+        if "loss" not in record:
+            continue
+        if np.isfinite(record["loss"]):
+            last_finite = record["step"]
+        else:
+            first_nonfinite = record["step"]
+            break
+    return {"last_finite_logged_step": last_finite, "first_nonfinite_logged_step":
+            first_nonfinite}
+
+
 def read_cache(path: Path) -> dict[tuple[str, int], dict[str, Any]]:
     done = {}
     if path.exists():
@@ -350,6 +384,13 @@ def markdown(result: dict[str, Any]) -> str:
                          f"{fit['checkpoints']} | " + " | ".join(
                              f"{f['slope_per_10k']:+.3f} [{f['low']:+.3f}, {f['high']:+.3f}]"
                              for f in fits.values()) + " |")
+    for arm, info in result.get("diverged", {}).items():
+        lines += ["", f"**{arm} diverged**: its logged loss is finite at step "
+                  f"{info['last_finite_logged_step']} and NaN from step "
+                  f"{info['first_nonfinite_logged_step']} on; its kept "
+                  f"{'steps' if len(info['checkpoints']) > 1 else 'step'} "
+                  f"{', '.join(map(str, info['checkpoints']))} (non-finite) "
+                  "left out of the rows, the trends and the figure."]
     lines += ["", "The matched MaskRCNN (step 0: the checkpoint every arm started from):", "",
               "| step | images seen | mask AP | split at seals | split at end-to-end gaps | "
               "measured at |", "|---|---|---|---|---|---|"]
@@ -412,8 +453,12 @@ def main() -> None:
                     model, _, meta = load(path, kind)
                 except CheckpointError as exc:
                     raise UsageError(str(exc)) from None
-                measured = (measure_baseline(model, scenes, args.seed) if kind == "maskrcnn"
-                            else measure_latent(model, scenes, args.samples, args.seed))
+                if not finite_weights(model):  # a diverged training: nothing to measure
+                    measured = {"finite_weights": False}
+                elif kind == "maskrcnn":
+                    measured = measure_baseline(model, scenes, args.seed)
+                else:
+                    measured = measure_latent(model, scenes, args.samples, args.seed)
                 batch = meta.get("train_config", {}).get("batch", 0)
                 record = {"arm": arm, "step": step, "images_seen": step * batch,
                           "checkpoint": path.as_posix(), **measured,
@@ -421,6 +466,8 @@ def main() -> None:
                 log.write(json.dumps(record) + "\n")
                 log.flush()
                 done[(arm, step)] = record
+    diverged = {key: r for key, r in done.items() if not measured_finite(r)}
+    done = {key: r for key, r in done.items() if key not in diverged}
     baselines = {step: r for (arm, step), r in done.items() if arm == "maskrcnn"}
     result = {**provenance(), "command": "python experiments/training_curve.py " + " ".join(
                   [f"--arm {a}={f.as_posix()}" for a, f in folders.items()]
@@ -436,6 +483,10 @@ def main() -> None:
                        for arm in folders},
               "maskrcnn": [r for (a, _), r in sorted(done.items()) if a == "maskrcnn"]}
     result["trends"] = {arm: trends(rows) for arm, rows in result["arms"].items()}
+    result["diverged"] = {
+        arm: {"checkpoints": sorted(step for a, step in diverged if a == arm),
+              **divergence(folder)}
+        for arm, folder in measured_folders if any(a == arm for a, _ in diverged)}
     write_result(args.name, result, markdown(result))
 
 

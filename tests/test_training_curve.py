@@ -119,3 +119,27 @@ def test_the_second_half_tells_an_early_rise_that_stopped_from_one_that_goes_on(
     assert found["from_step_1000"]["own_minus_other"]["slope_per_10k"] < -0.01
     assert found["second_half"]["own_minus_other"]["from_step"] == 2000
     assert found["second_half"]["own_minus_other"]["slope_per_10k"] == pytest.approx(0.0)
+
+
+def test_a_diverged_checkpoint_is_told_by_its_weights_and_its_log(tmp_path):
+    """A NaN weight makes a checkpoint non-finite; records of such checkpoints (or, from
+    before the field, with a NaN loss) are left out; the log gives the last finite and the
+    first NaN logged step."""
+    import torch
+    layer = torch.nn.Linear(2, 2)
+    assert curve.finite_weights(layer)
+    with torch.no_grad():
+        layer.weight[0, 0] = float("nan")
+    assert not curve.finite_weights(layer)
+    assert curve.measured_finite({"loss_own_posterior": 1.0})
+    assert curve.measured_finite({"mask_ap": 0.3})
+    assert not curve.measured_finite({"finite_weights": False})
+    assert not curve.measured_finite({"loss_own_posterior": float("nan")})
+    log = tmp_path / "train.jsonl"
+    log.write_text("\n".join(json.dumps(r) for r in (
+        {"step": 10, "loss": 1.0}, {"step": 10, "val": {}}, {"step": 20, "loss": 0.9},
+        {"step": 30, "loss": float("nan")}, {"step": 40, "loss": float("nan")})) + '\n{"st')
+    assert curve.divergence(tmp_path) == {"last_finite_logged_step": 20,
+                                          "first_nonfinite_logged_step": 30}
+    log.write_text(json.dumps({"step": 10, "loss": 1.0}) + "\n")
+    assert curve.divergence(tmp_path)["first_nonfinite_logged_step"] is None
