@@ -314,6 +314,12 @@ def curve_figure(result: dict[str, Any], path: Path) -> None:
             band(spread, x, [r["seams"][kind]["spread"] for r in rows], colour, style,
                  label=f"{arm}: {'seals' if kind == 'seal' else 'end-to-end gaps'}")
         ap.plot(x, [r["mask_ap"] for r in rows], "-o", color=colour, ms=3, label=arm)
+        broke = result.get("diverged", {}).get(arm, {}).get("first_nonfinite_logged_step")
+        if broke and rows:  # where its loss became NaN, in images: its rows' batch
+            at = broke * rows[-1]["images_seen"] / rows[-1]["step"]
+            for ax in axes.flat:
+                ax.axvline(at, color=colour, ls="-.", lw=0.8,
+                           label=f"{arm}: diverged" if ax is use else None)
     base = result["maskrcnn"]
     if base:
         x = [r["images_seen"] for r in base]

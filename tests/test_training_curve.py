@@ -143,3 +143,22 @@ def test_a_diverged_checkpoint_is_told_by_its_weights_and_its_log(tmp_path):
                                           "first_nonfinite_logged_step": 30}
     log.write_text(json.dumps({"step": 10, "loss": 1.0}) + "\n")
     assert curve.divergence(tmp_path)["first_nonfinite_logged_step"] is None
+
+
+def test_the_figure_marks_where_an_arm_diverged(tmp_path, monkeypatch):
+    """A line at the images seen when the loss became NaN (step 1100 at 4 a step), in
+    every panel."""
+    import matplotlib.pyplot as plt
+    figures = []
+    monkeypatch.setattr(plt, "close", figures.append)
+    ci = {"mean": 0.1, "low": 0.0, "high": 0.2}
+    seams = {"seal": {"split": ci, "spread": ci}, "flush_end": {"split": ci, "spread": ci}}
+    rows = [{"step": s, "images_seen": 4 * s, "own_minus_other": ci, "own_minus_prior": ci,
+             "seams": seams, "mask_ap": 0.3} for s in (500, 1000)]
+    result = {"images": 32, "split": "val", "samples": 16, "arms": {"a": rows}, "maskrcnn": [],
+              "diverged": {"a": {"first_nonfinite_logged_step": 1100, "checkpoints": [1500]}}}
+    path = tmp_path / "curve.png"
+    curve.curve_figure(result, path)
+    assert path.stat().st_size > 0
+    for ax in figures[0].axes:
+        assert any(list(line.get_xdata()) == [4400, 4400] for line in ax.lines)
