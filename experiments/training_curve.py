@@ -118,7 +118,7 @@ def trends(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
     """An arm's trends of every measure: from TREND_FROM_STEP on, and over the second half
     of its steps (from half its last step on)."""
     last = max((r["step"] for r in rows), default=0)
-    windows = {"from_step_1000": TREND_FROM_STEP, "second_half": last // 2}
+    windows = {f"from_step_{TREND_FROM_STEP}": TREND_FROM_STEP, "second_half": last // 2}
     return {window: {m: trend(rows, m, start) for m in TRENDS}
             for window, start in windows.items()}
 
@@ -378,7 +378,8 @@ def markdown(result: dict[str, Any]) -> str:
                                             f"{b['seams']['flush_end']['split']['mean']:.3f} |"
                                             if b else "not kept | |") + f" {at(r)} |")
     lines += ["", "Trends: the least-squares slope per 10 k images [95 % t interval over the "
-              "checkpoints' scatter], from step 1000 on and over the second half of the steps:",
+              f"checkpoints' scatter], from step {TREND_FROM_STEP} on and over the second "
+              "half of the steps:",
               "", "| arm | steps | checkpoints | own - other | own - prior mean | diversity | "
               "split at seals |", "|---|---|---|" + "---|" * len(TRENDS)]
     for arm, windows in result.get("trends", {}).items():
