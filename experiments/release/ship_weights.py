@@ -26,30 +26,49 @@ from segmentation.digest import weights_key
 LIMIT_BYTES = 25 * 10**6
 
 
-def training_seconds(log: Path) -> float:
-    """Wall time of the training: the `seconds` of each resumed segment, added up."""
+def training_seconds(log: Path, until: int | None = None) -> float:
+    """Wall time of the training: the `seconds` of each resumed segment, added up; with
+    `until`, of its steps up to that one."""
     total, last = 0.0, 0.0
     for line in log.read_text().splitlines():
         record = json.loads(line)
         if "seconds" not in record:
             continue
+        if until is not None and record.get("step", 0) > until:
+            break
         if record["seconds"] < last:  # a resumed run restarts its clock
             total += last
         last = record["seconds"]
     return total + last
 
 
-def stage_times(train: Path) -> list[dict[str, float | str]]:
+def kept_start(train: Path, init: dict | None) -> tuple[Path, int] | None:
+    """The earlier stage's folder and step the last stage started from, where its `init` is
+    a kept step (`steps/model-N.pt`) of a stage of this training: that stage counts up to
+    that step, not to where it went on to."""
+    if not init or not init.get("checkpoint"):
+        return None
+    start = Path(init["checkpoint"]).resolve()
+    for folder in train.resolve().glob("stage-*"):
+        if start.parent == folder / "steps" and start.stem.startswith("model-"):
+            return folder, int(start.stem.removeprefix("model-"))
+    return None
+
+
+def stage_times(train: Path, init: dict | None = None) -> list[dict[str, float | str]]:
     """Each stage of a recipe's training (the earlier ones in train/stage-NAME, the last in
-    train itself): its name, steps and wall time, in the order they ran."""
+    train itself): its name, steps and wall time, in the order they ran; a stage the last
+    started from a kept step of counts to that step (`kept_start`)."""
     folders = sorted(train.glob("stage-*/train.jsonl"), key=lambda f: f.stat().st_mtime)
+    start = kept_start(train, init)
     stages = []
     for log in [*folders, train / "train.jsonl"]:
         model = log.parent / "model.pt"
         meta = read(model)["meta"] if model.is_file() else {}
+        until = start[1] if start and log.parent.resolve() == start[0] else None
         stages.append({"stage": (meta.get("recipe") or {}).get("stage", log.parent.name),
-                       "iterations": meta.get("iterations"),
-                       "wall_s": round(training_seconds(log), 1)})
+                       "iterations": until if until is not None else meta.get("iterations"),
+                       "wall_s": round(training_seconds(log, until), 1)})
     return stages
 
 
@@ -100,8 +119,9 @@ def main() -> None:
                          "splits": generated["splits"], "scene_config": generated["scene_config"]},
             "iterations": meta["iterations"], "batch": meta["train_config"]["batch"],
             "train_config": meta["train_config"], "init": meta.get("init"),
-            "recipe": meta.get("recipe"), "stages": stage_times(train),
-            "train_wall_s": round(sum(s["wall_s"] for s in stage_times(train)), 1),
+            "recipe": meta.get("recipe"), "stages": stage_times(train, meta.get("init")),
+            "train_wall_s": round(sum(s["wall_s"] for s in stage_times(train, meta.get("init"))),
+                                  1),
             "final_loss": last["loss"],
             "latent_checks": [r for r in log if "val" in r][-3:],
             "model_config": json.loads(json.dumps(config.__dict__)),
@@ -114,8 +134,11 @@ def main() -> None:
     if card["init"]:  # what the starting checkpoint had been trained on
         started = read(card["init"]["checkpoint"])["meta"]
         data_of_init = started.get("data")
+        kept = kept_start(train, card["init"])
         card["init"].update(iterations=started.get("iterations"),
-                            data=data_of_init and repository_path(data_of_init))
+                            data=data_of_init and repository_path(data_of_init),
+                            checkpoint=(f"{kept[0].name}/steps/model-{kept[1]}.pt of the training"
+                                        if kept else repository_path(card["init"]["checkpoint"])))
     save(out, args.kind, config, model, {**meta, "card": f"{name}.json"}, half=True)
     size = out.stat().st_size
     if size > LIMIT_BYTES:
