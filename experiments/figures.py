@@ -209,16 +209,25 @@ def _pvalue(p: float) -> str:
     return "p < 0.0001" if p < 0.0001 else f"p = {p:.2g}"
 
 
-# README's robot table, in two parts, every row from one result file (the same totes):
-# (what the robot plans on, its run in the file).
+# README's headline: the reference form against the MaskRCNN trained alike, every row from
+# one result file (the same totes): (what the robot plans on, its run in the file).
+MATCHED_ROWS = (
+    ("MaskRCNN trained as `latent` is (`--model maskrcnn-matched`)", "maskrcnn-matched"),
+    ("the same MaskRCNN, masks eroded 2 px", "maskrcnn-matched-erode2"),
+    ("Latent-MaskRCNN as its reference builds it (`--model latent`), 0.9-confidence masks",
+     "latent-p0.9"),
+)
+# The earlier table, in two parts, made before the reference form took the name `latent`:
+# its run "latent-p0.9" is the model now named latent-shared (the same file, renamed).
 REPRODUCTION_ROWS = (
     ("MaskRCNN (`--model maskrcnn`)", "maskrcnn"),
     ("MaskRCNN, masks eroded 2 px", "maskrcnn-erode2"),
     ("MaskRCNN, masks eroded 3 px", "maskrcnn-erode3"),
-    ("Latent-MaskRCNN, the reference's injection in a budget form (`--model latent`), "
-     "0.9-confidence masks", "latent-p0.9"),
 )
 EXTENSION_ROWS = (
+    ("`latent-shared` (control): the reference's injection in a budget form, one quiet conv "
+     "for all levels, 1200 steps (shipped as `latent` when this table was made)",
+     "latent-p0.9"),
     ("`latent-conv`: the paper's text form, two 3 x 3 convs add z to the features",
      "latent-conv-p0.9"),
     ("`latent-conv-zero` (control): `latent-conv` with its weights on z started at zero",
@@ -237,29 +246,34 @@ def results_file(name: str) -> str:
     return result_path(name).relative_to(ROOT).as_posix()
 
 
-def robot_table(name: str = ROBOT_TABLE, real_cell: bool = True
+Parts = tuple[tuple[str | None, tuple[tuple[str, str], ...]], ...]
+EARLIER_PARTS: Parts = (("Reproduction (the paper's baselines)", REPRODUCTION_ROWS),
+                        ("Extensions and controls (not the paper's method)", EXTENSION_ROWS))
+
+
+def robot_table(name: str = ROBOT_TABLE, real_cell: bool = True,
+                parts: Parts = EARLIER_PARTS, base_run: str = "maskrcnn"
                 ) -> Callable[[], tuple[str, set[str]]]:
-    """README's robot table from one result file (the same totes for every row): the
-    paper's methods, then the extensions and controls, each model's double picks and
-    cups, Fisher's test against the MaskRCNN row. `real_cell`: the protocol's tote, whose
-    MaskRCNN row is set beside the paper's cell; on another tote a row the file lacks is
+    """A robot table of README's from one result file (the same totes for every row): its
+    parts (a heading, or None for none, and its rows), each model's double picks and cups,
+    Fisher's test against the `base_run` row. `real_cell`: the protocol's tote, whose
+    base row is set beside the paper's cell; on another tote a row the file lacks is
     left out."""
     def render() -> tuple[str, set[str]]:
         doc = result(name)
-        base = _row(doc, "maskrcnn")
+        base = _row(doc, base_run)
         present = {r.get("run") for r in doc["rows"]}
         lines = ["| masks the robot plans on | double picks (one-sided Fisher's exact test "
-                 "against MaskRCNN) | mean sealed cups |", "|---|---|---|"]
-        for part, rows in (("Reproduction (the paper's methods)", REPRODUCTION_ROWS),
-                           ("Extensions and controls (not the paper's method)",
-                            EXTENSION_ROWS)):
-            lines.append(f"| **{part}** | | |")
+                 "against the first row) | mean sealed cups |", "|---|---|---|"]
+        for part, rows in parts:
+            if part is not None:
+                lines.append(f"| **{part}** | | |")
             for label, run in rows:
                 if not real_cell and run not in present:
                     continue
                 r = _row(doc, run)
                 text = f"{100 * r['dpr']:.2f} % ({r['double_picks']} of {r['attempts']}"
-                if run == "maskrcnn":
+                if run == base_run:
                     text += "; the paper's cell 4.40 %" if real_cell else ""
                 else:
                     text += "; " + _pvalue(fisher_greater(base["double_picks"],
@@ -374,7 +388,12 @@ TABLES: dict[str, Callable[[], tuple[str, set[str]]]] = {
     "policy_table": policies_table,
     "robot_table": robot_table(),
     "robot_table_shifted": robot_table("robot_table_shifted", real_cell=False),
-    "tradeoff": tradeoff_table("tradeoff", "latent"),
+    "robot_table_reference": robot_table("robot_table_reference", parts=((None, MATCHED_ROWS),),
+                                         base_run="maskrcnn-matched"),
+    "robot_table_reference_shifted": robot_table("robot_table_reference_shifted",
+                                                 real_cell=False, parts=((None, MATCHED_ROWS),),
+                                                 base_run="maskrcnn-matched"),
+    "tradeoff": tradeoff_table("tradeoff", "latent-shared"),
     "tradeoff_spatial": tradeoff_table("tradeoff_spatial", "spatial latent"),
     "tradeoff_placed": tradeoff_table("tradeoff_placed", "placed latent"),
     "sensitivity": sensitivity_table,

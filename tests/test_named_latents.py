@@ -15,7 +15,8 @@ from segmentation.checkpoint import load
 from segmentation.inference import REFERENCE_RULE, TEXT_RULE
 from segmentation.latent_build import form_of
 
-NAMED = {"latent": ("latent.pt", "shared"), "latent-conv": ("latent_conv.pt", "text"),
+NAMED = {"latent": ("latent.pt", "reference"), "latent-shared": ("latent_shared.pt", "shared"),
+         "latent-conv": ("latent_conv.pt", "text"),
          "latent-placed": ("latent_placed.pt", "placed"),
          "latent-spatial": ("latent_spatial.pt", "spatial"),
          "latent-conv-zero": ("latent_conv_zero.pt", "text"),
@@ -33,6 +34,7 @@ def test_each_named_latent_loads_its_own_shipped_file_of_its_form():
 
 def test_the_reference_forms_merge_samples_by_the_reference_constants():
     assert latent_rule("latent") == REFERENCE_RULE == latent_rule("latent-coords")
+    assert latent_rule("latent-shared") == REFERENCE_RULE
     assert latent_rule("latent-conv") == TEXT_RULE == latent_rule("latent-placed")
     assert REFERENCE_RULE.needed(16, 0.9) == 14 and TEXT_RULE.needed(16, 0.9) == 15
 

@@ -18,7 +18,8 @@ SHIPPED = sorted(p for p in WEIGHTS_DIR.glob("*.pt") if p != GRASP_NET)
 
 
 def test_the_expected_files_are_shipped():
-    assert {p.stem for p in SHIPPED} >= {"maskrcnn", "latent", "latent_spatial", "latent_placed"}
+    assert {p.stem for p in SHIPPED} >= {"maskrcnn", "latent", "latent_shared", "latent_spatial",
+                                         "latent_placed"}
     assert GRASP_NET.is_file()
 
 
