@@ -1,15 +1,11 @@
 """experiments/cell_seams.py's counts on hand-made seams."""
 
-import importlib.util
 
 import numpy as np
+from experiment_script import load_script
 from lab import seams
 
-from picksim.provenance import ROOT
-
-spec = importlib.util.spec_from_file_location("cell_seams", ROOT / "experiments" / "cell_seams.py")
-cell_seams = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(cell_seams)
+cell_seams = load_script("cell_seams")
 
 
 def test_a_gap_is_shared_where_a_seal_falls_in_one_of_its_cells_and_wholly_when_in_all():

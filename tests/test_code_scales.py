@@ -1,20 +1,16 @@
 """experiments/code_scales.py: which checkpoints it reads, and the one line it ends with
 on a name it does not know or a malformed NAME=FILE."""
 
-import importlib.util
 import subprocess
 import sys
 
 import pytest
+from experiment_script import load_script
 
 from picksim.errors import UsageError
 from picksim.provenance import ROOT
 
-spec = importlib.util.spec_from_file_location("code_scales",
-                                              ROOT / "experiments" / "code_scales.py")
-scales = importlib.util.module_from_spec(spec)
-sys.path.insert(0, str(ROOT / "experiments"))
-spec.loader.exec_module(scales)
+scales = load_script("code_scales")
 
 
 def test_named_models_then_checkpoints_in_the_order_given():

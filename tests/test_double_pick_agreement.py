@@ -1,17 +1,13 @@
 """experiments/double_pick_agreement.py: its tallies, and a run of merged ground truth replayed."""
 
-import importlib.util
 
 import pytest
+from experiment_script import load_script
 
 from picksim.bench.harness import RunSpec, run
 from picksim.errors import UsageError
-from picksim.provenance import ROOT
 
-spec = importlib.util.spec_from_file_location("double_pick_agreement",
-                                              ROOT / "experiments" / "double_pick_agreement.py")
-double_pick_agreement = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(double_pick_agreement)
+double_pick_agreement = load_script("double_pick_agreement")
 
 
 def pick(kind, on_merge=True, split=None, matches=True, merging=0, samples=16):

@@ -3,14 +3,12 @@ names every script and every result file."""
 
 from __future__ import annotations
 
-import importlib.util
+from experiment_script import load_script
 
 from picksim.protocol import PROTOCOL_VERSION
 from picksim.provenance import RESULTS, ROOT
 
-spec = importlib.util.spec_from_file_location("index", ROOT / "experiments" / "index.py")
-index = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(index)
+index = load_script("index")
 
 TEXT = (ROOT / "experiments" / "README.md").read_text()
 

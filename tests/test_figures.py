@@ -3,19 +3,17 @@ result files render to, and every picture in docs/img is stamped with the curren
 
 from __future__ import annotations
 
-import importlib.util
 import re
 
 import numpy as np
 import pytest
+from experiment_script import load_script
 from PIL import Image
 
 from picksim.protocol import PROTOCOL_VERSION
 from picksim.provenance import ROOT
 
-spec = importlib.util.spec_from_file_location("figures", ROOT / "experiments" / "figures.py")
-figures = importlib.util.module_from_spec(spec)
-spec.loader.exec_module(figures)
+figures = load_script("figures")
 
 QUOTED = [(doc.relative_to(ROOT).as_posix(), name, body) for doc in figures.documents()
           for name, body in figures.readme_blocks(doc.read_text()).items()]

@@ -1,21 +1,17 @@
 """experiments/test_time_counts.py: the counts it sets are the ones a forward pass uses,
 and a name that is no shipped segmenter ends in one line and exit 2."""
 
-import importlib.util
 import subprocess
 import sys
 
 import torch
+from experiment_script import load_script
 from tiny import TINY
 
 from picksim.provenance import ROOT
 from segmentation.maskrcnn import build_maskrcnn
 
-spec = importlib.util.spec_from_file_location("test_time_counts",
-                                              ROOT / "experiments" / "test_time_counts.py")
-counts = importlib.util.module_from_spec(spec)
-sys.path.insert(0, str(ROOT / "experiments"))
-spec.loader.exec_module(counts)
+counts = load_script("test_time_counts")
 
 
 def test_the_set_counts_bound_what_the_model_returns():

@@ -1,21 +1,17 @@
 """experiments/training_curve.py: its intervals, the kept steps it finds, its cache, and
 the one line it ends with when a folder is no training folder."""
 
-import importlib.util
 import json
 import subprocess
 import sys
 
 import numpy as np
 import pytest
+from experiment_script import load_script
 
 from picksim.provenance import ROOT
 
-spec = importlib.util.spec_from_file_location("training_curve",
-                                              ROOT / "experiments" / "training_curve.py")
-curve = importlib.util.module_from_spec(spec)
-sys.path.insert(0, str(ROOT / "experiments"))
-spec.loader.exec_module(curve)
+curve = load_script("training_curve")
 
 
 def test_an_interval_holds_its_mean_and_narrows_with_more_scenes():
