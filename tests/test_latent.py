@@ -202,7 +202,7 @@ def test_picksim_run_takes_a_latent_checkpoint(tmp_path):
 
     from segmentation.latent import LatentConfig
     torch.manual_seed(0)
-    reference = LatentConfig(injection="bias")  # --model latent's form
+    reference = LatentConfig(injection="levels", prior="levels", encoder="attention")  # latent's
     save(tmp_path / "l.pt", "latent", reference, build_latent(reference), half=True)
     result = subprocess.run([sys.executable, "-m", "picksim.cli", "run", "--model", "latent",
                              "--p", "0.9", "--samples", "4", "--weights", str(tmp_path / "l.pt"),
