@@ -55,12 +55,12 @@ def kept_start(train: Path, init: dict | None) -> tuple[Path, int] | None:
     return None
 
 
-def stage_times(train: Path, init: dict | None = None) -> list[dict[str, float | str]]:
+def stage_times(train: Path, start: tuple[Path, int] | None = None
+                ) -> list[dict[str, float | str]]:
     """Each stage of a recipe's training (the earlier ones in train/stage-NAME, the last in
-    train itself): its name, steps and wall time, in the order they ran; a stage the last
-    started from a kept step of counts to that step (`kept_start`)."""
+    train itself): its name, steps and wall time, in the order they ran; the stage the last
+    started from a kept step of (`start`, from `kept_start`) counts to that step."""
     folders = sorted(train.glob("stage-*/train.jsonl"), key=lambda f: f.stat().st_mtime)
-    start = kept_start(train, init)
     stages = []
     for log in [*folders, train / "train.jsonl"]:
         model = log.parent / "model.pt"
@@ -114,14 +114,15 @@ def main() -> None:
     generated = json.loads((data / "generate.json").read_text())
     log = [json.loads(line) for line in (train / "train.jsonl").read_text().splitlines()]
     last = [r for r in log if "loss" in r][-1]
+    kept = kept_start(train, meta.get("init"))
+    stages = stage_times(train, kept)
     card = {"kind": args.kind, "file": f"assets/weights/{name}.pt",
             "data_set": {"path": repository_path(data), "seed": generated["seed"],
                          "splits": generated["splits"], "scene_config": generated["scene_config"]},
             "iterations": meta["iterations"], "batch": meta["train_config"]["batch"],
             "train_config": meta["train_config"], "init": meta.get("init"),
-            "recipe": meta.get("recipe"), "stages": stage_times(train, meta.get("init")),
-            "train_wall_s": round(sum(s["wall_s"] for s in stage_times(train, meta.get("init"))),
-                                  1),
+            "recipe": meta.get("recipe"), "stages": stages,
+            "train_wall_s": round(sum(s["wall_s"] for s in stages), 1),
             "final_loss": last["loss"],
             "latent_checks": [r for r in log if "val" in r][-3:],
             "model_config": json.loads(json.dumps(config.__dict__)),
@@ -134,7 +135,6 @@ def main() -> None:
     if card["init"]:  # what the starting checkpoint had been trained on
         started = read(card["init"]["checkpoint"])["meta"]
         data_of_init = started.get("data")
-        kept = kept_start(train, card["init"])
         card["init"].update(iterations=started.get("iterations"),
                             data=data_of_init and repository_path(data_of_init),
                             checkpoint=(f"{kept[0].name}/steps/model-{kept[1]}.pt of the training"

@@ -1,0 +1,32 @@
+"""experiments/release/ship_weights.py: a card's stage times, and the earlier stage the
+last one started from a kept step of, counted to that step."""
+
+import json
+
+from experiment_script import load_script
+
+ship = load_script("release/ship_weights")
+
+
+def write_log(path, records):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("".join(json.dumps(r) + "\n" for r in records))
+
+
+def test_resumed_segments_add_up_and_until_stops_at_its_step(tmp_path):
+    log = tmp_path / "train.jsonl"  # a run resumed after step 20: its clock restarts
+    write_log(log, [{"step": 10, "seconds": 5.0}, {"step": 20, "seconds": 10.0},
+                    {"resumed": True}, {"step": 30, "seconds": 4.0},
+                    {"step": 40, "seconds": 8.0}])
+    assert ship.training_seconds(log) == 18.0
+    assert ship.training_seconds(log, until=30) == 14.0
+    assert ship.training_seconds(log, until=20) == 10.0
+
+
+def test_a_start_from_a_kept_step_of_an_earlier_stage_is_found(tmp_path):
+    steps = tmp_path / "stage-one" / "steps"
+    steps.mkdir(parents=True)
+    start = ship.kept_start(tmp_path, {"checkpoint": str(steps / "model-5000.pt")})
+    assert start == ((tmp_path / "stage-one").resolve(), 5000)
+    assert ship.kept_start(tmp_path, {"checkpoint": str(tmp_path / "other.pt")}) is None
+    assert ship.kept_start(tmp_path, None) is None
