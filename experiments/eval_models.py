@@ -5,10 +5,13 @@
 
 Runs `picksim eval` for the oracle, MaskRCNN and Latent-MaskRCNN (`--model latent`, the
 reference form, its samples merged by the reference's constants; all three modes and the
-p sweep) into one folder (cached model outputs are reused), then writes
-experiments/results/<name>.json (metrics.json with the command, commit and machine) and
-<name>.md (the tables), and copies the plots beside them, experiments/results/<name>_*.png
-(the default name eval_<split> writes eval_<split>_*.png).
+p sweep) into one folder (cached model outputs are reused), and for the matched MaskRCNN
+(`--model maskrcnn-matched`: latent's steps and optimiser without the latent parts) into
+its subfolder OUT/maskrcnn-matched (one folder holds one MaskRCNN row); then writes
+experiments/results/<name>.json (metrics.json with the command, commit and machine; the
+matched model's under "matched") and <name>.md (the tables, the matched model's after),
+and copies the plots beside them, experiments/results/<name>_*.png (the default name
+eval_<split> writes eval_<split>_*.png).
 """
 
 from __future__ import annotations
@@ -47,14 +50,20 @@ def main() -> None:
              cup_radius_m=CUP_RADIUS)
     doc = evaluate(data, args.split, "latent", out, WEIGHTS_DIR / "latent.pt",
                    samples=args.samples, cup_radius_m=CUP_RADIUS, rule=latent_rule("latent"))
+    matched_out = out / "maskrcnn-matched"
+    matched_out.mkdir(exist_ok=True)
+    matched = evaluate(data, args.split, "maskrcnn", matched_out,
+                       WEIGHTS_DIR / "maskrcnn_matched.pt", cup_radius_m=CUP_RADIUS)
     text, figures = write_report(doc, out)
+    matched_text = write_report(matched, matched_out)[0]
     info = provenance()
     name = args.name or f"eval_{args.split}"
     images = doc["timing"]["oracle"]["images"]
-    write_result(name, {**info, "threads": args.threads, **doc},
+    write_result(name, {**info, "threads": args.threads, **doc, "matched": matched},
                  f"# Data-set evaluation of the shipped weights ({args.split}, {images} images)"
                  f"\n\n`{info['command']}` at `{info['commit']}` ({info['machine']}, "
-                 f"{args.threads} torch threads)\n\n{text}")
+                 f"{args.threads} torch threads)\n\n{text}\n"
+                 f"## The matched MaskRCNN (maskrcnn_matched.pt)\n\n{matched_text}")
     for figure in figures:
         prefix = "eval" if args.name is None else name
         shutil.copy(figure, RESULTS / f"{prefix}_{figure.name}")
