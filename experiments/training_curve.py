@@ -2,7 +2,7 @@
 beside their matched MaskRCNN, measured at every kept step (`steps/model-N.pt`).
 
     python experiments/training_curve.py --arm latent-reference=DIR [--arm NAME=DIR ...]
-        [--baseline DIR] [--data data/a23] [--split val] [--images 32] [--ap-images 100]
+        [--baseline DIR ...] [--data data/a23] [--split val] [--images 32] [--ap-images 100]
         [--samples 16] [--threads 1] [--start CKPT] [--every 1] [--cache runs/training-curve]
         [--name training_curve]
 
@@ -20,10 +20,13 @@ each latent arm, on the same first `images` scenes of the split (fixed, held out
 - mask AP (COCO segm, 0.50:0.95) of the prior mean on the first `ap-images` scenes.
 
 The matched MaskRCNN's kept model of the same step gives its AP on the same scenes and
-its split at the same seams. One record per (arm, step) is appended to CACHE/NAME.jsonl
-as it is measured; a rerun measures only the steps not yet there (new checkpoints as they
-land). The result is experiments/results/NAME.{json,md}; `python experiments/figures.py
---only training_curve` draws it.
+its split at the same seams. A training that started from another's kept step N (a second
+stage from `stage-X/steps/model-N.pt`) counts its steps on from N, so a stage two
+continues its stage one's curve; it is paired with the baseline folder that started from
+the same step (its second stage), named `maskrcnn+N`. One record per (arm, step) is
+appended to CACHE/NAME.jsonl as it is measured; a rerun measures only the steps not yet
+there (new checkpoints as they land). The result is experiments/results/NAME.{json,md};
+`python experiments/figures.py --only training_curve` draws it.
 """
 
 from __future__ import annotations
@@ -46,7 +49,7 @@ from tqdm import tqdm
 
 from picksim.errors import UsageError, run_script
 from picksim.provenance import commit, provenance, write_result
-from segmentation.checkpoint import CheckpointError, load
+from segmentation.checkpoint import CheckpointError, load, read
 from segmentation.data import ToteDataset
 from segmentation.heap import keep_freed_memory
 from segmentation.inference import detection_set, draw_samples, sample_generator
@@ -60,14 +63,33 @@ AP_FLOOR = 0.05  # detections that enter the AP: all the box head keeps
 BOOTSTRAP = 2000  # resamples of the scenes behind every interval
 
 
-def kept_steps(folder: Path) -> dict[int, Path]:
-    """{step: model file} of a training folder's kept models."""
+def kept_steps(folder: Path, start: int = 0) -> dict[int, Path]:
+    """{step: model file} of a training folder's kept models, counted on from `start`."""
     found = {}
     for path in (folder / "steps").glob("model-*.pt"):
         match = KEPT.search(path.name)
         if match:
-            found[int(match.group(1))] = path
+            found[start + int(match.group(1))] = path
     return dict(sorted(found.items()))
+
+
+def start_step(folder: Path) -> int:
+    """The step a training went on from: N where its first kept model's `init` checkpoint is
+    a kept step `steps/model-N.pt` of another training (a stage that started from a kept
+    step of the stage before), else 0 (a start from shipped weights or from nothing)."""
+    steps = kept_steps(folder)
+    if not steps:
+        return 0
+    init = (read(next(iter(steps.values())))["meta"].get("init") or {}).get("checkpoint")
+    if not init or Path(init).parent.name != "steps":
+        return 0
+    match = KEPT.search(Path(init).name)
+    return int(match.group(1)) if match else 0
+
+
+def baseline_name(start: int) -> str:
+    """The matched MaskRCNN's records of the training that started from step `start`."""
+    return "maskrcnn" if start == 0 else f"maskrcnn+{start}"
 
 
 def interval(values: np.ndarray, seed: int, weights: np.ndarray | None = None
@@ -278,8 +300,9 @@ def arms(specs: list[str]) -> dict[str, Path]:
         name, _, folder = spec.partition("=")
         if not name or not folder:
             raise UsageError(f"--arm {spec!r}: write NAME=FOLDER")
-        if name == "maskrcnn":
-            raise UsageError("--arm maskrcnn: that name is the matched baseline's (--baseline)")
+        if name.startswith("maskrcnn"):
+            raise UsageError(f"--arm {name}: names from maskrcnn on are the matched "
+                             "baseline's (--baseline)")
         out[name] = Path(folder)
     return out
 
@@ -320,14 +343,16 @@ def curve_figure(result: dict[str, Any], path: Path) -> None:
             for ax in axes.flat:
                 ax.axvline(at, color=colour, ls="-.", lw=0.8,
                            label=f"{arm}: diverged" if ax is use else None)
-    base = result["maskrcnn"]
-    if base:
+    runs: dict[str, list[dict[str, Any]]] = {}
+    for r in result["maskrcnn"]:
+        runs.setdefault(r.get("arm", "maskrcnn"), []).append(r)
+    for run, base in runs.items():  # each stage of the matched MaskRCNN its own grey line
         x = [r["images_seen"] for r in base]
-        ap.plot(x, [r["mask_ap"] for r in base], "-o", color="grey", ms=3,
-                label="matched MaskRCNN")
+        shade, name = ("grey", "matched MaskRCNN") if run == "maskrcnn" else ("dimgrey", run)
+        ap.plot(x, [r["mask_ap"] for r in base], "-o", color=shade, ms=3, label=name)
         for kind, style in (("seal", "-"), ("flush_end", "--")):
             split.plot(x, [r["seams"][kind]["split"]["mean"] for r in base], style,
-                       color="grey", label=f"MaskRCNN: {kind.replace('_', ' ')}")
+                       color=shade, label=f"{name}: {kind.replace('_', ' ')}")
     use.axhline(0, color="black", lw=0.6)
     use.set(ylabel="loss difference (negative: z is read)", title="z's use, paired per scene")
     split.set(ylabel="share of samples splitting there", title="split at seal-looking seams")
@@ -398,10 +423,12 @@ def markdown(result: dict[str, Any]) -> str:
                   f"{'steps' if len(info['checkpoints']) > 1 else 'step'} "
                   f"{', '.join(map(str, info['checkpoints']))} (non-finite) "
                   "left out of the rows, the trends and the figure."]
-    lines += ["", "The matched MaskRCNN (step 0: the checkpoint every arm started from):", "",
-              "| step | images seen | mask AP | split at seals | split at end-to-end gaps | "
-              "measured at |", "|---|---|---|---|---|---|"]
-    lines += [f"| {r['step']} | {r['images_seen']} | {r['mask_ap']:.3f} | "
+    lines += ["", "The matched MaskRCNN (step 0: the checkpoint every arm started from; "
+              "maskrcnn+N: its stage that went on from step N):", "",
+              "| run | step | images seen | mask AP | split at seals | split at end-to-end "
+              "gaps | measured at |", "|---|---|---|---|---|---|---|"]
+    lines += [f"| {r.get('arm', 'maskrcnn')} | {r['step']} | {r['images_seen']} | "
+              f"{r['mask_ap']:.3f} | "
               f"{share(r['seams']['seal']['split'])} | {share(r['seams']['flush_end']['split'])} | "
               f"{at(r)} |" for r in result["maskrcnn"]]
     return "\n".join(lines) + "\n"
@@ -412,8 +439,10 @@ def main() -> None:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--arm", action="append", required=True, help="NAME=FOLDER of a "
                         "latent training (repeatable)")
-    parser.add_argument("--baseline", help="the matched MaskRCNN's folder (default: none "
-                        "yet; the arms' steps show its records where the cache has them)")
+    parser.add_argument("--baseline", action="append", default=[],
+                        help="the matched MaskRCNN's folder, one per stage (repeatable; "
+                        "default: none; the arms' steps show its records where the cache "
+                        "has them)")
     parser.add_argument("--data", default=DATA_SET)
     parser.add_argument("--split", default="val")
     parser.add_argument("--images", type=int, default=32)
@@ -434,8 +463,8 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     keep_freed_memory()
     folders = arms(args.arm)
-    baseline = Path(args.baseline) if args.baseline else None
-    for folder in (*folders.values(), *([baseline] if baseline else [])):
+    baselines_in = [Path(b) for b in args.baseline]
+    for folder in (*folders.values(), *baselines_in):
         # a training under way may keep none yet
         if not (folder / "train.jsonl").is_file():
             raise UsageError(f"{folder} is no training folder (no train.jsonl): train with "
@@ -445,9 +474,11 @@ def main() -> None:
     cache.mkdir(parents=True, exist_ok=True)
     log_path = cache / f"{args.name}.jsonl"
     done = read_cache(log_path)
-    measured_folders = [*folders.items(), *([("maskrcnn", baseline)] if baseline else [])]
+    starts = {folder: start_step(folder) for folder in (*folders.values(), *baselines_in)}
+    measured_folders = [*folders.items(),
+                        *((baseline_name(starts[b]), b) for b in baselines_in)]
     todo = [(arm, step, path) for arm, folder in measured_folders
-            for step, path in kept_steps(folder).items()
+            for step, path in kept_steps(folder, starts[folder]).items()
             if step % args.every == 0 and (arm, step) not in done]
     if args.start and ("maskrcnn", 0) not in done:
         todo.insert(0, ("maskrcnn", 0, Path(args.start)))
@@ -455,7 +486,7 @@ def main() -> None:
         scenes = Scenes(dataset, args.images, args.ap_images)
         with open(log_path, "a") as log:
             for arm, step, path in tqdm(todo, desc="checkpoints", unit="ckpt"):
-                kind = "maskrcnn" if arm == "maskrcnn" else "latent"
+                kind = "maskrcnn" if arm.startswith("maskrcnn") else "latent"
                 try:
                     model, _, meta = load(path, kind)
                 except CheckpointError as exc:
@@ -475,20 +506,21 @@ def main() -> None:
                 done[(arm, step)] = record
     diverged = {key: r for key, r in done.items() if not measured_finite(r)}
     done = {key: r for key, r in done.items() if key not in diverged}
-    baselines = {step: r for (arm, step), r in done.items() if arm == "maskrcnn"}
+    baselines = {(arm, step): r for (arm, step), r in done.items() if arm.startswith("maskrcnn")}
     result = {**provenance(), "command": "python experiments/training_curve.py " + " ".join(
                   [f"--arm {a}={f.as_posix()}" for a, f in folders.items()]
-                  + ([f"--baseline {baseline.as_posix()}"] if baseline else [])
+                  + [f"--baseline {b.as_posix()}" for b in baselines_in]
                   + [f"--split {args.split}",
                      f"--images {args.images}", f"--ap-images {args.ap_images}",
                      f"--samples {args.samples}", f"--name {args.name}"]
                   + ([f"--start {args.start}"] if args.start else [])),
               "split": args.split, "images": args.images, "ap_images": args.ap_images,
               "samples": args.samples,
-              "arms": {arm: [{**r, "baseline": baselines.get(r["step"])}
+              "arms": {arm: [{**r, "baseline": baselines.get((baseline_name(starts[folder]),
+                                                              r["step"]))}
                              for (a, _), r in sorted(done.items()) if a == arm]
-                       for arm in folders},
-              "maskrcnn": [r for (a, _), r in sorted(done.items()) if a == "maskrcnn"]}
+                       for arm, folder in folders.items()},
+              "maskrcnn": [r for _, r in sorted(baselines.items())]}
     result["trends"] = {arm: trends(rows) for arm, rows in result["arms"].items()}
     result["diverged"] = {
         arm: {"checkpoints": sorted(step for a, step in diverged if a == arm),

@@ -158,3 +158,27 @@ def test_the_figure_marks_where_an_arm_diverged(tmp_path, monkeypatch):
     assert path.stat().st_size > 0
     for ax in figures[0].axes:
         assert any(list(line.get_xdata()) == [4400, 4400] for line in ax.lines)
+
+
+def test_a_stage_from_a_kept_step_counts_on_from_that_step(tmp_path):
+    """A second stage whose first kept model started from stage-a/steps/model-5000.pt
+    counts its kept steps 500 and 1000 as 5500 and 6000 and is paired with the baseline
+    named maskrcnn+5000; a training from shipped weights starts at 0."""
+    import torch
+
+    from segmentation.checkpoint import FORMAT
+
+    def training(folder, init):
+        (folder / "steps").mkdir(parents=True)
+        for step in (500, 1000):
+            torch.save({"format": FORMAT, "state_dict": {}, "meta": {"init": init}},
+                       folder / "steps" / f"model-{step}.pt")
+        return folder
+
+    second = training(tmp_path / "two", {"checkpoint": str(tmp_path / "one" / "stage-a" /
+                                                          "steps" / "model-5000.pt")})
+    first = training(tmp_path / "one", {"checkpoint": "assets/weights/maskrcnn.pt"})
+    assert curve.start_step(second) == 5000 and curve.start_step(first) == 0
+    assert curve.start_step(tmp_path / "none") == 0
+    assert list(curve.kept_steps(second, curve.start_step(second))) == [5500, 6000]
+    assert curve.baseline_name(5000) == "maskrcnn+5000" and curve.baseline_name(0) == "maskrcnn"
