@@ -123,9 +123,10 @@ def trend(rows: list[dict[str, Any]], measure: str, from_step: int
     """The least-squares slope of a measure's step means against images seen, per 10 k
     images, over the steps from `from_step` on, with its 95 % t interval (over the
     checkpoints' scatter about the line: the steps share their scenes, so this is the
-    rate's steadiness, not a sampling interval). None below three checkpoints."""
-    points = [(r["images_seen"] / 1e4, TRENDS[measure](r)) for r in rows
-              if r["step"] >= from_step]
+    rate's steadiness, not a sampling interval). None below three checkpoints. Its
+    `from_step` is the first checkpoint it fits."""
+    kept = [r for r in rows if r["step"] >= from_step]
+    points = [(r["images_seen"] / 1e4, TRENDS[measure](r)) for r in kept]
     if len(points) < 3:
         return None
     x, y = np.array(points).T
@@ -133,14 +134,16 @@ def trend(rows: list[dict[str, Any]], measure: str, from_step: int
     half = stats.t.ppf(0.975, len(x) - 2) * fit.stderr
     return {"slope_per_10k": float(fit.slope), "low": float(fit.slope - half),
             "high": float(fit.slope + half), "checkpoints": len(x),
-            "from_step": from_step, "to_step": max(r["step"] for r in rows)}
+            "from_step": min(r["step"] for r in kept), "to_step": max(r["step"] for r in rows)}
 
 
-def trends(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+def trends(rows: list[dict[str, Any]], start: int = 0) -> dict[str, dict[str, Any]]:
     """An arm's trends of every measure: from TREND_FROM_STEP on, and over the second half
-    of its steps (from half its last step on)."""
+    of the steps it trained (from halfway between `start`, the step it went on from, and
+    its last step)."""
     last = max((r["step"] for r in rows), default=0)
-    windows = {f"from_step_{TREND_FROM_STEP}": TREND_FROM_STEP, "second_half": last // 2}
+    windows = {f"from_step_{TREND_FROM_STEP}": TREND_FROM_STEP,
+               "second_half": (start + last) // 2}
     return {window: {m: trend(rows, m, start) for m in TRENDS}
             for window, start in windows.items()}
 
@@ -521,7 +524,8 @@ def main() -> None:
                              for (a, _), r in sorted(done.items()) if a == arm]
                        for arm, folder in folders.items()},
               "maskrcnn": [r for _, r in sorted(baselines.items())]}
-    result["trends"] = {arm: trends(rows) for arm, rows in result["arms"].items()}
+    result["trends"] = {arm: trends(rows, starts[folders[arm]])
+                        for arm, rows in result["arms"].items()}
     result["diverged"] = {
         arm: {"checkpoints": sorted(step for a, step in diverged if a == arm),
               **divergence(folder)}

@@ -182,3 +182,17 @@ def test_a_stage_from_a_kept_step_counts_on_from_that_step(tmp_path):
     assert curve.start_step(tmp_path / "none") == 0
     assert list(curve.kept_steps(second, curve.start_step(second))) == [5500, 6000]
     assert curve.baseline_name(5000) == "maskrcnn+5000" and curve.baseline_name(0) == "maskrcnn"
+
+
+def test_a_continuing_stage_fits_its_own_steps():
+    """A stage two kept at 5500-7000 from step 5000: the window from step 1000 starts at its
+    first checkpoint, 5500, and its second half at 6000 (halfway from 5000 to 7000)."""
+    ci = {"mean": 0.0, "low": 0.0, "high": 0.0}
+    rows = [{"step": s, "images_seen": 4 * s, "own_minus_other": {"mean": -s / 1e4},
+             "own_minus_prior": ci, "diversity": ci, "seams": {"seal": {"split": ci}}}
+            for s in (5500, 6000, 6500, 7000)]
+    found = curve.trends(rows, start=5000)
+    assert found["from_step_1000"]["own_minus_other"]["from_step"] == 5500
+    assert found["second_half"]["own_minus_other"]["from_step"] == 6000
+    assert found["second_half"]["own_minus_other"]["checkpoints"] == 3
+    assert found["second_half"]["own_minus_other"]["slope_per_10k"] == pytest.approx(-0.25)
