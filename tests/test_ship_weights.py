@@ -30,3 +30,19 @@ def test_a_start_from_a_kept_step_of_an_earlier_stage_is_found(tmp_path):
     assert start == ((tmp_path / "stage-one").resolve(), 5000)
     assert ship.kept_start(tmp_path, {"checkpoint": str(tmp_path / "other.pt")}) is None
     assert ship.kept_start(tmp_path, None) is None
+
+
+def test_an_eval_folder_without_metrics_is_one_line_and_exit_2(tmp_path):
+    import subprocess
+    import sys
+
+    from picksim.provenance import ROOT
+
+    card = ROOT / "assets" / "weights" / "latent.json"
+    before = card.read_bytes()
+    done = subprocess.run([sys.executable, "experiments/release/ship_weights.py", "--kind",
+                           "latent", "--eval", str(tmp_path)], cwd=ROOT, capture_output=True,
+                          text=True)
+    assert done.returncode == 2 and "no metrics.json" in done.stderr
+    assert done.stderr.strip().count("\n") == 0
+    assert card.read_bytes() == before  # the card is left as it was

@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 from picksim.bench.registry import WEIGHTS_DIR
-from picksim.errors import run_script
+from picksim.errors import UsageError, run_script
 from picksim.provenance import provenance, repository_path
 from segmentation.checkpoint import load, read, save
 from segmentation.digest import weights_key
@@ -77,6 +77,8 @@ def add_metrics(kind: str, name: str, folder: Path) -> None:
     weights = WEIGHTS_DIR / f"{name}.pt"
     card_path = weights.with_suffix(".json")
     card = json.loads(card_path.read_text())
+    if not (folder / "metrics.json").is_file():
+        raise UsageError(f"{folder} holds no metrics.json: give the --out of a picksim eval")
     metrics = json.loads((folder / "metrics.json").read_text())
     key = weights_key(weights)
     rows = {label: {k: v for k, v in row.items() if not k.endswith("_file")}
