@@ -6,7 +6,8 @@
 
 Runs (or resumes) each run through `picksim run`'s code on the shipped weights (the
 latent runs on `--latent-weights`, the MaskRCNN runs on `--maskrcnn-weights` where given:
-trained candidates against each other), the same seed and starting totes for all, then writes
+trained candidates against each other; a lab run, `lab.counts.RUNS`, on its plug-in's),
+the same seed and starting totes for all, then writes
 experiments/results/<name>.{json,md}: the table with Fisher's exact test against the
 first run, and for each run how its double picks came about (grasps planned on a merged
 mask, cups on two bags) beside the circle double-pick rate of the same masks.
@@ -17,6 +18,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from lab.counts import RUNS as LAB_RUNS
+
 from picksim.bench.harness import RunSpec, run
 from picksim.bench.results import compare
 from picksim.config import SceneConfig
@@ -24,6 +27,8 @@ from picksim.errors import run_script
 from picksim.protocol import NAMED_RUNS
 from picksim.provenance import provenance, write_result
 from picksim.robot.cell import CellConfig
+
+RUNS = {**NAMED_RUNS, **LAB_RUNS}  # the protocol's named runs, and the lab's (plug-ins)
 
 
 def main() -> None:
@@ -34,7 +39,7 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", default="runs/robot")
     parser.add_argument("--runs", nargs="+", default=["maskrcnn", "latent-p0.9"],
-                        choices=sorted(NAMED_RUNS))
+                        choices=sorted(RUNS))
     parser.add_argument("--config", help="JSON file of SceneConfig overrides (a named tote)")
     parser.add_argument("--cell", help="JSON file of CellConfig overrides (a named cell)")
     parser.add_argument("--latent-weights", help="checkpoint for the latent runs "
@@ -48,7 +53,7 @@ def main() -> None:
     folders, rows = [], []
     for name in args.runs:
         folder = Path(args.out) / name
-        spec = NAMED_RUNS[name]
+        spec = RUNS[name]
         weights = {"latent": args.latent_weights,
                    "maskrcnn": args.maskrcnn_weights}.get(spec["model"])
         spec = RunSpec.from_fields(grasps=args.grasps, seed=args.seed, weights=weights, **spec)

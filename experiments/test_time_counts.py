@@ -8,8 +8,9 @@ reference implementation's (100 and 1000).
 Each shipped model by name (a latent's prior mean: one pass, as the AP of the training
 curve) on the first `images` scenes of the split, once per setting, the counts set on the
 loaded model (torchvision's `rpn._pre_nms_top_n`, `rpn._post_nms_top_n` and
-`roi_heads.detections_per_img`), nothing else changed. The robot's double picks under the
-reference's counts are not measured here. Writes experiments/results/<name>.{json,md}.
+`roi_heads.detections_per_img`: `lab.counts`), nothing else changed. The robot's double
+picks under the reference's counts are `robot_table.py`'s lab runs (`lab.counts.RUNS`).
+Writes experiments/results/<name>.{json,md}.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import time
 from typing import Any
 
 import torch
+from lab.counts import OURS, REFERENCE, set_counts
 from lab.inputs import DATA_SET, open_data_set
 from training_curve import Scenes
 
@@ -29,15 +31,7 @@ from picksim.threads import set_torch_threads
 from segmentation.checkpoint import load
 from segmentation.zoo import zoo
 
-# (name, detections kept, RPN proposals before NMS, after NMS)
-SETTINGS = (("ours", 50, 300, 300), ("reference", 100, 1000, 1000))
-
-
-def set_counts(model: torch.nn.Module, detections: int, pre_nms: int, post_nms: int) -> None:
-    """Set a torchvision Mask R-CNN's test-time counts in place."""
-    model.rpn._pre_nms_top_n["testing"] = pre_nms
-    model.rpn._post_nms_top_n["testing"] = post_nms
-    model.roi_heads.detections_per_img = detections
+SETTINGS = (("ours", *OURS), ("reference", *REFERENCE))  # (name, counts)
 
 
 def measure(model: torch.nn.Module, scenes: Scenes) -> dict[str, Any]:

@@ -85,6 +85,7 @@ def add_metrics(kind: str, name: str, folder: Path) -> None:
             for label, row in metrics["rows"].items() if key in row["model"]}
     if not rows:
         sys.exit(f"ship_weights: {folder / 'metrics.json'} has no rows of {weights} ({key})")
+    card.pop("metrics_missing", None)  # a card's note that it had no rows yet
     card["metrics"] = {"eval_folder": str(folder), "data": metrics["data"],
                        "split": metrics["split"], "rows": rows,
                        "timing": metrics["timing"].get(kind), **provenance()}
