@@ -80,7 +80,11 @@ def start_step(folder: Path) -> int:
     steps = kept_steps(folder)
     if not steps:
         return 0
-    init = (read(next(iter(steps.values())))["meta"].get("init") or {}).get("checkpoint")
+    try:
+        meta = read(next(iter(steps.values())))["meta"]
+    except CheckpointError as exc:
+        raise UsageError(str(exc)) from None
+    init = (meta.get("init") or {}).get("checkpoint")
     if not init or Path(init).parent.name != "steps":
         return 0
     match = KEPT.search(Path(init).name)

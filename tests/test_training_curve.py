@@ -182,6 +182,9 @@ def test_a_stage_from_a_kept_step_counts_on_from_that_step(tmp_path):
     assert curve.start_step(tmp_path / "none") == 0
     assert list(curve.kept_steps(second, curve.start_step(second))) == [5500, 6000]
     assert curve.baseline_name(5000) == "maskrcnn+5000" and curve.baseline_name(0) == "maskrcnn"
+    (second / "steps" / "model-500.pt").write_text("not a checkpoint")
+    with pytest.raises(curve.UsageError, match="corrupt or not a torch file"):
+        curve.start_step(second)
 
 
 def test_a_continuing_stage_fits_its_own_steps():
