@@ -96,6 +96,11 @@ def baseline_name(start: int) -> str:
     return "maskrcnn" if start == 0 else f"maskrcnn+{start}"
 
 
+def is_baseline(name: str) -> bool:
+    """Whether records of this name are the matched MaskRCNN's (`baseline_name`'s)."""
+    return name.startswith("maskrcnn")
+
+
 def interval(values: np.ndarray, seed: int, weights: np.ndarray | None = None
              ) -> dict[str, float]:
     """The mean of per-scene `values` (or the ratio of sums values / weights, as a pixel
@@ -307,7 +312,7 @@ def arms(specs: list[str]) -> dict[str, Path]:
         name, _, folder = spec.partition("=")
         if not name or not folder:
             raise UsageError(f"--arm {spec!r}: write NAME=FOLDER")
-        if name.startswith("maskrcnn"):
+        if is_baseline(name):
             raise UsageError(f"--arm {name}: names from maskrcnn on are the matched "
                              "baseline's (--baseline)")
         out[name] = Path(folder)
@@ -493,7 +498,7 @@ def main() -> None:
         scenes = Scenes(dataset, args.images, args.ap_images)
         with open(log_path, "a") as log:
             for arm, step, path in tqdm(todo, desc="checkpoints", unit="ckpt"):
-                kind = "maskrcnn" if arm.startswith("maskrcnn") else "latent"
+                kind = "maskrcnn" if is_baseline(arm) else "latent"
                 try:
                     model, _, meta = load(path, kind)
                 except CheckpointError as exc:
@@ -513,7 +518,7 @@ def main() -> None:
                 done[(arm, step)] = record
     diverged = {key: r for key, r in done.items() if not measured_finite(r)}
     done = {key: r for key, r in done.items() if key not in diverged}
-    baselines = {(arm, step): r for (arm, step), r in done.items() if arm.startswith("maskrcnn")}
+    baselines = {(arm, step): r for (arm, step), r in done.items() if is_baseline(arm)}
     result = {**provenance(), "command": "python experiments/training_curve.py " + " ".join(
                   [f"--arm {a}={f.as_posix()}" for a, f in folders.items()]
                   + [f"--baseline {b.as_posix()}" for b in baselines_in]
