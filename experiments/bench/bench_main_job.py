@@ -79,7 +79,7 @@ def main() -> None:
                                      "first's")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    rows = {m: {"job": f"picksim run --model {m} --p 0.9", "wall_s": [round(w, 1) for w in ws],
+    rows = {m: {"job": " ".join(["picksim", *command(m)[2:]]), "wall_s": [round(w, 1) for w in ws],
                 "median_s": round(statistics.median(ws), 1), "records": len(first[m]),
                 "records_identical": True} for m, ws in walls.items()}
     median = rows[MODEL]["median_s"]
