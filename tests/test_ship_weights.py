@@ -32,7 +32,7 @@ def test_a_start_from_a_kept_step_of_an_earlier_stage_is_found(tmp_path):
     assert ship.kept_start(tmp_path, None) is None
 
 
-def test_an_eval_folder_without_metrics_is_one_line_and_exit_2(tmp_path):
+def test_an_eval_folder_without_metrics_or_rows_is_one_line_and_exit_2(tmp_path):
     import subprocess
     import sys
 
@@ -46,3 +46,11 @@ def test_an_eval_folder_without_metrics_is_one_line_and_exit_2(tmp_path):
     assert done.returncode == 2 and "no metrics.json" in done.stderr
     assert done.stderr.strip().count("\n") == 0
     assert card.read_bytes() == before  # the card is left as it was
+    (tmp_path / "metrics.json").write_text(json.dumps({"rows": {}, "data": "d", "split": "s",
+                                                       "timing": {}}))
+    done = subprocess.run([sys.executable, "experiments/release/ship_weights.py", "--kind",
+                           "latent", "--eval", str(tmp_path)], cwd=ROOT, capture_output=True,
+                          text=True)
+    assert done.returncode == 2 and "has no rows of" in done.stderr
+    assert done.stderr.strip().count("\n") == 0
+    assert card.read_bytes() == before

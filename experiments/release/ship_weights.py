@@ -84,7 +84,7 @@ def add_metrics(kind: str, name: str, folder: Path) -> None:
     rows = {label: {k: v for k, v in row.items() if not k.endswith("_file")}
             for label, row in metrics["rows"].items() if key in row["model"]}
     if not rows:
-        sys.exit(f"ship_weights: {folder / 'metrics.json'} has no rows of {weights} ({key})")
+        raise UsageError(f"{folder / 'metrics.json'} has no rows of {weights} ({key})")
     card.pop("metrics_missing", None)  # a card's note that it had no rows yet
     card["metrics"] = {"eval_folder": str(folder), "data": metrics["data"],
                        "split": metrics["split"], "rows": rows,
